@@ -18,15 +18,28 @@ import json
 import os
 import sys
 
-DEFAULT_OUT = "results/forage"
+DEFAULT_OUT = "results/forage"  # the committed reproduction: refreshed only by results/forage/run_all.sh (--out)
+
+
+def _out_dir(args, what: str) -> str:
+    """``--out`` if given ('' = write nothing), else a new folder under runs/ (never the committed results)."""
+    if args.out is not None:
+        return args.out
+    import time
+    base = os.path.join("runs", f"forage-{what}-{time.strftime('%Y%m%d-%H%M%S')}")
+    d, k = base, 1
+    while os.path.exists(d):
+        k += 1
+        d = f"{base}-{k}"
+    return d
 
 
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="master seed; trial i uses seed + i (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--workers", type=int, default=2, help="parallel trial processes (default 2)")
-    p.add_argument("--out", default=DEFAULT_OUT, help=f"directory for JSON/Markdown/PNG results (default {DEFAULT_OUT}); "
-                   "'' writes nothing")
+    p.add_argument("--out", default=None, help="directory for JSON/Markdown/PNG results (default: a new folder "
+                   f"runs/forage-<command>-<time>/; the committed reproduction is --out {DEFAULT_OUT}); '' writes nothing")
     p.add_argument("--config", default=None, help="arena config JSON file (default: the world's default)")
     p.add_argument("--pucks", type=int, default=None, help="override the number of pucks")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -61,8 +74,19 @@ def register(subparsers) -> None:
                     "instead of headless")
     lr.set_defaults(func=_learn)
 
+    ab = sub.add_parser("ablate", help="the premise, rule by rule: the desired policy against each one-rule swap",
+                        description=(__import__("robot_nodes.forage_ablate", fromlist=["x"]).__doc__),
+                        formatter_class=argparse.RawDescriptionHelpFormatter)
+    _common(ab)
+    ab.add_argument("--seeds", type=int, default=10, help="number of paired seeds (default 10)")
+    ab.add_argument("--minutes", type=float, default=10.0, help="simulated minutes per run (default 10)")
+    ab.add_argument("--cache", default=None, help="keep each finished trial here as JSON; a rerun computes only "
+                    "the missing ones (default: <out>/trials)")
+    ab.set_defaults(func=_ablate)
+
     r = sub.add_parser("report", help="rebuild report.md and figures from the JSON results")
-    r.add_argument("--out", default=DEFAULT_OUT, help=f"results directory (default {DEFAULT_OUT})")
+    r.add_argument("--out", default=DEFAULT_OUT, help=f"results directory (default {DEFAULT_OUT}); report only reads "
+                   "the JSON there and rewrites report.md and the figures")
     r.add_argument("--json", action="store_true", help="print the summary JSON")
     r.add_argument("--seed", type=int, default=0, help="unused (every command takes --seed)")
     r.set_defaults(func=_report)
@@ -121,6 +145,7 @@ def _control(args) -> int:
                                    config_overrides=cfg, forage=forage, learner=learner,
                                    stop_fraction=args.stop_fraction if args.stop_fraction > 0 else None,
                                    snapshot_at_s=60.0 if i == 0 else None))
+    args.out = _out_dir(args, "control")
     w0 = time.perf_counter()
     trials = run_many(specs, workers=args.workers, progress=_progress(args), desc="control")
     summary = summarize_control(trials)
@@ -143,7 +168,29 @@ def _control(args) -> int:
     return 0
 
 
+def _ablate(args) -> int:
+    from robot_nodes.forage_ablate import format_table, run_ablation
+    forage, learner, cfg = _overrides(args)
+    out_dir = _out_dir(args, "ablate")
+    cache = args.cache or (os.path.join(out_dir, "trials") if out_dir else None)
+    res = run_ablation(args.seeds, seed0=args.seed, minutes=args.minutes, workers=args.workers,
+                       progress=_progress(args), cache_dir=cache, config=args.config, config_overrides=cfg,
+                       forage=forage, learner=learner)
+    res.update(experiment="ablate", command=" ".join(["socbots"] + sys.argv[1:]),
+               params={"forage": forage, "learner": learner, "config": cfg})
+    _write(out_dir, "ablate.json", res)
+    if args.json:
+        print(json.dumps({k: v for k, v in res.items() if k != "per_seed"}))
+    else:
+        print(format_table(res))
+        print(f"rules whose desired behaviour beats every alternative by >= 2 SE: {res['rules_holding']}/6")
+        if out_dir:
+            print(f"wrote {os.path.join(out_dir, 'ablate.json')}")
+    return 0
+
+
 def _learn(args) -> int:
+    args.out = _out_dir(args, "learn")
     if args.ros:
         from robot_nodes import forage_graph  # written by the lead
         return int(forage_graph.run(args) or 0)

@@ -16,16 +16,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from learner_nodes.social import (CONDITIONS, REINFORCEMENT_FUNCTIONS, SocialLearner,
+from learner_nodes.social import (CONDITIONS, REINFORCEMENT_FUNCTIONS, FixedPolicy, SocialLearner,
                                   SocialLearnerParams, greedy_policy, social_policy)
-from robot_nodes.foraging import ForagingController, ForagingParams
+from robot_nodes.foraging import INTERFERENCE, ForagingController, ForagingParams
 
-MODES = ("greedy", "social") + REINFORCEMENT_FUNCTIONS
+MODES = ("greedy", "social", "fixed") + REINFORCEMENT_FUNCTIONS
 
 
 @dataclass
 class TrialSpec:
-    """One trial. ``mode``: greedy | social (hand-written, Fig. 3) | A_d | A_do | A_dov (learning)."""
+    """One trial. ``mode``: greedy | social (hand-written, Fig. 3) | fixed (``policy``) | A_d | A_do | A_dov."""
 
     mode: str
     seed: int
@@ -39,6 +39,7 @@ class TrialSpec:
     stop_fraction: float | None = None          # stop once this fraction of pucks is home (control runs)
     snapshot_at_s: float | None = None          # keep world.snapshot() at this time
     checkpoint_dir: str | None = None           # write learner checkpoints at the end
+    policy: dict | None = None                  # mode "fixed": condition -> behaviour (missing: greedy base)
 
 
 def _merge(a: dict, b: dict) -> dict:
@@ -78,6 +79,8 @@ def run_trial(spec: TrialSpec | dict) -> dict:
             pol = SocialLearner(rid, SocialLearnerParams(reinforcement=spec.mode, **spec.learner),
                                 np.random.default_rng(kids[2 + 2 * i]))
             learners[rid] = pol
+        elif spec.mode == "fixed":
+            pol = FixedPolicy(spec.policy or {}, "fixed")
         else:
             pol = social_policy() if spec.mode == "social" else greedy_policy()
         ctrls[rid] = ForagingController(rid, fparams, np.random.default_rng(kids[1 + 2 * i]), pol)
@@ -86,7 +89,7 @@ def run_trial(spec: TrialSpec | dict) -> dict:
     t_end = spec.minutes * 60.0
     curve_t, curve_pucks, curve_frac = [], [], []
     curve_frac_robot = {rid: [] for rid in learners}
-    t80 = None
+    t80 = t80_first = None
     snapshot = None
     next_rec = 0.0
     event_counts: dict[str, int] = {}
@@ -118,6 +121,8 @@ def run_trial(spec: TrialSpec | dict) -> dict:
         home = world.pucks_at_home()
         if t80 is None and home >= 0.8 * n_pucks:
             t80 = t
+        if t80_first is None and world.pucks_delivered() >= 0.8 * n_pucks:
+            t80_first = t
         if t >= next_rec - 1e-9:
             next_rec += spec.record_every_s
             curve_t.append(round(t, 3))
@@ -141,7 +146,11 @@ def run_trial(spec: TrialSpec | dict) -> dict:
     res = {
         "mode": spec.mode, "seed": spec.seed, "minutes": spec.minutes, "sim_s": round(t, 3),
         "n_pucks": n_pucks, "pucks_home": world.pucks_at_home(),
-        "t80_s": t80, "wall_s": round(time.perf_counter() - wall0, 3), "controller_wall_s": round(ctrl_s, 3),
+        "t80_s": t80, "t80_first_s": t80_first, "pucks_delivered": world.pucks_delivered(),
+        "drops": sum(c.delivered for c in ctrls.values()),
+        "interference_s": {k: round(sum(c.stats["interference_s"][k] for c in ctrls.values()), 2)
+                           for k in INTERFERENCE},
+        "wall_s": round(time.perf_counter() - wall0, 3), "controller_wall_s": round(ctrl_s, 3),
         "curve": {"t": curve_t, "pucks_home": curve_pucks},
         "events": event_counts,
         "episode_direct": {k: {"n": v[0], "mean": v[1] / v[0],
@@ -216,23 +225,57 @@ def _sum_stats(stats: dict) -> dict:
     return out
 
 
-def run_many(specs: list[TrialSpec], workers: int = 2, progress: bool = True, desc: str = "trials") -> list[dict]:
-    """Run trials in parallel (multiprocessing, ``workers`` processes) with a tqdm bar on stderr."""
+def spec_key(spec: TrialSpec) -> str:
+    """A stable name for a trial: the hash of everything that defines it (for resumable sweeps)."""
+    import hashlib
+    from dataclasses import asdict
+    blob = json.dumps(asdict(spec), sort_keys=True, default=str)
+    return f"{spec.mode}_seed{spec.seed}_{hashlib.sha256(blob.encode()).hexdigest()[:16]}"
+
+
+def run_many(specs: list[TrialSpec], workers: int = 2, progress: bool = True, desc: str = "trials",
+             cache_dir: str | None = None) -> list[dict]:
+    """Run trials in parallel (multiprocessing, ``workers`` processes) with a tqdm bar on stderr.
+
+    With ``cache_dir`` every finished trial is kept there as one JSON file named by :func:`spec_key`, and a
+    rerun computes only the trials that have no file yet (an interrupted sweep resumes where it stopped).
+    """
+    import os
     import sys
     from tqdm import tqdm
-    bar = tqdm(total=len(specs), desc=desc, disable=not progress, file=sys.stderr, unit="trial")
     out: list[dict | None] = [None] * len(specs)
-    if workers <= 1 or len(specs) == 1:
+    todo = list(range(len(specs)))
+    if cache_dir:
+        os.makedirs(cache_dir, exist_ok=True)
+        todo = []
         for i, s in enumerate(specs):
-            out[i] = run_trial(s)
-            bar.update(1)
+            f = os.path.join(cache_dir, spec_key(s) + ".json")
+            if os.path.exists(f):
+                with open(f) as fh:
+                    out[i] = json.load(fh)
+            else:
+                todo.append(i)
+    bar = tqdm(total=len(specs), initial=len(specs) - len(todo), desc=desc, disable=not progress,
+               file=sys.stderr, unit="trial")
+
+    def keep(i: int, r: dict) -> None:
+        out[i] = r
+        if cache_dir:
+            f = os.path.join(cache_dir, spec_key(specs[i]) + ".json")
+            with open(f + ".tmp", "w") as fh:
+                json.dump(r, fh)
+            os.replace(f + ".tmp", f)
+        bar.update(1)
+
+    if workers <= 1 or len(todo) <= 1:
+        for i in todo:
+            keep(i, run_trial(specs[i]))
     else:
         import multiprocessing as mp
         ctx = mp.get_context("fork")
         with ctx.Pool(workers) as pool:
-            for i, r in pool.imap_unordered(_indexed, list(enumerate(specs))):
-                out[i] = r
-                bar.update(1)
+            for i, r in pool.imap_unordered(_indexed, [(i, specs[i]) for i in todo]):
+                keep(i, r)
     bar.close()
     return out  # type: ignore[return-value]
 

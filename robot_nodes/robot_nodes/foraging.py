@@ -53,6 +53,9 @@ from learner_nodes.social import CONDITIONS, Policy
 from msgs_json.radio import RadioPacketError
 from robot_nodes import social_radio as sr
 
+#: what the interference time (``stats["interference_s"]``) is made of: IR avoidance, dispersion from a peer,
+#: backing off after a bump or a stall, stopped to yield, and ticks with the bump strip pressed
+INTERFERENCE = ("avoid", "disperse", "backoff", "yield", "contact")
 FSM_STATES = ("search", "approach", "pickup", "home", "drop", "backoff", "goto", "night_home", "sleep")
 
 
@@ -220,7 +223,9 @@ class ForagingController:
         self.beacon_seq = 0
         self.stats = {"radio_rx": 0, "radio_bad": 0, "conditions": {c: 0 for c in CONDITIONS},
                       "choices": {}, "grasps": 0, "drops": 0, "lost": 0, "bumps": 0, "direct_plus": 0,
-                      "direct_minus": 0, "vicarious": 0, "observed": 0, "stored_locations": 0}
+                      "direct_minus": 0, "vicarious": 0, "observed": 0, "stored_locations": 0,
+                      "interference_s": {k: 0.0 for k in INTERFERENCE}}
+        self._imode: str | None = None  # what took the wheels this tick, if it was interference
         self._events: list[dict] = []
         self.t = 0.0
 
@@ -233,8 +238,10 @@ class ForagingController:
         ``{"x","y","theta",...}`` that arrived this tick or None;
         ``radio_rx``: (sender id, 6-byte packet) received this tick.
         """
+        dt = 0.0 if self.t_prev is None else min(max(float(t) - self.t_prev, 0.0), 0.5)
         self.t = t = float(t)
         self._events = []
+        self._imode = None
         self._update_pose(t, sensors, position)
         for sender, data in radio_rx or ():
             self._on_packet(t, sender, data)
@@ -251,6 +258,10 @@ class ForagingController:
         self._close_episode_if_due(t)
         self._held_now = self._holding(sensors)
         v, w = self._fsm(t, sensors, night, bump)
+        if bump:
+            self._imode = "contact"
+        if self._imode is not None:
+            self.stats["interference_s"][self._imode] += dt
         act = Action(v=v, w=w, events=self._events)
         act.behaviour = self.state + (f":{self.episode['b']}" if self._acting(t) else "")
         grip = self._gripper_wanted()
@@ -518,6 +529,7 @@ class ForagingController:
             if d is None or d > p.sigma_interfere:
                 self.episode["act_until"] = t  # the way is clear
             else:
+                self._imode = "yield"
                 return 0.0, 0.0
         if st == "search":
             return self._search(t, s, bump)
@@ -626,14 +638,17 @@ class ForagingController:
             if not front:
                 self.backoff_until = t  # hit from the side/back: just turn away
         if t < self.backoff_until:
+            self._imode = "backoff"
             return -p.v_slow * 1.5, self.backoff_w * 0.5
         ir = s.get("ir") or [9.0] * 8
         front = min(ir[0], ir[1], ir[7])
         if front < p.ir_avoid_m:
             left, right = min(ir[1], ir[2]), min(ir[7], ir[6])
             turn = -p.w_max if left < right else p.w_max
+            self._imode = "avoid"
             return 0.0, turn
         if min(ir[1], ir[7]) < p.ir_slow_m * 0.8:
+            self._imode = "avoid"
             return p.v_slow, (-0.8 if ir[1] < ir[7] else 0.8)
         return None
 
@@ -651,6 +666,7 @@ class ForagingController:
         away = math.atan2(self.y - best[1]["y"], self.x - best[1]["x"])
         err = _wrap(away - self.th)
         if abs(err) > math.pi / 2:
+            self._imode = "disperse"
             return self.p.v_slow * 0.5, math.copysign(self.p.w_max, err)
         return None
 

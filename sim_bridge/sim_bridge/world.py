@@ -100,7 +100,7 @@ STAT_KEYS = (
     "rejected_cmd", "clamped_cmd", "rejected_gripper",
     "radio_sent", "radio_dropped_size", "radio_dropped_rate", "radio_lost", "radio_rx",
     "ir_rx", "ir_rate_limited", "reinforcement_rx",
-    "grasps", "grasp_lost", "releases", "fix_skipped",
+    "grasps", "grasp_lost", "releases", "fix_skipped", "robot_collisions",
 )
 GLOBAL_STAT_KEYS = (
     "unknown_robot", "instructor_rejected", "instructor_rate_limited", "instructor_unreachable",
@@ -340,6 +340,7 @@ class World:
         self._last_reinf_time: float | None = None
         self._instr_rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(self.seed, spawn_key=(2,))))
         self.global_stats = {k: 0 for k in GLOBAL_STAT_KEYS}
+        self._ever_home: set[int] = set()
 
         space = pymunk.Space()
         space.gravity = (0.0, 0.0)
@@ -796,6 +797,9 @@ class World:
         if j is not None:
             self._robots[j].contacts += 1
             self._latch(j, -n.x, -n.y)
+        if i is not None and j is not None:  # two robots' bases touched: a collision, counted for both
+            self._robots[i].stats["robot_collisions"] += 1
+            self._robots[j].stats["robot_collisions"] += 1
 
     def _on_base_separate(self, arb: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
         a, b = arb.shapes
@@ -1228,8 +1232,16 @@ class World:
         return p.at_home
 
     def pucks_at_home(self) -> int:
-        """Pucks released inside the home region (and still there, not held)."""
-        return sum(1 for p in self._pucks if self._puck_home(p))
+        """Pucks released inside the home region (and still there, not held).
+
+        Every puck seen at home by this call is remembered: :meth:`pucks_delivered` counts them."""
+        ids = [i for i, p in enumerate(self._pucks) if self._puck_home(p)]
+        self._ever_home.update(ids)
+        return len(ids)
+
+    def pucks_delivered(self) -> int:
+        """Distinct pucks that have been at home at any call of :meth:`pucks_at_home` (first deliveries)."""
+        return len(self._ever_home)
 
     def snapshot(self) -> dict:
         """The whole arena as a world_snapshot payload (ground truth, for viewers and judges)."""
