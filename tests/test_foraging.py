@@ -30,7 +30,7 @@ def fix(x, y, th=0.0):
 
 def beacon(pid, x, y, moving=True, behaviour=None):
     return (pid, sr.pack(sr.BEACON, pid, x=x, y=y, state=sr.encode_state(behaviour, moving, False, False, False),
-                         seq=1, delivered=0))
+                         seq=1, reinforcement=0))
 
 
 class Recorder:
@@ -75,9 +75,10 @@ def run(c, t0, n, s, pos=None, rx=None):
        ci=st.integers(0, 5), bi=st.integers(0, 3), r=st.integers(-128, 127), seq=st.integers(0, 255))
 def test_radio_layouts_round_trip(sender, x, y, beh, moving, carrying, home, asleep, px, py, ci, bi, r, seq):
     state = sr.encode_state(beh, moving, carrying, home, asleep)
-    for name, extra in ((sr.BEACON, dict(seq=seq, delivered=seq)), (sr.PUCK, dict(puck_x=px, puck_y=py)),
+    for name, extra in ((sr.BEACON, dict(seq=seq, reinforcement=r)), (sr.PUCK, dict(puck_x=px, puck_y=py)),
                         (sr.SOCIAL, dict(episode=sr.encode_episode(CONDITIONS[ci], BEHAVIOURS[bi]),
-                                         reinforcement=r))):
+                                         reinforcement=r)),
+                        (sr.CREDIT, dict(to=sender, outcome=max(-1, min(1, r))))):
         pkt = sr.pack(name, sender, x=x, y=y, state=state, **extra)
         assert len(pkt) == 6
         got_name, got_sender, f = sr.unpack(pkt)
@@ -85,16 +86,19 @@ def test_radio_layouts_round_trip(sender, x, y, beh, moving, carrying, home, asl
         assert abs(f["x"] - x) <= 0.025 + 1e-9 and abs(f["y"] - y) <= 0.025 + 1e-9
         assert sr.decode_state(int(f["state"])) == {"behaviour": beh, "moving": moving, "carrying": carrying,
                                                      "at_home": home, "asleep": asleep}
+        if name in (sr.SOCIAL, sr.BEACON):
+            assert f["reinforcement"] == r
         if name == sr.SOCIAL:
             assert sr.decode_episode(int(f["episode"])) == (CONDITIONS[ci], BEHAVIOURS[bi])
-            assert f["reinforcement"] == r
+        if name == sr.CREDIT:
+            assert (f["to"], f["outcome"]) == (sender, max(-1, min(1, r)))
         if name == sr.PUCK:
             assert abs(f["puck_x"] - px) <= 0.025 + 1e-9
 
 
 def test_radio_layouts_reject_out_of_range_and_are_documented():
     with pytest.raises(RadioPacketError):
-        sr.pack(sr.BEACON, 1, x=13.0, y=0, state=0, seq=0, delivered=0)
+        sr.pack(sr.BEACON, 1, x=13.0, y=0, state=0, seq=0, reinforcement=0)
     with pytest.raises(RadioPacketError):
         sr.pack(sr.SOCIAL, 1, x=0, y=0, state=0, episode=0, reinforcement=200)
     with pytest.raises(ValueError):
@@ -165,8 +169,10 @@ def test_too_near_moving_peer_yield_stops_until_clear():
     assert acts[0].behaviour.endswith(":yield")
     t, acts = run(c, t, 5, sensors())
     assert all((a.v, a.w) == (0.0, 0.0) for a in acts)
-    # the peer moves away: the robot goes on
+    # the peer moves away: the robot goes on once it has yielded yield_min_s
     t, acts = run(c, t, 2, sensors(), rx=[beacon(2, 3.5, 2.0, moving=True)])
+    assert all((a.v, a.w) == (0.0, 0.0) for a in acts), "left before yield_min_s"
+    t, acts = run(c, t, 15, sensors(), rx=[beacon(2, 3.5, 2.0, moving=True)])
     assert acts[-1].v > 0
 
 
@@ -222,9 +228,12 @@ def test_direct_reinforcement_goes_to_last_social_behaviour_and_social_packet_re
     assert sr.decode_episode(int(f["episode"])) == ("too_near_moving", "yield") and f["reinforcement"] > 0
 
 
+LEGACY_V = dict(store_records="heard", vicarious_target="peer")  # the stop-7 reading (preset "stop7")
+
+
 def test_peer_social_packet_gives_observation_and_vicarious_reinforcement():
     lrn = SocialLearner(1, SocialLearnerParams(reinforcement="A_dov"), np.random.default_rng(0))
-    c = ForagingController(1, ForagingParams(), np.random.default_rng(0), lrn)
+    c = ForagingController(1, ForagingParams(**LEGACY_V), np.random.default_rng(0), lrn)
     t, _ = run(c, 0.0, 1, sensors(), fix(2.0, 2.0))
     pkt = sr.pack(sr.SOCIAL, 2, x=2.8, y=2.0, state=0, episode=sr.encode_episode("too_near_moving", "yield"),
                   reinforcement=15)
@@ -233,7 +242,7 @@ def test_peer_social_packet_gives_observation_and_vicarious_reinforcement():
     assert lrn.matrix[CONDITIONS.index("too_near_moving"), BEHAVIOURS.index("yield")] == 2  # gamma 0.2 * v 10
     # a far peer's report is neither observed nor shared
     lrn2 = SocialLearner(1, SocialLearnerParams(reinforcement="A_dov"), np.random.default_rng(0))
-    c2 = ForagingController(1, ForagingParams(), np.random.default_rng(0), lrn2)
+    c2 = ForagingController(1, ForagingParams(**LEGACY_V), np.random.default_rng(0), lrn2)
     t, _ = run(c2, 0.0, 1, sensors(), fix(0.5, 0.5))
     run(c2, t, 1, sensors(), rx=[(2, pkt)])
     assert not lrn2.observed and not lrn2.matrix.any()

@@ -6,8 +6,9 @@ policy and, for each of the six conditions, the same policy with that one rule s
 behaviour (3 x 6 = 18 variants), on the same seeds, and compares them *paired by seed*:
 
 * group deliveries per minute (every drop at home, all robots);
-* interference time: seconds the robots spent avoiding (IR), dispersing from a peer, backing off, stopped
-  to yield, or with the bump strip pressed (``ForagingController.stats["interference_s"]``);
+* interference time: seconds the robots spent avoiding (IR), dispersing from a peer, backing off, or with the
+  bump strip pressed (``ForagingController.stats["interference_s"]``); time stopped to yield is chosen, not
+  lost, and is reported apart (``yield_s``);
 * robot-robot collisions (bases touching, from the world's contact callbacks);
 * each robot's direct signals (progress +, regress -) and the signals its peers got while they were in
   a social interaction with it (``peer_plus``/``peer_minus``, the raw material of vicarious reinforcement).
@@ -26,8 +27,10 @@ import numpy as np
 from learner_nodes.social import BEHAVIOURS, CONDITIONS, DESIRED_POLICY
 from robot_nodes.forage_run import TrialSpec, run_many
 
-METRICS = ("deliveries_per_min", "interference_s", "collisions", "direct_plus", "direct_minus",
-           "peer_plus", "peer_minus", "pucks_delivered")
+METRICS = ("deliveries_per_min", "interference_s", "yield_s", "collisions", "knocked_loose", "direct_plus",
+           "direct_minus", "peer_plus", "peer_minus", "pucks_delivered")
+#: time lost to interference: what the robots did not choose (yielding is chosen, and is counted apart)
+LOST = ("avoid", "disperse", "backoff", "contact")
 
 
 def variants(desired: dict[str, str] = DESIRED_POLICY) -> list[tuple[str, str | None, str | None, dict]]:
@@ -47,9 +50,11 @@ def trial_metrics(tr: dict) -> dict:
     return {
         "deliveries_per_min": tr["drops"] / (tr["sim_s"] / 60.0),
         "pucks_delivered": tr["pucks_delivered"],
-        "interference_s": float(sum(tr["interference_s"].values())),
+        "interference_s": float(sum(tr["interference_s"][k] for k in LOST)),
+        "yield_s": float(tr["interference_s"].get("yield", 0.0)),
         "interference_by_kind_s": tr["interference_s"],
         "collisions": ws.get("robot_collisions", 0) / 2.0,  # both robots count a collision
+        "knocked_loose": ws.get("knocked_loose", 0),
         "direct_plus": sum(r["stats"]["direct_plus"] for r in robots),
         "direct_minus": sum(r["stats"]["direct_minus"] for r in robots),
         "peer_plus": sum(r["stats"].get("peer_plus", 0) for r in robots),

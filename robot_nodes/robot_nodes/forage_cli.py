@@ -45,6 +45,8 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a ForagingParams (forage.KEY) or SocialLearnerParams (learner.KEY) value, "
                         "e.g. --set forage.sigma_interfere=0.5 --set learner.stability_window_s=60")
+    p.add_argument("--preset", default="default", help="a named reading of the paper's open choices "
+                   "(robot_nodes.forage_run.PRESETS: default, stop7); --set values apply on top")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -84,6 +86,21 @@ def register(subparsers) -> None:
                     "the missing ones (default: <out>/trials)")
     ab.set_defaults(func=_ablate)
 
+    sw = sub.add_parser("sweep", help="the sensitivity study: every variant of a grid for A_d, A_do and A_dov",
+                        description=(__import__("robot_nodes.forage_sweep", fromlist=["x"]).__doc__),
+                        formatter_class=argparse.RawDescriptionHelpFormatter)
+    _common(sw)
+    sw.add_argument("--grid", required=True, help="grid JSON file, or 'region' (each open magnitude at half and "
+                    "double its default)")
+    sw.add_argument("--trials", type=int, default=10, help="trials per variant and function (default 10)")
+    sw.add_argument("--minutes", type=float, default=None, help="simulated minutes per trial (default: the grid's, "
+                    "else 30)")
+    sw.add_argument("--functions", default=None, help="comma-separated reinforcement functions (default: the "
+                    "grid's, else A_d,A_do,A_dov)")
+    sw.add_argument("--cache", default=None, help="keep each finished trial here; a rerun computes only the missing "
+                    "ones (default: <out>/trials)")
+    sw.set_defaults(func=_sweep)
+
     r = sub.add_parser("report", help="rebuild report.md and figures from the JSON results")
     r.add_argument("--out", default=DEFAULT_OUT, help=f"results directory (default {DEFAULT_OUT}); report only reads "
                    "the JSON there and rewrites report.md and the figures")
@@ -94,7 +111,12 @@ def register(subparsers) -> None:
 
 
 def _overrides(args) -> tuple[dict, dict, dict]:
-    forage, learner, cfg = {}, {}, {}
+    from robot_nodes.forage_run import preset
+    try:
+        pre = preset(getattr(args, "preset", "default"))
+    except ValueError as exc:
+        raise SystemExit(f"--preset: {exc}") from None
+    forage, learner, cfg = pre["forage"], pre["learner"], {}
     for item in args.set:
         if "=" not in item or "." not in item.split("=", 1)[0]:
             raise SystemExit(f"--set wants forage.KEY=VALUE or learner.KEY=VALUE, got {item!r}")
@@ -158,13 +180,19 @@ def _control(args) -> int:
         _report_quiet(args.out)
     if args.json:
         slim = dict(out)
-        slim["trials"] = [{k: t[k] for k in ("mode", "seed", "t80_s", "pucks_home", "sim_s", "wall_s")} for t in trials]
+        slim["trials"] = [{k: t[k] for k in ("mode", "seed", "t80_first_s", "t80_s", "pucks_delivered", "pucks_home",
+                                             "sim_s", "wall_s")} for t in trials]
         print(json.dumps(slim))
     else:
-        g, s = summary["greedy"], summary["social"]
-        print(f"greedy: t80 mean {g['t80_mean_s']} s (sd {g['t80_sd_s']}), reached {g['reached_80']}/{g['n']}")
-        print(f"social: t80 mean {s['t80_mean_s']} s (sd {s['t80_sd_s']}), reached {s['reached_80']}/{s['n']}")
-        print(f"social faster in {summary['social_faster_in']}")
+        for label in ("first_delivery", "at_home"):
+            m = summary[label]
+            for mode in ("greedy", "social"):
+                g = m[mode]
+                print(f"{label:14s} {mode}: time to 80 % (censored at {args.minutes:g} min) mean "
+                      f"{g['t80_censored_mean_s']:.0f} s, median {g['t80_censored_median_s']:.0f} s, "
+                      f"reached {g['reached_80']}/{g['n']}")
+            print(f"{label:14s} social faster in {m['social_faster_in']} (paired, greedy - social "
+                  f"{m['paired_diff_mean_s']:+.0f} s)")
     return 0
 
 
@@ -186,6 +214,34 @@ def _ablate(args) -> int:
         print(f"rules whose desired behaviour beats every alternative by >= 2 SE: {res['rules_holding']}/6")
         if out_dir:
             print(f"wrote {os.path.join(out_dir, 'ablate.json')}")
+    return 0
+
+
+def _sweep(args) -> int:
+    from robot_nodes.forage_sweep import format_table, load_grid, region, run_sweep
+    if args.set or args.preset != "default" or args.config or args.pucks is not None:
+        raise SystemExit("forage sweep: put presets and overrides in the grid's variants, not on the command line")
+    try:
+        grid = load_grid(args.grid)
+    except (OSError, ValueError) as exc:
+        raise SystemExit(f"forage sweep: {exc}") from None
+    out_dir = _out_dir(args, "sweep")
+    cache = args.cache or (os.path.join(out_dir, "trials") if out_dir else None)
+    fns = args.functions.split(",") if args.functions else None
+    try:
+        res = run_sweep(grid, args.trials, seed0=args.seed, workers=args.workers, progress=_progress(args),
+                        cache_dir=cache, functions=fns, minutes=args.minutes)
+    except ValueError as exc:
+        raise SystemExit(f"forage sweep: {exc}") from None
+    res.update(experiment="sweep", command=" ".join(["socbots"] + sys.argv[1:]), grid=grid,
+               region=region(res))
+    _write(out_dir, "sweep.json", res)
+    if args.json:
+        print(json.dumps(res))
+    else:
+        print(format_table(res))
+        if out_dir:
+            print(f"wrote {os.path.join(out_dir, 'sweep.json')}")
     return 0
 
 

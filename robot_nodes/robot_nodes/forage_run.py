@@ -22,6 +22,25 @@ from robot_nodes.foraging import INTERFERENCE, ForagingController, ForagingParam
 
 MODES = ("greedy", "social", "fixed") + REINFORCEMENT_FUNCTIONS
 
+#: Named readings of the paper's open choices: ForagingParams ("forage") and SocialLearnerParams ("learner")
+#: overrides. "default" is the code's defaults. "stop7" is the reading committed before the social-incentive
+#: work (results/forage up to that point): yield ends as soon as no peer is in range, broadcast sends the food
+#: last found, every social report heard is recorded for imitation, vicarious reinforcement goes to the peer's
+#: (condition, behaviour) from its episode report, and no information credit.
+PRESETS: dict[str, dict[str, dict]] = {
+    "default": {"forage": {}, "learner": {}},
+    "stop7": {"forage": {"yield_min_s": 0.0, "broadcast_location": "food", "store_records": "heard",
+                         "vicarious_target": "peer", "info_credit": False, "imitation_credit": False},
+              "learner": {}},
+}
+
+
+def preset(name: str) -> dict[str, dict]:
+    """A copy of a named preset; ValueError names the known ones."""
+    if name not in PRESETS:
+        raise ValueError(f"unknown preset {name!r}; known: {sorted(PRESETS)}")
+    return copy.deepcopy(PRESETS[name])
+
 
 @dataclass
 class TrialSpec:
@@ -36,7 +55,7 @@ class TrialSpec:
     forage: dict = field(default_factory=dict)  # ForagingParams overrides
     learner: dict = field(default_factory=dict)  # SocialLearnerParams overrides
     record_every_s: float = 10.0                # curve sampling period, s
-    stop_fraction: float | None = None          # stop once this fraction of pucks is home (control runs)
+    stop_fraction: float | None = None          # stop once this fraction is home and has been delivered (control)
     snapshot_at_s: float | None = None          # keep world.snapshot() at this time
     checkpoint_dir: str | None = None           # write learner checkpoints at the end
     policy: dict | None = None                  # mode "fixed": condition -> behaviour (missing: greedy base)
@@ -138,7 +157,8 @@ def run_trial(spec: TrialSpec | dict) -> dict:
                 r["behaviour"] = ctrls[r["id"]].state
         if t >= t_end - 1e-9:
             break
-        if spec.stop_fraction is not None and home >= spec.stop_fraction * n_pucks:
+        if (spec.stop_fraction is not None and home >= spec.stop_fraction * n_pucks
+                and world.pucks_delivered() >= spec.stop_fraction * n_pucks):
             break
         tick = world.step()
 
@@ -319,22 +339,40 @@ def summarize_learning(trials: list[dict]) -> dict:
 
 
 def summarize_control(trials: list[dict]) -> dict:
-    out = {}
-    for mode in ("greedy", "social"):
-        ts = [t for t in trials if t["mode"] == mode]
-        t80 = [t["t80_s"] for t in ts if t["t80_s"] is not None]
-        out[mode] = {"n": len(ts), "reached_80": len(t80),
-                     "t80_mean_s": float(np.mean(t80)) if t80 else None,
-                     "t80_sd_s": float(np.std(t80, ddof=1)) if len(t80) > 1 else None,
-                     "t80_median_s": float(np.median(t80)) if t80 else None,
-                     "t80_s": [t["t80_s"] for t in ts],
-                     "wall_s_mean": float(np.mean([t["wall_s"] for t in ts])) if ts else None}
-    g, s = out["greedy"], out["social"]
-    pairs = [(a["t80_s"], b["t80_s"]) for a in trials if a["mode"] == "greedy"
-             for b in trials if b["mode"] == "social" and b["seed"] == a["seed"]]
-    wins = sum(1 for a, b in pairs if b is not None and (a is None or b < a))
-    out["social_faster_in"] = f"{wins}/{len(pairs)} seeds"
-    # pairs where greedy never reached 80 % count as social wins above; compare means over reached runs
-    out["social_beats_greedy"] = bool(s["t80_mean_s"] is not None and (
-        g["t80_mean_s"] is None or s["reached_80"] > g["reached_80"] or s["t80_mean_s"] < g["t80_mean_s"]))
+    """Greedy against the hand-written social policy, paired by seed, on the paper's measure.
+
+    "Time required to pick up 80 % of the pucks": the first time 80 % of the pucks have each been delivered
+    home at least once (``t80_first_s``); the time 80 % are at home together (``t80_s``) is the second measure.
+    A run that never gets there is *censored* at its length (counted as the trial length, flagged), never
+    dropped. A seed is a social win when the social run's censored time is strictly shorter.
+    """
+    out: dict = {}
+    for key, label in (("t80_first_s", "first_delivery"), ("t80_s", "at_home")):
+        m = {}
+        for mode in ("greedy", "social"):
+            ts = sorted((t for t in trials if t["mode"] == mode), key=lambda t: t["seed"])
+            cens = [t[key] if t.get(key) is not None else t["minutes"] * 60.0 for t in ts]
+            m[mode] = {"n": len(ts), "reached_80": sum(t.get(key) is not None for t in ts),
+                       "t80_censored_mean_s": float(np.mean(cens)) if cens else None,
+                       "t80_censored_median_s": float(np.median(cens)) if cens else None,
+                       "t80_s": [t.get(key) for t in ts], "seeds": [t["seed"] for t in ts]}
+        g = {t["seed"]: t for t in trials if t["mode"] == "greedy"}
+        sc = {t["seed"]: t for t in trials if t["mode"] == "social"}
+        seeds = sorted(set(g) & set(sc))
+        cen = lambda t: t[key] if t.get(key) is not None else t["minutes"] * 60.0  # noqa: E731
+        diffs = [cen(g[k]) - cen(sc[k]) for k in seeds]
+        wins = sum(d > 0 for d in diffs)
+        m["paired_seeds"] = len(seeds)
+        m["social_faster_seeds"] = wins
+        m["social_faster_in"] = f"{wins}/{len(seeds)} seeds"
+        m["paired_diff_mean_s"] = float(np.mean(diffs)) if diffs else None  # greedy minus social
+        m["paired_diff_se_s"] = float(np.std(diffs, ddof=1) / np.sqrt(len(diffs))) if len(diffs) > 1 else None
+        m["social_beats_greedy"] = bool(diffs and wins > len(seeds) / 2 and np.mean(diffs) > 0)
+        out[label] = m
+    first = out["first_delivery"]
+    out["greedy"], out["social"] = first["greedy"], first["social"]  # the paper's measure at the top level
+    out["social_faster_in"], out["social_beats_greedy"] = first["social_faster_in"], first["social_beats_greedy"]
+    dpm = {mode: [sum(r["delivered"] for r in t["robots"].values()) / (t["sim_s"] / 60.0)
+                  for t in trials if t["mode"] == mode] for mode in ("greedy", "social")}
+    out["deliveries_per_min"] = {k: float(np.mean(v)) if v else None for k, v in dpm.items()}
     return out

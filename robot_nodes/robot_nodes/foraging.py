@@ -25,7 +25,8 @@ episode ends (its summed reinforcement is broadcast for the peers' vicarious
 reinforcement), the :class:`~learner_nodes.social.Policy` picks a social
 behaviour, and the controller performs it:
 
-* yield: stop and wait until the peer leaves ``sigma_interfere`` (max ``yield_max_s``);
+* yield: stop and wait, at least ``yield_min_s``, until the peer has left the range it was in when the
+  condition fired (``sigma_observe`` for near, ``sigma_interfere`` for too near; max ``yield_max_s``);
 * proceed: go on with the current behaviour, without the dispersion turn, for ``act_s``;
 * broadcast: send a puck-location packet (the food last found), then proceed;
 * store: keep the latest message from the peer: a puck location becomes the
@@ -104,21 +105,35 @@ class ForagingParams:
     social_at_night: bool = False             # social conditions while going home / asleep at night
     # social behaviours and credit
     yield_max_s: float = 5.0                  # longest yield, s
+    yield_min_s: float = 2.0                  # a yield stops the robot at least this long (no peer involved: this long), s
     act_s: float = 5.0                        # proceed/broadcast/store: dispersion suppressed for, s
     credit_window_s: float = 10.0             # direct reinforcement goes to the last social behaviour for, s
     progress_period_s: float = 1.0            # distance-progress estimator period, s
     progress_eps_m: float = 0.05              # distance change counted as progress/regress, m
     bump_regress: bool = True                 # a bump is a regress signal
-    food_memory_s: float = 120.0              # how long a found puck location is worth broadcasting, s
-    vicarious_target: str = "peer"            # V to A(peer's c, peer's b) ("peer") or to my own b with that peer ("own")
-    vicarious_window_s: float = 20.0          # "own": my episode with that peer must be this recent, s
+    food_memory_s: float = 120.0              # broadcast_location "food": how long a found puck location is worth sending, s
+    broadcast_location: str = "own"           # what broadcast sends: "own" position estimate, or "food" last found (else own)
+    store_records: str = "chosen"             # observations for imitation: only when store is "chosen", or every report "heard"
+    vicarious_target: str = "interaction"     # V: "interaction" (a peer's progress/regress while I interact with it, to my
+    #                                           own behaviour), "peer" (a peer's episode report, to A(peer's c, peer's b)),
+    #                                           "own" (a peer's episode report, to my own behaviour with that peer)
+    vicarious_window_s: float = 20.0          # "interaction"/"own": my episode with that peer must have begun this recently, s
+    info_credit: bool = True                  # a used stored location credits store (D) and its broadcaster (V, by radio)
+    imitation_credit: bool = True             # an imitated behaviour's net outcome credits the store that recorded it (D)
+    imitation_window_s: float = 60.0          # a recorded observation can earn that credit for this long, s
     # radio
     radio_period_s: float = 1.0               # at most one packet per this, s (the world enforces 1 Hz)
     radio_margin_s: float = 0.001             # slack against float time, s
 
     def __post_init__(self):
-        if self.vicarious_target not in ("peer", "own"):
-            raise ValueError(f"vicarious_target must be 'peer' or 'own', got {self.vicarious_target!r}")
+        if self.vicarious_target not in ("interaction", "peer", "own"):
+            raise ValueError(f"vicarious_target must be 'interaction', 'peer' or 'own', got {self.vicarious_target!r}")
+        if self.broadcast_location not in ("own", "food"):
+            raise ValueError(f"broadcast_location must be 'own' or 'food', got {self.broadcast_location!r}")
+        if self.store_records not in ("chosen", "heard"):
+            raise ValueError(f"store_records must be 'chosen' or 'heard', got {self.store_records!r}")
+        if not 0 <= self.yield_min_s <= self.yield_max_s:
+            raise ValueError("need 0 <= yield_min_s <= yield_max_s")
         if not 0 < self.sigma_interfere < self.sigma_observe:
             raise ValueError("need 0 < sigma_interfere < sigma_observe")
         if self.radio_period_s < 1.0:
@@ -195,7 +210,12 @@ class ForagingController:
         self.carrying = False
         self.delivered = 0
         self.stored_target: tuple[float, float] | None = None
+        self.stored_meta: tuple[str, int] | None = None   # (condition it was stored under, broadcaster id)
         self.goto_target: tuple[float, float] | None = None
+        self.goto_meta: tuple | None = None  # (c stored under, broadcaster, t0, (x, y)) of the stored location in use
+        self.last_broadcast: tuple[str, float] | None = None  # (condition, t) of my latest broadcast
+        self.imitation_src: dict[str, tuple[str, str, float]] = {}  # c -> (b observed, c it was stored under, t)
+        self.r_since = 0  # net direct signals since my last beacon (the beacon's reinforcement byte)
         self.food_seen: tuple[float, float, float] | None = None  # x, y, t of the last grasp away from home
         self.grip_cmd: dict | None = None
         self._held_now = False
@@ -224,6 +244,8 @@ class ForagingController:
         self.stats = {"radio_rx": 0, "radio_bad": 0, "conditions": {c: 0 for c in CONDITIONS},
                       "choices": {}, "grasps": 0, "drops": 0, "lost": 0, "bumps": 0, "direct_plus": 0,
                       "direct_minus": 0, "vicarious": 0, "observed": 0, "stored_locations": 0,
+                      "peer_plus": 0, "peer_minus": 0, "info_used": 0, "info_paid": 0, "credit_rx": 0,
+                      "imitation_credit": 0,
                       "interference_s": {k: 0.0 for k in INTERFERENCE}}
         self._imode: str | None = None  # what took the wheels this tick, if it was interference
         self._events: list[dict] = []
@@ -322,7 +344,7 @@ class ForagingController:
         except RadioPacketError:
             self.stats["radio_bad"] += 1
             return
-        if name not in (sr.BEACON, sr.PUCK, sr.SOCIAL) or snd == self.id:
+        if name not in (sr.BEACON, sr.PUCK, sr.SOCIAL, sr.CREDIT) or snd == self.id:
             return
         st = sr.decode_state(int(f["state"]))
         st.update(x=float(f["x"]), y=float(f["y"]), t=t)
@@ -331,6 +353,15 @@ class ForagingController:
             self.last_msg[snd] = ("puck", (float(f["puck_x"]), float(f["puck_y"])), t)
             if self.is_day(t) or self.p.social_at_night:
                 self._fire(t, "receiving_message", snd)
+        elif name == sr.BEACON:
+            r = int(f["reinforcement"])
+            if r != 0 and self.p.vicarious_target == "interaction":
+                self._vicarious_interaction(t, snd, 1 if r > 0 else -1)
+        elif name == sr.CREDIT:
+            if int(f["to"]) == self.id and self.last_broadcast is not None:
+                self.stats["credit_rx"] += 1
+                sign = 1 if int(f["outcome"]) > 0 else -1
+                self._vicarious(t, self.last_broadcast[0], "broadcast", sign)
         elif name == sr.SOCIAL:
             try:
                 c, b = sr.decode_episode(int(f["episode"]))
@@ -341,18 +372,34 @@ class ForagingController:
             self.last_msg[snd] = ("behaviour", (c, b), t)
             d = self._dist_to(st)
             if self.policy is not None and d is not None and d <= self.p.sigma_observe:
-                self.policy.observe(c, b, t)
-                self.stats["observed"] += 1
-                if r != 0:
+                if self.p.store_records == "heard":
+                    self.policy.observe(c, b, t)
+                    self.stats["observed"] += 1
+                if r != 0 and self.p.vicarious_target != "interaction":
                     sign = 1 if r > 0 else -1
                     if self.p.vicarious_target == "peer":
-                        delta = self.policy.reinforce(c, b, "vicarious", sign, t)
+                        self._vicarious(t, c, b, sign)
                     else:  # "own": share it with my own social behaviour in the interaction with that peer
-                        mine = next((e for e in reversed(self.recent_eps)
-                                     if e[2] == snd and t - e[3] <= self.p.vicarious_window_s), None)
-                        delta = self.policy.reinforce(mine[0], mine[1], "vicarious", sign, t) if mine else 0
-                    if delta:
-                        self.stats["vicarious"] += 1
+                        mine = self._interaction_with(t, snd)
+                        if mine:
+                            self._vicarious(t, mine[0], mine[1], sign)
+
+    def _interaction_with(self, t: float, peer: int) -> tuple | None:
+        """My latest social episode (c, b, peer, t0) with ``peer``, if it began within ``vicarious_window_s``."""
+        return next((e for e in reversed(self.recent_eps)
+                     if e[2] == peer and t - e[3] <= self.p.vicarious_window_s), None)
+
+    def _vicarious_interaction(self, t: float, peer: int, sign: int) -> None:
+        """A peer I interact with reported progress (+) or regress (-): shared with my behaviour in it."""
+        mine = self._interaction_with(t, peer)
+        if mine is None:
+            return
+        self.stats["peer_plus" if sign > 0 else "peer_minus"] += 1
+        self._vicarious(t, mine[0], mine[1], sign)
+
+    def _vicarious(self, t: float, c: str, b: str, sign: int) -> None:
+        if self.policy is not None and self.policy.reinforce(c, b, "vicarious", sign, t):
+            self.stats["vicarious"] += 1
 
     def _radio(self, t: float) -> bytes | None:
         if t - self.t_tx < self.p.radio_period_s - self.p.radio_margin_s or not self.has_pose:
@@ -361,7 +408,8 @@ class ForagingController:
         if self.tx_queue:
             return self.tx_queue.pop(0)
         self.beacon_seq = (self.beacon_seq + 1) % 256
-        return sr.pack(sr.BEACON, self.id, **self._prefix(), seq=self.beacon_seq, delivered=self.delivered % 256)
+        r, self.r_since = int(max(-128, min(127, self.r_since))), 0
+        return sr.pack(sr.BEACON, self.id, **self._prefix(), seq=self.beacon_seq, reinforcement=r)
 
     def _prefix(self) -> dict:
         return {"x": sr.clamp_pos(self.x), "y": sr.clamp_pos(self.y), "state": self._state_byte()}
@@ -414,18 +462,53 @@ class ForagingController:
                         "act_until": t + (self.p.yield_max_s if b == "yield" else self.p.act_s)}
         if b == "broadcast":
             fx, fy = self._food_location(t)
+            self.last_broadcast = (condition, t)
             self._queue(lambda: sr.pack(sr.PUCK, self.id, **self._prefix(),
                                         puck_x=sr.clamp_pos(fx), puck_y=sr.clamp_pos(fy)))
-        elif b == "store" and peer is not None and peer in self.last_msg:
-            kind, val, tm = self.last_msg[peer]
-            if kind == "puck":
-                self.stored_target = val
-                self.stats["stored_locations"] += 1
-            elif t - tm <= self.p.peer_timeout_s * 10:
-                self.policy.observe(val[0], val[1], t)
+        elif b == "store":
+            self._store(t, condition, peer)
+
+    def _store(self, t: float, condition: str, peer: int | None) -> None:
+        """Keep the latest message of ``peer`` (with no peer involved: the latest message heard from anyone)."""
+        if peer is None:
+            if not self.last_msg:
+                return
+            peer = max(self.last_msg, key=lambda k: self.last_msg[k][2])
+        if peer not in self.last_msg:
+            return
+        kind, val, tm = self.last_msg[peer]
+        if kind == "puck":  # store location: the goal after the next drop-off (one message is kept)
+            self.stored_target = val
+            self.stored_meta = (condition, peer)
+            self.stats["stored_locations"] += 1
+        elif t - tm <= self.p.peer_timeout_s * 10:  # store behaviour: recorded for imitation
+            self.policy.observe(val[0], val[1], t)
+            self.stats["observed"] += 1
+            self.imitation_src[val[0]] = (val[1], condition, t)
+
+    def _info_outcome(self, t: float, sign: int) -> None:
+        """A stored location in use paid (+1: a puck grasped) or failed (-1: none found in time).
+
+        The store that kept it gets direct reinforcement; the broadcaster is told by radio (its vicarious
+        reinforcement). A grasp with no stored location in use credits nothing."""
+        meta = self.goto_meta
+        if meta is None:
+            return
+        c_store, broadcaster, _, (gx, gy) = meta
+        if sign > 0 and math.hypot(gx - self.x, gy - self.y) > self.p.goto_radius_m + self.p.local_search_radius_m:
+            return  # a puck found elsewhere is not the stored location's doing
+        self.goto_meta = None
+        if not self.p.info_credit:
+            return
+        if sign > 0:
+            self.stats["info_paid"] += 1
+        if self.policy is not None:
+            self.policy.reinforce(c_store, "store", "direct", sign, t)
+        self._queue(lambda: sr.pack(sr.CREDIT, self.id, **self._prefix(), to=broadcaster, outcome=sign))
 
     def _food_location(self, t: float) -> tuple[float, float]:
-        if self.food_seen is not None and t - self.food_seen[2] <= self.p.food_memory_s:
+        if (self.p.broadcast_location == "food" and self.food_seen is not None
+                and t - self.food_seen[2] <= self.p.food_memory_s):
             return self.food_seen[0], self.food_seen[1]
         return self.x, self.y
 
@@ -442,6 +525,13 @@ class ForagingController:
             return
         self.episode = None
         r = int(max(-128, min(127, ep["R"])))
+        src = self.imitation_src.get(ep["c"])
+        if (self.p.imitation_credit and src is not None and src[0] == ep["b"] and r != 0
+                and t - src[2] <= self.p.imitation_window_s and self.policy is not None):
+            # the behaviour was the one recorded by a store: its outcome is the store's
+            del self.imitation_src[ep["c"]]
+            self.stats["imitation_credit"] += 1
+            self.policy.reinforce(src[1], "store", "direct", 1 if r > 0 else -1, t)
         self._event(t, "social_episode_end", ep["c"], ep["b"], reinforcement=r,
                     detail={"why": why, "duration_s": round(t - ep["t0"], 3), "peer": ep["peer"]})
         c, b = ep["c"], ep["b"]
@@ -450,6 +540,7 @@ class ForagingController:
 
     def _direct(self, t: float, sign: int, what: str) -> None:
         self.stats["direct_plus" if sign > 0 else "direct_minus"] += 1
+        self.r_since += sign
         ep = self.episode
         if ep is None or self.policy is None:
             return
@@ -520,13 +611,21 @@ class ForagingController:
         # night
         if night and st not in ("night_home", "sleep", "drop", "backoff", "pickup"):
             self._set_state(t, "night_home")
+            self.goto_meta = None  # a trip cut short by the night says nothing about the location
+        if self.goto_meta is not None and t - self.goto_meta[2] > p.goto_timeout_s + p.local_search_s:
+            self._info_outcome(t, -1)
         if not night and st in ("night_home", "sleep"):
             self._set_state(t, "home" if self.carrying else "search")
         st = self.state
         if self._acting(t) and self.episode["b"] == "yield" and st not in ("pickup", "drop", "sleep"):
             peer = self.peers.get(self.episode["peer"]) if self.episode["peer"] is not None else None
             d = self._dist_to(peer) if peer is not None else None
-            if d is None or d > p.sigma_interfere:
+            if t - self.episode["t0"] < p.yield_min_s:
+                self._imode = "yield"
+                return 0.0, 0.0
+            # give way until the peer has left the range it was in when the condition fired
+            rng = p.sigma_observe if self.episode["c"] in ("near_stopped", "near_moving") else p.sigma_interfere
+            if d is None or d > rng:
                 self.episode["act_until"] = t  # the way is clear
             else:
                 self._imode = "yield"
@@ -542,6 +641,7 @@ class ForagingController:
                 self._event(t, "puck_grasped", None, "pickup")
                 self._set_state(t, "home")
                 if not self.at_home():
+                    self._info_outcome(t, +1)
                     self.food_seen = (self.x, self.y, t) if self.has_pose else None
                     self._direct(t, +1, "grasp")
                     self._fire(t, "finding_food", None)
@@ -587,6 +687,10 @@ class ForagingController:
                 self._set_state(t, "home")
             elif self.stored_target is not None:
                 self.goto_target, self.stored_target = self.stored_target, None
+                self.goto_meta = (*self.stored_meta, t, self.goto_target) if self.stored_meta else None
+                self.stored_meta = None
+                if self.goto_meta:
+                    self.stats["info_used"] += 1
                 self._set_state(t, "goto")
             else:
                 self._set_state(t, "search")
@@ -603,6 +707,7 @@ class ForagingController:
                 return 0.0, 0.0
             if t - self.t_state > p.goto_timeout_s:
                 self.goto_target = None
+                self._info_outcome(t, -1)
                 self._set_state(t, "search")
                 return 0.0, 0.0
             if self._puck_ahead(s):
@@ -697,6 +802,7 @@ class ForagingController:
         if ls is not None and self.has_pose:
             if t > ls[2]:
                 self.local_search = None
+                self._info_outcome(t, -1)
             elif math.hypot(ls[0] - self.x, ls[1] - self.y) > p.local_search_radius_m:  # steer back
                 err = _wrap(math.atan2(ls[1] - self.y, ls[0] - self.x) - self.th)
                 w = max(-p.w_max, min(p.w_max, p.k_heading * err))

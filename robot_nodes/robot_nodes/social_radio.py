@@ -34,6 +34,7 @@ from learner_nodes.social import BEHAVIOURS as SOCIAL_BEHAVIOURS, CONDITIONS  # 
 BEACON = "forage_beacon"
 PUCK = "forage_puck"
 SOCIAL = "forage_social"
+CREDIT = "forage_credit"
 
 _X = Field("x", "B", "sender's estimated x, m, 0.05 m steps (0..12.75 m)", POS_SCALE)
 _Y = Field("y", "B", "sender's estimated y, m, 0.05 m steps (0..12.75 m)", POS_SCALE)
@@ -44,8 +45,10 @@ register(Layout(
     BEACON, 2,
     (_X, _Y, _STATE,
      Field("seq", "B", "beacon counter of the sender, mod 256"),
-     Field("delivered", "B", "pucks the sender has dropped at home, mod 256")),
-    "Periodic position+state beacon; sent only in a 1 s slot with no event packet to send.",
+     Field("reinforcement", "b", "net direct reinforcement the sender received since its previous beacon "
+           "(progress signals minus regress signals, clamped to -128..127)")),
+    "Periodic position+state beacon; sent only in a 1 s slot with no event packet to send. Its reinforcement "
+    "byte is what peers in a social interaction with the sender share as vicarious reinforcement.",
 ))
 register(Layout(
     PUCK, 3,
@@ -63,6 +66,14 @@ register(Layout(
            "clamped to -128..127 (weighted integer units)")),
     "End of a social episode: what the sender did under which condition (observational reinforcement at peers) "
     "and the reinforcement it got for it (vicarious reinforcement at peers).",
+))
+register(Layout(
+    CREDIT, 5,
+    (_X, _Y, _STATE,
+     Field("to", "B", "id of the robot whose broadcast puck location the sender used"),
+     Field("outcome", "b", "+1: a puck was found at that location; -1: none was found there")),
+    "Information credit: a robot that went to a stored puck location tells the robot that broadcast it how it "
+    "went (the broadcaster's vicarious reinforcement).",
 ))
 
 
@@ -101,9 +112,9 @@ def decode_episode(byte: int) -> tuple[str, str]:
 
 
 def layouts() -> list[str]:
-    return [BEACON, PUCK, SOCIAL]
+    return [BEACON, PUCK, SOCIAL, CREDIT]
 
 
-__all__ = ["BEACON", "PUCK", "SOCIAL", "CONDITIONS", "SOCIAL_BEHAVIOURS", "POS_SCALE", "POS_MAX",
+__all__ = ["BEACON", "PUCK", "SOCIAL", "CREDIT", "CONDITIONS", "SOCIAL_BEHAVIOURS", "POS_SCALE", "POS_MAX",
            "encode_state", "decode_state", "encode_episode", "decode_episode", "clamp_pos", "pack", "unpack",
            "LAYOUTS", "layouts"]

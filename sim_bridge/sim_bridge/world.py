@@ -100,7 +100,7 @@ STAT_KEYS = (
     "rejected_cmd", "clamped_cmd", "rejected_gripper",
     "radio_sent", "radio_dropped_size", "radio_dropped_rate", "radio_lost", "radio_rx",
     "ir_rx", "ir_rate_limited", "reinforcement_rx",
-    "grasps", "grasp_lost", "releases", "fix_skipped", "robot_collisions",
+    "grasps", "grasp_lost", "releases", "fix_skipped", "robot_collisions", "knocked_loose",
 )
 GLOBAL_STAT_KEYS = (
     "unknown_robot", "instructor_rejected", "instructor_rate_limited", "instructor_unreachable",
@@ -276,7 +276,7 @@ class _Robot:
         "grip_cmd", "lift_cmd", "grip_pos", "lift_h", "fingers_up", "bar_on",
         "held", "grasp_joint", "grasp_anchor", "gripper_moving",
         "bump", "contacts", "used_ah", "last_tx", "radio_tx", "next_fix", "rng", "stats",
-        "motor_current", "battery_current",
+        "motor_current", "battery_current", "knocked",
     )
 
 
@@ -413,6 +413,7 @@ class World:
         self._R = R
         self._robots: list[_Robot] = []
         self._base_index: dict[pymunk.Shape, int] = {}
+        self._finger_index: dict[pymunk.Shape, int] = {}  # finger shapes -> robot index (collisions only)
         yf = g / 2 + fr
         xa = math.sqrt(max(R * R - yf * yf, 0.0)) - 0.01
         self._finger_tip = (R + fl, yf)
@@ -452,6 +453,7 @@ class World:
             r.gripper_moving = False
             r.bump = 0
             r.contacts = 0
+            r.knocked = False
             r.used_ah = 0.0
             r.last_tx = None
             r.radio_tx = False
@@ -463,6 +465,8 @@ class World:
             r.motor_current = [0.0, 0.0]
             r.battery_current = 0.0
             self._base_index[base] = i
+            for f in fingers:
+                self._finger_index[f] = i
             self._set_finger_filters(r)
             self._robots.append(r)
         self._by_id = {r.rid: r for r in self._robots}
@@ -797,9 +801,20 @@ class World:
         if j is not None:
             self._robots[j].contacts += 1
             self._latch(j, -n.x, -n.y)
-        if i is not None and j is not None:  # two robots' bases touched: a collision, counted for both
-            self._robots[i].stats["robot_collisions"] += 1
-            self._robots[j].stats["robot_collisions"] += 1
+        if i is None or j is None:  # a base against another robot's fingers is a robot-robot collision too
+            i = i if i is not None else self._finger_index.get(a)
+            j = j if j is not None else self._finger_index.get(b)
+            if i is not None and j is not None and i == j:
+                return
+        if i is not None and j is not None:  # two robots touched: a collision, counted for both
+            ri, rj = self._robots[i], self._robots[j]
+            ri.stats["robot_collisions"] += 1
+            rj.stats["robot_collisions"] += 1
+            # the jolt of an impact shakes a squeezed puck out of the gripper (released after the step:
+            # the space cannot change inside its own callback)
+            dv = ri.body.velocity - rj.body.velocity
+            if abs(dv.x * n.x + dv.y * n.y) >= self.config["gripper"]["knock_loose_speed"]:
+                ri.knocked = rj.knocked = True
 
     def _on_base_separate(self, arb: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
         a, b = arb.shapes
@@ -854,6 +869,14 @@ class World:
                     r.ctrl_w = w
                 r.ctrl_zero = False
             space_step(dt)
+        for r in robots:
+            if r.knocked:
+                r.knocked = False
+                if r.held is not None:
+                    self._throttle.warn("knocked_loose", "robot %d lost puck %d: knocked loose in a collision",
+                                        r.rid, r.held)
+                    r.stats["knocked_loose"] += 1
+                    self._release(r, lost=True)
         self._tick += 1
         self._update_grippers()
         return self._sense()

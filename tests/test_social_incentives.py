@@ -1,0 +1,273 @@
+"""The social-incentive mechanisms: interference that costs in the world, behaviours that are distinct acts, credit
+that flows back over the radio, and the measures built on them (ablation, control, sweep). No ROS."""
+import math
+
+import numpy as np
+import pytest
+
+from learner_nodes.social import BEHAVIOURS, CONDITIONS, DESIRED_POLICY
+from robot_nodes import social_radio as sr
+from robot_nodes.forage_ablate import summarize, variants
+from robot_nodes.forage_run import PRESETS, TrialSpec, preset, run_many, spec_key, summarize_control
+from tests.test_foraging import Recorder, beacon, fix, mk, run, sensors
+from tests.test_world import R, clear_pucks, quiet_world
+
+HELD = dict(position=0.3, height=1.0, force=[3.0, 3.0])
+
+
+# ------------------------------------------------------------------ the world: interference costs
+
+def _head_on(speed, carry=True):
+    w = quiet_world(n_robots=2)
+    clear_pucks(w, keep=(0,))
+    w.place_robot(1, 2.0, 1.8, 0.0)
+    w.place_robot(2, 2.0 + 2 * R + 0.35, 1.8, math.pi)  # facing robot 1, rims 0.35 m apart
+    if carry:
+        w.place_puck(0, 2.0 + R + 0.05, 1.8)
+        w.set_gripper(1, {"grip": "close"})
+        for _ in range(15):
+            w.step()
+        w.set_gripper(1, {"lift": "up"})
+        for _ in range(15):
+            w.step()
+        assert w.carrying(1) == 0
+    for _ in range(40):
+        w.set_cmd_vel(1, speed, 0.0)
+        w.set_cmd_vel(2, speed, 0.0)
+        w.step()
+    return w
+
+
+def test_two_robots_meeting_at_cruise_speed_knock_the_carried_puck_loose():
+    w = _head_on(0.22)
+    assert w.stats[1]["robot_collisions"] >= 1 and w.stats[2]["robot_collisions"] >= 1
+    assert w.carrying(1) is None, "a head-on collision at cruise speed left the puck in the gripper"
+    assert w.stats[1]["knocked_loose"] == 1
+
+
+def test_a_gentle_touch_keeps_the_puck():
+    w = _head_on(0.04)
+    assert w.stats[1]["robot_collisions"] >= 1, "the robots never touched"
+    assert w.carrying(1) == 0 and w.stats[1]["knocked_loose"] == 0
+
+
+def test_first_deliveries_count_each_puck_once():
+    w = quiet_world(n_robots=1)
+    clear_pucks(w, keep=(0,))
+    hx0, hy0, hx1, hy1 = w.config["arena"]["home"]
+    w.place_robot(1, (hx0 + hx1) / 2 - 0.1, (hy0 + hy1) / 2, 0.0)
+    w.place_puck(0, (hx0 + hx1) / 2 - 0.1 + R + 0.05, (hy0 + hy1) / 2)
+    w.set_gripper(1, {"grip": "close", "lift": "up"})
+    for _ in range(15):
+        w.step()
+    w.set_gripper(1, {"grip": "open", "lift": "down"})
+    w.step()
+    assert w.pucks_at_home() == 1 and w.pucks_delivered() == 1
+    w.place_puck(0, 3.0, 3.0)
+    w.step()
+    assert w.pucks_at_home() == 0 and w.pucks_delivered() == 1, "a puck taken out of home is still delivered once"
+
+
+# --------------------------------------------------------- behaviours: distinct acts
+
+def test_yield_with_no_peer_stops_for_yield_min_s_then_goes_on():
+    c = mk(Recorder({"finding_food": "yield"}), yield_min_s=2.0)
+    t, _ = run(c, 0.0, 1, sensors(), fix(3.0, 3.0))
+    c._fire(t, "finding_food", None)
+    t, acts = run(c, t, 19, sensors())
+    assert all((a.v, a.w) == (0.0, 0.0) for a in acts), "a yield ended before yield_min_s"
+    t, acts = run(c, t, 3, sensors())
+    assert acts[-1].v > 0, "the yield never ended"
+    assert c.stats["interference_s"]["yield"] == pytest.approx(2.0, abs=0.15)
+
+
+def test_broadcast_sends_the_robots_own_position():
+    c = mk(Recorder({"near_stopped": "broadcast"}))
+    t, _ = run(c, 0.0, 1, sensors(), fix(2.0, 1.5))
+    c.food_seen = (3.5, 2.5, t)  # the "food" reading would send this instead
+    t, acts = run(c, t, 15, sensors(), rx=[beacon(2, 2.9, 1.5, moving=False)])
+    pucks = [sr.unpack(a.radio_tx) for a in acts if a.radio_tx and sr.unpack(a.radio_tx)[0] == sr.PUCK]
+    assert pucks, "broadcast sent no puck-location packet"
+    f = pucks[0][2]
+    assert abs(f["puck_x"] - 2.0) < 0.1 and abs(f["puck_y"] - 1.5) < 0.1
+
+
+def test_observations_are_recorded_only_by_a_chosen_store():
+    pkt = sr.pack(sr.SOCIAL, 2, x=2.5, y=2.0, state=8, episode=sr.encode_episode("too_near_moving", "yield"),
+                  reinforcement=4)
+    heard = Recorder({"near_moving": "proceed"})
+    c = mk(heard)
+    t, _ = run(c, 0.0, 1, sensors(), fix(2.0, 2.0))
+    t, _ = run(c, t, 2, sensors(), rx=[(2, pkt)])
+    t, _ = run(c, t, 2, sensors(), rx=[beacon(2, 2.9, 2.0, moving=True)])
+    assert not [x for x in heard.calls if x[0] == "observe"], "a report was recorded without a store"
+    stored = Recorder({"near_moving": "store"})
+    c = mk(stored)
+    t, _ = run(c, 0.0, 1, sensors(), fix(2.0, 2.0))
+    t, _ = run(c, t, 2, sensors(), rx=[(2, pkt)])
+    t, _ = run(c, t, 2, sensors(), rx=[beacon(2, 2.9, 2.0, moving=True)])
+    assert ("observe", "too_near_moving", "yield") in stored.calls
+
+
+def test_store_keeps_a_received_puck_location_and_goes_there_after_the_next_drop():
+    pol = Recorder({"receiving_message": "store"})
+    c = mk(pol)
+    t, _ = run(c, 0.0, 1, sensors(), fix(2.0, 2.0))
+    pk = sr.pack(sr.PUCK, 3, x=2.3, y=2.0, state=8, puck_x=3.5, puck_y=2.6)
+    t, _ = run(c, t, 1, sensors(), rx=[(3, pk)])
+    assert c.stored_target == pytest.approx((3.5, 2.6), abs=0.03) and c.stored_meta == ("receiving_message", 3)
+    ignore = mk(Recorder({"receiving_message": "proceed"}))
+    t2, _ = run(ignore, 0.0, 1, sensors(), fix(2.0, 2.0))
+    run(ignore, t2, 1, sensors(), rx=[(3, pk)])
+    assert ignore.stored_target is None, "proceed kept the location"
+
+
+# ------------------------------------------------------------------ credit over the radio
+
+def test_vicarious_reinforcement_is_the_progress_of_the_peer_i_interact_with():
+    pol = Recorder({"too_near_moving": "yield"})
+    c = mk(pol)
+    t, _ = run(c, 0.0, 1, sensors(), fix(2.0, 2.0))
+    t, _ = run(c, t, 1, sensors(), rx=[beacon(2, 2.4, 2.0, moving=True)])
+    good = (2, sr.pack(sr.BEACON, 2, x=2.4, y=2.0, state=8, seq=2, reinforcement=3))
+    stranger = (3, sr.pack(sr.BEACON, 3, x=3.9, y=3.0, state=8, seq=2, reinforcement=-5))
+    t, _ = run(c, t, 1, sensors(), rx=[good, stranger])
+    v = [x for x in pol.calls if x[0] == "reinforce" and x[3] == "vicarious"]
+    assert v == [("reinforce", "too_near_moving", "yield", "vicarious", 1)], v
+    assert c.stats["peer_plus"] == 1 and c.stats["peer_minus"] == 0
+
+
+def test_the_beacon_carries_my_net_direct_reinforcement_since_the_last_beacon():
+    c = mk(Recorder({}))
+    t, _ = run(c, 0.0, 1, sensors(), fix(2.0, 2.0))
+    for _ in range(3):
+        c._direct(t, +1, "test")
+    c._direct(t, -1, "test")
+    t, acts = run(c, t, 12, sensors())
+    beacons = [sr.unpack(a.radio_tx)[2] for a in acts if a.radio_tx and sr.unpack(a.radio_tx)[0] == sr.BEACON]
+    assert beacons and beacons[0]["reinforcement"] == 2
+    assert all(b["reinforcement"] == 0 for b in beacons[1:])
+
+
+def _using_stored_location(c, t):
+    c.stored_target, c.stored_meta = (3.0, 3.0), ("receiving_message", 4)
+    c.state, c.backoff_until = "backoff", t - 10.0
+    return run(c, t, 1, sensors(), fix(1.0, 1.0))
+
+
+def test_a_used_location_that_pays_credits_store_and_tells_the_broadcaster():
+    pol = Recorder({})
+    c = mk(pol)
+    t, _ = run(c, 0.0, 1, sensors(), fix(1.0, 1.0))
+    t, _ = _using_stored_location(c, t)
+    assert c.state == "goto" and c.goto_meta is not None
+    c.x, c.y, c.state = 3.1, 3.0, "pickup"
+    c.t_state = t
+    t, acts = run(c, t, 1, sensors(gripper=HELD, break_beam=[True, True]))
+    assert ("reinforce", "receiving_message", "store", "direct", 1) in pol.calls
+    t, acts = run(c, t, 25, sensors(gripper=HELD, break_beam=[True, True]))
+    credits = [sr.unpack(a.radio_tx)[2] for a in acts if a.radio_tx and sr.unpack(a.radio_tx)[0] == sr.CREDIT]
+    assert credits and (credits[0]["to"], credits[0]["outcome"]) == (4, 1)
+    assert c.stats["info_paid"] == 1
+
+
+def test_a_used_location_that_fails_punishes_store():
+    pol = Recorder({})
+    c = mk(pol, goto_timeout_s=2.0)
+    t, _ = run(c, 0.0, 1, sensors(), fix(1.0, 1.0))
+    t, _ = _using_stored_location(c, t)
+    t, acts = run(c, t, 30, sensors())
+    assert ("reinforce", "receiving_message", "store", "direct", -1) in pol.calls
+    assert c.goto_meta is None
+
+
+def test_a_credit_packet_is_vicarious_reinforcement_for_my_broadcast():
+    pol = Recorder({"finding_food": "broadcast"})
+    c = mk(pol)
+    t, _ = run(c, 0.0, 1, sensors(), fix(3.0, 3.0))
+    c._fire(t, "finding_food", None)
+    for to, n in ((1, 1), (2, 1)):  # addressed to me, then to robot 2 (not mine)
+        pkt = sr.pack(sr.CREDIT, 3, x=1.0, y=1.0, state=0, to=to, outcome=1)
+        t, _ = run(c, t, 1, sensors(), rx=[(3, pkt)])
+    v = [x for x in pol.calls if x[0] == "reinforce" and x[3] == "vicarious"]
+    assert v == [("reinforce", "finding_food", "broadcast", "vicarious", 1)]
+
+
+def test_an_imitated_behaviour_that_pays_credits_the_store_that_recorded_it():
+    pol = Recorder({"near_moving": "store", "too_near_moving": "yield"})
+    c = mk(pol)
+    t, _ = run(c, 0.0, 1, sensors(), fix(2.0, 2.0))
+    pkt = sr.pack(sr.SOCIAL, 2, x=2.9, y=2.0, state=8, episode=sr.encode_episode("too_near_moving", "yield"),
+                  reinforcement=4)
+    t, _ = run(c, t, 1, sensors(), rx=[(2, pkt)])
+    t, _ = run(c, t, 1, sensors(), rx=[beacon(2, 2.9, 2.0, moving=True)])  # near_moving -> store records it
+    assert c.imitation_src.get("too_near_moving", (None,))[0] == "yield"
+    t, _ = run(c, t, 1, sensors(), rx=[beacon(3, 2.3, 2.0, moving=True)])  # too_near_moving -> yield (imitated)
+    c.episode["R"] = 5  # it paid
+    c._end_episode(t, "test")
+    assert ("reinforce", "near_moving", "store", "direct", 1) in pol.calls
+
+
+# --------------------------------------------------------------------- measures
+
+def test_presets_name_every_changed_default_and_refuse_unknown_names():
+    assert set(PRESETS) >= {"default", "stop7"}
+    from robot_nodes.foraging import ForagingParams
+    fp = ForagingParams(**preset("stop7")["forage"])
+    assert (fp.vicarious_target, fp.store_records, fp.broadcast_location, fp.info_credit) == \
+        ("peer", "heard", "food", False)
+    with pytest.raises(ValueError, match="unknown preset"):
+        preset("nope")
+
+
+def test_ablation_variants_swap_one_rule_at_a_time():
+    vs = variants()
+    assert vs[0][0] == "desired" and len(vs) == 1 + len(CONDITIONS) * (len(BEHAVIOURS) - 1)
+    for name, c, b, pol in vs[1:]:
+        assert pol[c] == b != DESIRED_POLICY[c]
+        assert all(pol[k] == DESIRED_POLICY[k] for k in CONDITIONS if k != c)
+
+
+def test_ablation_summary_is_desired_minus_alternative_paired_by_seed():
+    rng = np.random.default_rng(1)
+    zero = {m: 0.0 for m in ("interference_s", "yield_s", "collisions", "knocked_loose", "direct_plus",
+                             "direct_minus", "peer_plus", "peer_minus", "pucks_delivered")}
+    base = [dict(zero, deliveries_per_min=2.0 + s) for s in range(5)]  # seed effects are large
+    res = {"desired": base}
+    for name, c, b, _ in variants()[1:]:
+        lose = 0.3 if c == "too_near_moving" else 0.0
+        res[name] = [dict(x, deliveries_per_min=x["deliveries_per_min"] - lose + rng.normal(0, 0.01)) for x in base]
+    s = summarize(res)
+    a = s["rules"]["too_near_moving"]["alternatives"]["proceed"]
+    assert a["paired_diff_deliveries_per_min"] == pytest.approx(0.3, abs=0.02) and a["paired_se"] < 0.02
+    assert s["rules"]["too_near_moving"]["holds"] and not s["rules"]["near_stopped"]["holds"]
+    assert s["rules_holding"] == 1
+
+
+def _ctrl(mode, seed, t80, minutes=30.0):
+    return {"mode": mode, "seed": seed, "minutes": minutes, "t80_first_s": t80, "t80_s": t80, "sim_s": 60 * minutes,
+            "robots": {"1": {"delivered": 10}}}
+
+
+def test_control_censors_runs_that_never_reach_80_percent_instead_of_dropping_them():
+    # greedy reaches 80 % in every seed at 1000 s; social twice at 500 s and never in three seeds
+    trials = [_ctrl("greedy", k, 1000.0) for k in range(5)]
+    trials += [_ctrl("social", k, 500.0 if k < 2 else None) for k in range(5)]
+    s = summarize_control(trials)
+    fd = s["first_delivery"]
+    assert fd["social"]["reached_80"] == 2 and fd["social_faster_seeds"] == 2
+    assert fd["social"]["t80_censored_mean_s"] == pytest.approx((2 * 500 + 3 * 1800) / 5)
+    assert s["social_beats_greedy"] is False, "a mean over the runs that reached 80 % alone would say True"
+
+
+def test_trial_cache_resumes_with_only_the_missing_trials(tmp_path):
+    specs = [TrialSpec(mode="greedy", seed=k, minutes=0.05) for k in range(3)]
+    first = run_many(specs[:2], workers=1, progress=False, cache_dir=str(tmp_path))
+    files = sorted(p.name for p in tmp_path.iterdir())
+    assert files == sorted(spec_key(s) + ".json" for s in specs[:2])
+    mtimes = {p.name: p.stat().st_mtime_ns for p in tmp_path.iterdir()}
+    again = run_many(specs, workers=1, progress=False, cache_dir=str(tmp_path))
+    assert [a["drops"] for a in again[:2]] == [f["drops"] for f in first]
+    assert {p.name: p.stat().st_mtime_ns for p in tmp_path.iterdir() if p.name in mtimes} == mtimes, \
+        "a finished trial was computed again"
+    assert len(list(tmp_path.iterdir())) == 3
