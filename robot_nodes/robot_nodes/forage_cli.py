@@ -116,7 +116,7 @@ def _overrides(args) -> tuple[dict, dict, dict]:
         pre = preset(getattr(args, "preset", "default"))
     except ValueError as exc:
         raise SystemExit(f"--preset: {exc}") from None
-    forage, learner, cfg = pre["forage"], pre["learner"], {}
+    forage, learner, cfg = pre["forage"], pre["learner"], pre["config"]
     for item in args.set:
         if "=" not in item or "." not in item.split("=", 1)[0]:
             raise SystemExit(f"--set wants forage.KEY=VALUE or learner.KEY=VALUE, got {item!r}")
@@ -140,7 +140,7 @@ def _overrides(args) -> tuple[dict, dict, dict]:
     if bad:
         raise SystemExit(f"unknown parameter(s): {bad}")
     if args.pucks is not None:
-        cfg["pucks"] = {"count": int(args.pucks)}
+        cfg.setdefault("pucks", {})["count"] = int(args.pucks)
     return forage, learner, cfg
 
 

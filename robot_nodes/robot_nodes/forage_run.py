@@ -22,16 +22,21 @@ from robot_nodes.foraging import INTERFERENCE, ForagingController, ForagingParam
 
 MODES = ("greedy", "social", "fixed") + REINFORCEMENT_FUNCTIONS
 
-#: Named readings of the paper's open choices: ForagingParams ("forage") and SocialLearnerParams ("learner")
-#: overrides. "default" is the code's defaults. "stop7" is the reading committed before the social-incentive
+#: Named readings of the paper's open choices: ForagingParams ("forage"), SocialLearnerParams ("learner") and
+#: arena config ("config") overrides. "default" is the code's defaults. "stop7" is the reading committed before the social-incentive
 #: work (results/forage up to that point): yield ends as soon as no peer is in range, broadcast sends the food
 #: last found, every social report heard is recorded for imitation, vicarious reinforcement goes to the peer's
-#: (condition, behaviour) from its episode report, and no information credit.
+#: (condition, behaviour) from its episode report, no information credit, the local search of the stop-7
+#: controller, pucks press the bump strip, and collisions never knock a puck loose.
 PRESETS: dict[str, dict[str, dict]] = {
-    "default": {"forage": {}, "learner": {}},
-    "stop7": {"forage": {"yield_min_s": 0.0, "broadcast_location": "food", "store_records": "heard",
-                         "vicarious_target": "peer", "info_credit": False, "imitation_credit": False},
-              "learner": {}},
+    "default": {"forage": {}, "learner": {}, "config": {}},
+    "stop7": {"forage": {"yield_min_s": 0.0, "yield_until": "interfere", "broadcast_location": "food",
+                         "store_records": "heard", "store_without_peer": False,
+                         "vicarious_target": "peer", "info_credit": False, "imitation_credit": False,
+                         "local_search_turn_gain": 1.0, "local_search_speed": 1.0,
+                         "local_search_on_goto_approach": False},
+              "learner": {},
+              "config": {"robot": {"bump_senses_pucks": True}, "gripper": {"knock_loose_speed": 1e9}}},
 }
 
 

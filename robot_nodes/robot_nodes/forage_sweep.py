@@ -83,7 +83,7 @@ def _merge(a: dict, b: dict) -> dict:
 def variant_overrides(v: dict) -> tuple[dict, dict, dict]:
     """(forage, learner, config) overrides of one grid variant; ValueError names a bad key."""
     pre = preset(v.get("preset", "default"))
-    forage, learner, cfg = pre["forage"], pre["learner"], {}
+    forage, learner, cfg = pre["forage"], pre["learner"], pre["config"]
     fk, lk = set(ForagingParams.__dataclass_fields__), set(SocialLearnerParams.__dataclass_fields__)
     for key, val in (v.get("set") or {}).items():
         scope, _, name = key.partition(".")

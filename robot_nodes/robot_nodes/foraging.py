@@ -96,6 +96,9 @@ class ForagingParams:
     goto_timeout_s: float = 40.0              # give up a stored location after, s
     local_search_s: float = 30.0              # search around a reached stored location for, s
     local_search_radius_m: float = 0.6        # ... staying within this of it, m
+    local_search_turn_gain: float = 2.0       # ... with the wander turn rate times this
+    local_search_speed: float = 0.6           # ... at this fraction of the cruise speed
+    local_search_on_goto_approach: bool = True  # a puck met on the way to a stored location starts the local search too
     # social conditions
     sigma_observe: float = 1.2                # observing range (centre distance), m
     sigma_interfere: float = 0.6              # interference range (centre distance), m
@@ -106,6 +109,7 @@ class ForagingParams:
     # social behaviours and credit
     yield_max_s: float = 5.0                  # longest yield, s
     yield_min_s: float = 2.0                  # a yield stops the robot at least this long (no peer involved: this long), s
+    yield_until: str = "range"                # yield until the peer leaves the "range" it fired in, or "interfere" range
     act_s: float = 5.0                        # proceed/broadcast/store: dispersion suppressed for, s
     credit_window_s: float = 10.0             # direct reinforcement goes to the last social behaviour for, s
     progress_period_s: float = 1.0            # distance-progress estimator period, s
@@ -114,6 +118,7 @@ class ForagingParams:
     food_memory_s: float = 120.0              # broadcast_location "food": how long a found puck location is worth sending, s
     broadcast_location: str = "own"           # what broadcast sends: "own" position estimate, or "food" last found (else own)
     store_records: str = "chosen"             # observations for imitation: only when store is "chosen", or every report "heard"
+    store_without_peer: bool = True           # store with no peer involved keeps the latest message heard from anyone
     vicarious_target: str = "interaction"     # V: "interaction" (a peer's progress/regress while I interact with it, to my
     #                                           own behaviour), "peer" (a peer's episode report, to A(peer's c, peer's b)),
     #                                           "own" (a peer's episode report, to my own behaviour with that peer)
@@ -130,6 +135,8 @@ class ForagingParams:
             raise ValueError(f"vicarious_target must be 'interaction', 'peer' or 'own', got {self.vicarious_target!r}")
         if self.broadcast_location not in ("own", "food"):
             raise ValueError(f"broadcast_location must be 'own' or 'food', got {self.broadcast_location!r}")
+        if self.yield_until not in ("range", "interfere"):
+            raise ValueError(f"yield_until must be 'range' or 'interfere', got {self.yield_until!r}")
         if self.store_records not in ("chosen", "heard"):
             raise ValueError(f"store_records must be 'chosen' or 'heard', got {self.store_records!r}")
         if not 0 <= self.yield_min_s <= self.yield_max_s:
@@ -471,7 +478,7 @@ class ForagingController:
     def _store(self, t: float, condition: str, peer: int | None) -> None:
         """Keep the latest message of ``peer`` (with no peer involved: the latest message heard from anyone)."""
         if peer is None:
-            if not self.last_msg:
+            if not self.last_msg or not self.p.store_without_peer:
                 return
             peer = max(self.last_msg, key=lambda k: self.last_msg[k][2])
         if peer not in self.last_msg:
@@ -624,7 +631,8 @@ class ForagingController:
                 self._imode = "yield"
                 return 0.0, 0.0
             # give way until the peer has left the range it was in when the condition fired
-            rng = p.sigma_observe if self.episode["c"] in ("near_stopped", "near_moving") else p.sigma_interfere
+            near = self.episode["c"] in ("near_stopped", "near_moving") and p.yield_until == "range"
+            rng = p.sigma_observe if near else p.sigma_interfere
             if d is None or d > rng:
                 self.episode["act_until"] = t  # the way is clear
             else:
@@ -710,7 +718,9 @@ class ForagingController:
                 self._info_outcome(t, -1)
                 self._set_state(t, "search")
                 return 0.0, 0.0
-            if self._puck_ahead(s):
+            if self._puck_ahead(s):  # food on the way: search around the stored location after this puck
+                if p.local_search_on_goto_approach:
+                    self.local_search = (self.goto_target[0], self.goto_target[1], t + p.local_search_s)
                 self._set_state(t, "approach")
                 return 0.0, 0.0
             return self._drive_to(t, s, self.goto_target, bump)
@@ -797,7 +807,7 @@ class ForagingController:
         if t - self.t_wander > p.wander_change_s:
             self.t_wander = t
             self.wander_w = float(self.rng.uniform(-p.wander_turn, p.wander_turn))
-        w = self.wander_w
+        v, w = p.v_cruise, self.wander_w
         ls = self.local_search
         if ls is not None and self.has_pose:
             if t > ls[2]:
@@ -807,10 +817,12 @@ class ForagingController:
                 err = _wrap(math.atan2(ls[1] - self.y, ls[0] - self.x) - self.th)
                 w = max(-p.w_max, min(p.w_max, p.k_heading * err))
                 return p.v_cruise * max(0.2, math.cos(err)), w
+            else:  # inside the area: slower, with tighter random turns, to cover it
+                v, w = p.v_cruise * p.local_search_speed, w * p.local_search_turn_gain
         if self.at_home() and self.has_pose:  # leave home: steer away from its centre
             away = math.atan2(self.y - self.home_c[1], self.x - self.home_c[0])
             w = max(-p.w_max, min(p.w_max, p.k_heading * _wrap(away - self.th)))
-        return p.v_cruise, w
+        return v, w
 
     def _approach(self, t: float, s: dict, bump: bool) -> tuple[float, float]:
         p = self.p

@@ -341,6 +341,7 @@ class World:
         self._instr_rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(self.seed, spawn_key=(2,))))
         self.global_stats = {k: 0 for k in GLOBAL_STAT_KEYS}
         self._ever_home: set[int] = set()
+        self._bump_pucks = bool(cfg["robot"]["bump_senses_pucks"])
 
         space = pymunk.Space()
         space.gravity = (0.0, 0.0)
@@ -790,8 +791,14 @@ class World:
         rel = math.atan2(ny, nx) - r.body.angle
         r.bump |= 1 << (int(round(rel / (2 * math.pi / N_BUMP))) % N_BUMP)
 
+    def _unfelt(self, a: pymunk.Shape, b: pymunk.Shape) -> bool:
+        """A puck against a base does not press the bump strip unless ``robot.bump_senses_pucks``."""
+        return (not self._bump_pucks) and (a.collision_type == _CT_PUCK or b.collision_type == _CT_PUCK)
+
     def _on_base_begin(self, arb: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
         a, b = arb.shapes
+        if self._unfelt(a, b):
+            return
         n = arb.normal
         i = self._base_index.get(a)
         if i is not None:
@@ -818,6 +825,8 @@ class World:
 
     def _on_base_separate(self, arb: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
         a, b = arb.shapes
+        if self._unfelt(a, b):
+            return
         n = arb.normal
         i = self._base_index.get(a)
         if i is not None:
@@ -830,6 +839,8 @@ class World:
 
     def _latch_arbiter(self, arb: pymunk.Arbiter, r: _Robot) -> None:
         a, b = arb.shapes  # the body's own shape first
+        if self._unfelt(a, b):
+            return
         if a is r.base:
             n = arb.normal
             self._latch(r.idx, n.x, n.y)
