@@ -31,7 +31,8 @@ MODES = ("greedy", "social", "fixed") + REINFORCEMENT_FUNCTIONS
 PRESETS: dict[str, dict[str, dict]] = {
     "default": {"forage": {}, "learner": {}, "config": {}},
     "stop7": {"forage": {"yield_min_s": 0.0, "yield_until": "interfere", "broadcast_location": "food",
-                         "store_records": "heard", "store_without_peer": False,
+                         "store_records": "heard", "store_without_peer": False, "message_memory_s": 1e9,
+                         "store_dedup": False,
                          "vicarious_target": "peer", "info_credit": False, "imitation_credit": False,
                          "local_search_turn_gain": 1.0, "local_search_speed": 1.0,
                          "local_search_on_goto_approach": False},

@@ -119,6 +119,8 @@ class ForagingParams:
     broadcast_location: str = "own"           # what broadcast sends: "own" position estimate, or "food" last found (else own)
     store_records: str = "chosen"             # observations for imitation: only when store is "chosen", or every report "heard"
     store_without_peer: bool = True           # store with no peer involved keeps the latest message heard from anyone
+    message_memory_s: float = 30.0            # store keeps a peer's puck message only if it was heard this recently, s
+    store_dedup: bool = True                  # a puck message stored once is not stored (and credited) again
     vicarious_target: str = "interaction"     # V: "interaction" (a peer's progress/regress while I interact with it, to my
     #                                           own behaviour), "peer" (a peer's episode report, to A(peer's c, peer's b)),
     #                                           "own" (a peer's episode report, to my own behaviour with that peer)
@@ -218,6 +220,7 @@ class ForagingController:
         self.delivered = 0
         self.stored_target: tuple[float, float] | None = None
         self.stored_meta: tuple[str, int] | None = None   # (condition it was stored under, broadcaster id)
+        self.stored_msg: tuple[int, float] | None = None  # (sender, time heard) of the stored puck message
         self.goto_target: tuple[float, float] | None = None
         self.goto_meta: tuple | None = None  # (c stored under, broadcaster, t0, (x, y)) of the stored location in use
         self.last_broadcast: tuple[str, float] | None = None  # (condition, t) of my latest broadcast
@@ -485,10 +488,15 @@ class ForagingController:
             return
         kind, val, tm = self.last_msg[peer]
         if kind == "puck":  # store location: the goal after the next drop-off (one message is kept)
+            if t - tm > self.p.message_memory_s:
+                return  # nothing recent to keep
+            if self.p.store_dedup and self.stored_msg == (peer, tm):
+                return  # that very message was stored already: storing it again records nothing new
             self.stored_target = val
             self.stored_meta = (condition, peer)
+            self.stored_msg = (peer, tm)
             self.stats["stored_locations"] += 1
-        elif t - tm <= self.p.peer_timeout_s * 10:  # store behaviour: recorded for imitation
+        elif t - tm <= self.p.peer_timeout_s * 10:  # store behaviour: a report of the last 10 peer timeouts
             self.policy.observe(val[0], val[1], t)
             self.stats["observed"] += 1
             self.imitation_src[val[0]] = (val[1], condition, t)
