@@ -1,11 +1,20 @@
 #!/usr/bin/env bash
-# The exact commands that produced results/forage/ (run from the repository root).
+# The exact commands that produced results/forage/ (run from the repository root, with .venv/bin on PATH).
+# Nothing else writes here: every forage command writes to runs/ unless it is given --out.
 set -euo pipefail
-mkdir -p results/forage/variant_vicarious_own results/forage/variant_control_fixed_length
-nice -n 10 socbots forage learn --reinforcement all --trials 10 --minutes 30 --seed 0 --workers 2 --out results/forage --json > results/forage/learn_stdout.json
-nice -n 10 socbots forage control --seeds 10 --minutes 30 --seed 0 --workers 2 --out results/forage --json > results/forage/control_stdout.json
-# analysis variant: vicarious reinforcement credited to the robot's own behaviour in the interaction
-nice -n 10 socbots forage learn --reinforcement A_dov --trials 10 --minutes 30 --seed 0 --workers 2 --set forage.vicarious_target='"own"' --out results/forage/variant_vicarious_own --json > results/forage/variant_vicarious_own/learn_stdout.json
-# analysis variant: the control experiment with fixed-length 30-minute runs (deliveries per minute without early stop)
-nice -n 10 socbots forage control --seeds 10 --minutes 30 --seed 0 --workers 2 --stop-fraction 0 --out results/forage/variant_control_fixed_length --json > results/forage/variant_control_fixed_length/control_stdout.json
-socbots forage report --out results/forage
+R=results/forage
+mkdir -p $R/variant_preset_stop7 $R/sweep
+# the premise, rule by rule: the desired policy against each one-rule swap, 10 paired seeds of 10 minutes
+nice -n 10 socbots forage ablate --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-ablate --out $R --json > $R/ablate_stdout.json
+# the learning premise: mean reinforcement per social choice when every behaviour is chosen at random
+nice -n 10 socbots forage signals --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-signals --out $R --json > $R/signals_stdout.json
+# Fig. 4: A_d, A_do and A_dov, 10 trials of 30 simulated minutes each
+nice -n 10 socbots forage learn --reinforcement all --trials 10 --minutes 30 --seed 0 --workers 2 --out $R --json > $R/learn_stdout.json
+# the control experiment on the paper's measure (first deliveries, censored), 10 paired seeds
+nice -n 10 socbots forage control --seeds 10 --minutes 30 --seed 0 --workers 2 --out $R --json > $R/control_stdout.json
+# today's reading before the social-incentive work, kept as the named preset stop7, beside the new default
+nice -n 10 socbots forage learn --preset stop7 --reinforcement all --trials 10 --minutes 30 --seed 0 --workers 2 --out $R/variant_preset_stop7 --json > $R/variant_preset_stop7/learn_stdout.json
+nice -n 10 socbots forage control --preset stop7 --seeds 10 --minutes 30 --seed 0 --workers 2 --out $R/variant_preset_stop7 --json > $R/variant_preset_stop7/control_stdout.json
+# the sensitivity study: each open magnitude at half and double its default (A_dov, 2 trials each)
+nice -n 10 socbots forage sweep --grid region --functions A_dov --trials 2 --minutes 30 --seed 0 --workers 2 --cache runs/cache/forage-sweep --out $R/sweep --json > $R/sweep/sweep_stdout.json
+socbots forage report --out $R

@@ -33,10 +33,11 @@ METRICS = ("deliveries_per_min", "interference_s", "yield_s", "collisions", "kno
 LOST = ("avoid", "disperse", "backoff", "contact")
 
 
-def variants(desired: dict[str, str] = DESIRED_POLICY) -> list[tuple[str, str | None, str | None, dict]]:
+def variants(desired: dict[str, str] = DESIRED_POLICY,
+             conditions: tuple[str, ...] = CONDITIONS) -> list[tuple[str, str | None, str | None, dict]]:
     """(name, condition, behaviour, policy): the desired policy first, then each one-rule swap."""
     out = [("desired", None, None, dict(desired))]
-    for c in CONDITIONS:
+    for c in conditions:
         for b in BEHAVIOURS:
             if b != desired[c]:
                 out.append((f"{c}={b}", c, b, {**desired, c: b}))
@@ -74,6 +75,8 @@ def summarize(results: dict[str, list[dict]], desired: dict[str, str] = DESIRED_
     base = results["desired"]
     out = {"desired": {m: float(np.mean([x[m] for x in base])) for m in METRICS}, "rules": {}}
     for c in CONDITIONS:
+        if not any(k.startswith(c + "=") for k in results):
+            continue
         alts = {}
         for b in BEHAVIOURS:
             if b == desired[c]:
@@ -96,13 +99,14 @@ def summarize(results: dict[str, list[dict]], desired: dict[str, str] = DESIRED_
         out["rules"][c] = {"desired": desired[c], "alternatives": alts,
                            "holds": all(r["beats"] for r in alts.values())}
     out["rules_holding"] = sum(r["holds"] for r in out["rules"].values())
+    out["rules_measured"] = len(out["rules"])
     return out
 
 
 def run_ablation(seeds: int, seed0: int = 0, minutes: float = 10.0, workers: int = 2, progress: bool = True,
-                 cache_dir: str | None = None, **spec_kw) -> dict:
+                 cache_dir: str | None = None, conditions: tuple[str, ...] = CONDITIONS, **spec_kw) -> dict:
     """Every variant on seeds ``seed0 .. seed0 + seeds - 1``; returns :func:`summarize`'s dict plus the raw."""
-    vs = variants()
+    vs = variants(conditions=conditions)
     specs = [TrialSpec(mode="fixed", policy=pol, seed=seed0 + i, minutes=minutes, **spec_kw)
              for (_, _, _, pol) in vs for i in range(seeds)]
     trials = run_many(specs, workers=workers, progress=progress, desc="ablate", cache_dir=cache_dir)

@@ -43,8 +43,9 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", default=None, help="arena config JSON file (default: the world's default)")
     p.add_argument("--pucks", type=int, default=None, help="override the number of pucks")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a ForagingParams (forage.KEY) or SocialLearnerParams (learner.KEY) value, "
-                        "e.g. --set forage.sigma_interfere=0.5 --set learner.stability_window_s=60")
+                   help="override a ForagingParams (forage.KEY), SocialLearnerParams (learner.KEY) or arena config "
+                        "(config.SECTION.KEY) value, e.g. --set forage.sigma_interfere=0.5 "
+                        "--set learner.stability_window_s=60 --set config.gripper.knock_loose_speed=0.1")
     p.add_argument("--preset", default="default", help="a named reading of the paper's open choices "
                    "(robot_nodes.forage_run.PRESETS: default, stop7); --set values apply on top")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -84,7 +85,19 @@ def register(subparsers) -> None:
     ab.add_argument("--minutes", type=float, default=10.0, help="simulated minutes per run (default 10)")
     ab.add_argument("--cache", default=None, help="keep each finished trial here as JSON; a rerun computes only "
                     "the missing ones (default: <out>/trials)")
+    ab.add_argument("--conditions", default=None, help="comma-separated conditions whose rule is swapped (default: all six)")
     ab.set_defaults(func=_ablate)
+
+    sg = sub.add_parser("signals", help="the learning premise: mean reinforcement per social choice, by source",
+                        description=(__import__("robot_nodes.forage_signals", fromlist=["x"]).__doc__),
+                        formatter_class=argparse.RawDescriptionHelpFormatter)
+    _common(sg)
+    sg.add_argument("--trials", type=int, default=6, help="trials (default 6)")
+    sg.add_argument("--minutes", type=float, default=20.0, help="simulated minutes per trial (default 20)")
+    sg.add_argument("--reinforcement", default="A_dov", choices=["A_d", "A_do", "A_dov"],
+                    help="reinforcement function whose signals are summed (default A_dov)")
+    sg.add_argument("--cache", default=None, help="keep each finished trial here (default: <out>/trials)")
+    sg.set_defaults(func=_signals)
 
     sw = sub.add_parser("sweep", help="the sensitivity study: every variant of a grid for A_d, A_do and A_dov",
                         description=(__import__("robot_nodes.forage_sweep", fromlist=["x"]).__doc__),
@@ -130,8 +143,12 @@ def _overrides(args) -> tuple[dict, dict, dict]:
             forage[name] = v
         elif scope == "learner":
             learner[name] = v
+        elif scope == "config":
+            from robot_nodes.forage_run import deep_merge
+            from robot_nodes.forage_sweep import nest
+            cfg = deep_merge(cfg, nest(name, v))
         else:
-            raise SystemExit(f"--set scope must be forage or learner, got {scope!r}")
+            raise SystemExit(f"--set scope must be forage, learner or config, got {scope!r}")
     from robot_nodes.foraging import ForagingParams
     from learner_nodes.social import SocialLearnerParams
     fk = set(ForagingParams.__dataclass_fields__)
@@ -201,9 +218,14 @@ def _ablate(args) -> int:
     forage, learner, cfg = _overrides(args)
     out_dir = _out_dir(args, "ablate")
     cache = args.cache or (os.path.join(out_dir, "trials") if out_dir else None)
+    from learner_nodes.social import CONDITIONS
+    conds = tuple(args.conditions.split(",")) if args.conditions else CONDITIONS
+    bad = [c for c in conds if c not in CONDITIONS]
+    if bad:
+        raise SystemExit(f"forage ablate: unknown condition(s) {bad}; known: {list(CONDITIONS)}")
     res = run_ablation(args.seeds, seed0=args.seed, minutes=args.minutes, workers=args.workers,
-                       progress=_progress(args), cache_dir=cache, config=args.config, config_overrides=cfg,
-                       forage=forage, learner=learner)
+                       progress=_progress(args), cache_dir=cache, conditions=conds, config=args.config,
+                       config_overrides=cfg, forage=forage, learner=learner)
     res.update(experiment="ablate", command=" ".join(["socbots"] + sys.argv[1:]),
                params={"forage": forage, "learner": learner, "config": cfg})
     _write(out_dir, "ablate.json", res)
@@ -211,9 +233,30 @@ def _ablate(args) -> int:
         print(json.dumps({k: v for k, v in res.items() if k != "per_seed"}))
     else:
         print(format_table(res))
-        print(f"rules whose desired behaviour beats every alternative by >= 2 SE: {res['rules_holding']}/6")
+        print(f"rules whose desired behaviour beats every alternative by >= 2 SE: "
+              f"{res['rules_holding']}/{res['rules_measured']}")
         if out_dir:
             print(f"wrote {os.path.join(out_dir, 'ablate.json')}")
+    return 0
+
+
+def _signals(args) -> int:
+    from robot_nodes.forage_signals import format_table, run_signals
+    forage, learner, cfg = _overrides(args)
+    out_dir = _out_dir(args, "signals")
+    cache = args.cache or (os.path.join(out_dir, "trials") if out_dir else None)
+    res = run_signals(args.trials, seed0=args.seed, minutes=args.minutes, function=args.reinforcement,
+                      workers=args.workers, progress=_progress(args), cache_dir=cache, forage=forage,
+                      learner=learner, config_overrides=cfg)
+    res.update(experiment="signals", command=" ".join(["socbots"] + sys.argv[1:]),
+               params={"forage": forage, "learner": learner, "config": cfg})
+    _write(out_dir, "signals.json", res)
+    if args.json:
+        print(json.dumps(res))
+    else:
+        print(format_table(res))
+        print(f"desired behaviour earns the most in {res['desired_best_in']}/6 conditions; every alternative "
+              f"earns less than nothing in {res['alternatives_negative_in']}/6")
     return 0
 
 

@@ -67,11 +67,12 @@ class TrialSpec:
     policy: dict | None = None                  # mode "fixed": condition -> behaviour (missing: greedy base)
 
 
-def _merge(a: dict, b: dict) -> dict:
+def deep_merge(a: dict, b: dict) -> dict:
+    """``a`` with ``b`` merged in, recursively for dicts (copies; neither input changes)."""
     out = copy.deepcopy(a)
     for k, v in b.items():
         if isinstance(v, dict) and isinstance(out.get(k), dict):
-            out[k] = _merge(out[k], v)
+            out[k] = deep_merge(out[k], v)
         else:
             out[k] = copy.deepcopy(v)
     return out
@@ -80,7 +81,7 @@ def _merge(a: dict, b: dict) -> dict:
 def build_config(spec: TrialSpec) -> dict:
     from sim_bridge.world import load_config
     cfg = load_config(spec.config)
-    return _merge(cfg, spec.config_overrides) if spec.config_overrides else cfg
+    return deep_merge(cfg, spec.config_overrides) if spec.config_overrides else cfg
 
 
 def run_trial(spec: TrialSpec | dict) -> dict:

@@ -19,14 +19,13 @@ desired policy held at 10 min and at the end, and the rules learned by every rob
 """
 from __future__ import annotations
 
-import copy
 import json
 
 import numpy as np
 
 from learner_nodes.social import CONDITIONS, SocialLearnerParams
 from robot_nodes.foraging import ForagingParams
-from robot_nodes.forage_run import TrialSpec, preset, run_many, summarize_learning
+from robot_nodes.forage_run import TrialSpec, deep_merge, preset, run_many, summarize_learning
 
 #: the paper's open magnitudes and windows, and the interference mechanism's parameters: scope, name
 REGION_KEYS = (
@@ -63,20 +62,14 @@ def region_grid(functions=("A_dov",), minutes: float = 30.0) -> dict:
     return {"functions": list(functions), "minutes": minutes, "variants": variants}
 
 
-def _nest(path: str, value) -> dict:
+def nest(path: str, value) -> dict:
+    """``nest('a.b', 1) == {'a': {'b': 1}}``."""
     out: dict = {}
     cur = out
     parts = path.split(".")
     for p in parts[:-1]:
         cur = cur.setdefault(p, {})
     cur[parts[-1]] = value
-    return out
-
-
-def _merge(a: dict, b: dict) -> dict:
-    out = copy.deepcopy(a)
-    for k, v in b.items():
-        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else copy.deepcopy(v)
     return out
 
 
@@ -92,7 +85,7 @@ def variant_overrides(v: dict) -> tuple[dict, dict, dict]:
         elif scope == "learner" and name in lk:
             learner[name] = val
         elif scope == "config" and name:
-            cfg = _merge(cfg, _nest(name, val))
+            cfg = deep_merge(cfg, nest(name, val))
         else:
             raise ValueError(f"variant {v.get('name')!r}: unknown key {key!r} (forage.KEY, learner.KEY or config.a.b)")
     return forage, learner, cfg

@@ -125,6 +125,7 @@ class ForagingParams:
     #                                           own behaviour), "peer" (a peer's episode report, to A(peer's c, peer's b)),
     #                                           "own" (a peer's episode report, to my own behaviour with that peer)
     vicarious_window_s: float = 20.0          # "interaction"/"own": my episode with that peer must have begun this recently, s
+    vicarious_after_s: float = 5.0            # "interaction": a peer's signals still count this long after the episode, s
     info_credit: bool = True                  # a used stored location credits store (D) and its broadcaster (V, by radio)
     imitation_credit: bool = True             # an imitated behaviour's net outcome credits the store that recorded it (D)
     imitation_window_s: float = 60.0          # a recorded observation can earn that credit for this long, s
@@ -244,6 +245,7 @@ class ForagingController:
         # social episode
         self.episode: dict | None = None
         self.recent_eps: list[tuple] = []  # (condition, behaviour, peer, t0) of the last episodes
+        self.episode_end: dict[int, float] = {}  # peer -> when my last episode with it ended
         # progress estimator
         self.t_progress = 0.0
         self.goal_dist: float | None = None
@@ -400,10 +402,19 @@ class ForagingController:
                      if e[2] == peer and t - e[3] <= self.p.vicarious_window_s), None)
 
     def _vicarious_interaction(self, t: float, peer: int, sign: int) -> None:
-        """A peer I interact with reported progress (+) or regress (-): shared with my behaviour in it."""
-        mine = self._interaction_with(t, peer)
-        if mine is None:
-            return
+        """A peer I interact with reported progress (+) or regress (-): shared with my behaviour in it.
+
+        The interaction is my open episode with that peer, or my last one with it if it ended no more than
+        ``vicarious_after_s`` ago (and began within ``vicarious_window_s``)."""
+        ep = self.episode
+        if ep is not None and ep["peer"] == peer:
+            mine = (ep["c"], ep["b"])
+        else:
+            last = self._interaction_with(t, peer)
+            end = self.episode_end.get(peer)
+            if last is None or end is None or t - end > self.p.vicarious_after_s or end < last[3]:
+                return
+            mine = last
         self.stats["peer_plus" if sign > 0 else "peer_minus"] += 1
         self._vicarious(t, mine[0], mine[1], sign)
 
@@ -539,6 +550,8 @@ class ForagingController:
         if ep is None:
             return
         self.episode = None
+        if ep["peer"] is not None:
+            self.episode_end[ep["peer"]] = t
         r = int(max(-128, min(127, ep["R"])))
         src = self.imitation_src.get(ep["c"])
         if (self.p.imitation_credit and src is not None and src[0] == ep["b"] and r != 0
