@@ -145,16 +145,40 @@ def control_bars(control: dict, path: str) -> None:
     for k, mode in enumerate(("greedy", "social")):
         ys = []
         for s in seeds:
-            v = [t["t80_s"] for t in trs if t["seed"] == s and t["mode"] == mode]
+            v = [t.get("t80_first_s", t["t80_s"]) for t in trs if t["seed"] == s and t["mode"] == mode]
             ys.append((v[0] if v and v[0] is not None else lim) / 60.0)
         ax.bar(np.arange(len(seeds)) + (k - 0.5) * 0.4, ys, 0.4, label=mode,
                color="tab:gray" if mode == "greedy" else "tab:green")
     ax.set_xticks(range(len(seeds)))
     ax.set_xticklabels([str(s) for s in seeds])
     ax.set_xlabel("seed")
-    ax.set_ylabel("time to 80 % of pucks (min)\n(bar at the limit: not reached)")
+    ax.set_ylabel("time until 80 % of the pucks\nwere delivered (min; at the limit:\nnot reached, censored)")
     ax.legend()
     ax.grid(alpha=0.3, axis="y")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def ablation_bars(ab: dict, path: str) -> None:
+    """Per rule and alternative: deliveries/min, desired minus alternative, with 2 SE error bars."""
+    plt = _plt()
+    labels, diffs, ses, holds = [], [], [], []
+    for c, r in ab["rules"].items():
+        for b, a in r["alternatives"].items():
+            labels.append(f"{c}\n{r['desired']} vs {b}")
+            diffs.append(a["paired_diff_deliveries_per_min"])
+            ses.append(2 * (a["paired_se"] if a["paired_se"] == a["paired_se"] else 0.0))
+            holds.append(a["beats"])
+    fig, ax = plt.subplots(figsize=(7.5, 0.32 * len(labels) + 1.2))
+    y = np.arange(len(labels))[::-1]
+    ax.barh(y, diffs, xerr=ses, color=["tab:green" if h else "tab:gray" for h in holds], capsize=2)
+    ax.axvline(0, color="k", lw=0.8)
+    ax.set_yticks(y)
+    ax.set_yticklabels(labels, fontsize=6.5)
+    ax.set_xlabel("deliveries/min, desired - alternative (bars: 2 SE, paired by seed)\ngreen: the rule holds "
+                  "(deliveries or interference time)")
+    ax.grid(alpha=0.3, axis="x")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
