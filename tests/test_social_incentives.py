@@ -271,3 +271,30 @@ def test_trial_cache_resumes_with_only_the_missing_trials(tmp_path):
     assert {p.name: p.stat().st_mtime_ns for p in tmp_path.iterdir() if p.name in mtimes} == mtimes, \
         "a finished trial was computed again"
     assert len(list(tmp_path.iterdir())) == 3
+
+
+def test_store_any_keeps_the_stopped_peers_position_as_the_next_trip_goal():
+    pol = Recorder({"near_stopped": "store"})
+    c = mk(pol, store_locations="any")
+    t, _ = run(c, 0.0, 1, sensors(), fix(2.0, 2.0))
+    t, _ = run(c, t, 1, sensors(), rx=[beacon(2, 2.9, 2.0, moving=False)])
+    assert c.stored_target == pytest.approx((2.9, 2.0), abs=0.03)
+    assert c.stored_meta == ("near_stopped", None), "a beacon has no broadcaster to credit"
+    assert mk(Recorder({"near_stopped": "store"})).p.store_locations == "puck"
+
+
+def test_signals_summary_flags_where_the_desired_choice_earns_most_and_the_rest_earn_nothing():
+    from robot_nodes.forage_signals import summarize as sig
+    trials = []
+    for k in range(3):
+        counts = [[10] * 4 for _ in CONDITIONS]
+        direct = {}
+        for c in CONDITIONS:
+            for b in BEHAVIOURS:
+                direct[f"{c}:{b}"] = (20 + k) if b == DESIRED_POLICY[c] else (-5 if c == "too_near_moving" else 5)
+        trials.append({"robots": {"1": {"counts": counts}}, "matrix_by_source": {"direct": direct}})
+    s = sig(trials)
+    tnm = s["conditions"]["too_near_moving"]
+    assert tnm["behaviours"]["yield"]["total"] == pytest.approx(2.1) and tnm["behaviours"]["yield"]["total_se"] > 0
+    assert tnm["desired_is_best"] and tnm["alternatives_negative"]
+    assert s["desired_best_in"] == 6 and s["alternatives_negative_in"] == 1

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import json
+import logging
 import time
 from dataclasses import dataclass, field
 
@@ -91,6 +92,9 @@ def run_trial(spec: TrialSpec | dict) -> dict:
     if spec.mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}, got {spec.mode!r}")
     from sim_bridge.world import World
+    # the world's throttled warnings (a puck knocked loose, a packet dropped) are counted in the result; on a
+    # headless run's terminal they would only bury the progress bar
+    logging.getLogger("sim_bridge.world").setLevel(logging.ERROR)
 
     wall0 = time.perf_counter()
     cfg = build_config(spec)

@@ -121,6 +121,8 @@ class ForagingParams:
     store_without_peer: bool = True           # store with no peer involved keeps the latest message heard from anyone
     message_memory_s: float = 30.0            # store keeps a peer's puck message only if it was heard this recently, s
     store_dedup: bool = True                  # a puck message stored once is not stored (and credited) again
+    store_locations: str = "puck"             # what a store keeps as the next trip's goal: a "puck" message's location
+    #                                           only, or "any" message's (a beacon's: where its sender was)
     vicarious_target: str = "interaction"     # V: "interaction" (a peer's progress/regress while I interact with it, to my
     #                                           own behaviour), "peer" (a peer's episode report, to A(peer's c, peer's b)),
     #                                           "own" (a peer's episode report, to my own behaviour with that peer)
@@ -140,6 +142,8 @@ class ForagingParams:
             raise ValueError(f"broadcast_location must be 'own' or 'food', got {self.broadcast_location!r}")
         if self.yield_until not in ("range", "interfere"):
             raise ValueError(f"yield_until must be 'range' or 'interfere', got {self.yield_until!r}")
+        if self.store_locations not in ("puck", "any"):
+            raise ValueError(f"store_locations must be 'puck' or 'any', got {self.store_locations!r}")
         if self.store_records not in ("chosen", "heard"):
             raise ValueError(f"store_records must be 'chosen' or 'heard', got {self.store_records!r}")
         if not 0 <= self.yield_min_s <= self.yield_max_s:
@@ -240,6 +244,7 @@ class ForagingController:
         # peers: id -> dict(x, y, moving, carrying, at_home, asleep, behaviour, t)
         self.peers: dict[int, dict] = {}
         self.last_msg: dict[int, tuple] = {}
+        self.last_heard: dict[int, tuple] = {}  # peer -> (is a puck message, the location it specifies, t)
         self.peer_class: dict[int, str | None] = {}
         self.last_fired: dict[tuple[str, int], float] = {}
         # social episode
@@ -361,6 +366,10 @@ class ForagingController:
         st = sr.decode_state(int(f["state"]))
         st.update(x=float(f["x"]), y=float(f["y"]), t=t)
         self.peers[snd] = st
+        if name == sr.PUCK:
+            self.last_heard[snd] = (True, (float(f["puck_x"]), float(f["puck_y"])), t)
+        else:
+            self.last_heard[snd] = (False, (float(f["x"]), float(f["y"])), t)
         if name == sr.PUCK:
             self.last_msg[snd] = ("puck", (float(f["puck_x"]), float(f["puck_y"])), t)
             if self.is_day(t) or self.p.social_at_night:
@@ -491,6 +500,9 @@ class ForagingController:
 
     def _store(self, t: float, condition: str, peer: int | None) -> None:
         """Keep the latest message of ``peer`` (with no peer involved: the latest message heard from anyone)."""
+        if self.p.store_locations == "any":
+            self._store_any(t, condition, peer)
+            return
         if peer is None:
             if not self.last_msg or not self.p.store_without_peer:
                 return
@@ -512,6 +524,31 @@ class ForagingController:
             self.stats["observed"] += 1
             self.imitation_src[val[0]] = (val[1], condition, t)
 
+    def _store_any(self, t: float, condition: str, peer: int | None) -> None:
+        """store_locations "any": the one-message memory keeps the peer's latest message, whatever it is.
+
+        Every message specifies a location: a puck message the puck's, any other its sender's position. After
+        the next drop-off the robot goes there (Mataric 1997, section 7: "it looks up the stored communication
+        message ... and proceeds to the specified location"). A fresh episode report of that peer is recorded
+        for imitation as well (store behaviour)."""
+        if peer is None:
+            if not self.last_heard or not self.p.store_without_peer:
+                return
+            peer = max(self.last_heard, key=lambda k: self.last_heard[k][2])
+        heard = self.last_heard.get(peer)
+        if heard is not None and t - heard[2] <= self.p.message_memory_s:
+            is_puck, loc, tm = heard
+            if not (self.p.store_dedup and self.stored_msg == (peer, tm)):
+                self.stored_target = loc
+                self.stored_meta = (condition, peer if is_puck else None)
+                self.stored_msg = (peer, tm)
+                self.stats["stored_locations"] += 1
+        rep = self.last_msg.get(peer)
+        if rep is not None and rep[0] == "behaviour" and t - rep[2] <= self.p.peer_timeout_s * 10:
+            self.policy.observe(rep[1][0], rep[1][1], t)
+            self.stats["observed"] += 1
+            self.imitation_src[rep[1][0]] = (rep[1][1], condition, t)
+
     def _info_outcome(self, t: float, sign: int) -> None:
         """A stored location in use paid (+1: a puck grasped) or failed (-1: none found in time).
 
@@ -530,7 +567,8 @@ class ForagingController:
             self.stats["info_paid"] += 1
         if self.policy is not None:
             self.policy.reinforce(c_store, "store", "direct", sign, t)
-        self._queue(lambda: sr.pack(sr.CREDIT, self.id, **self._prefix(), to=broadcaster, outcome=sign))
+        if broadcaster is not None:  # a sender's position (not a broadcast) has nobody to tell
+            self._queue(lambda: sr.pack(sr.CREDIT, self.id, **self._prefix(), to=broadcaster, outcome=sign))
 
     def _food_location(self, t: float) -> tuple[float, float]:
         if (self.p.broadcast_location == "food" and self.food_seen is not None
