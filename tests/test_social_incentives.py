@@ -298,3 +298,14 @@ def test_signals_summary_flags_where_the_desired_choice_earns_most_and_the_rest_
     assert tnm["behaviours"]["yield"]["total"] == pytest.approx(2.1) and tnm["behaviours"]["yield"]["total_se"] > 0
     assert tnm["desired_is_best"] and tnm["alternatives_negative"]
     assert s["desired_best_in"] == 6 and s["alternatives_negative_in"] == 1
+
+
+def test_new_epoch_restarts_the_timers_and_keeps_the_learning():
+    pol = Recorder({"too_near_moving": "yield"})
+    c = mk(pol)
+    t, _ = run(c, 100.0, 12, sensors(), fix(2.0, 2.0), rx=[beacon(2, 2.4, 2.0, moving=True)])
+    assert c.peers and c.episode is not None
+    c.new_epoch(0.0)  # a restarted simulator: the clock is back at 0
+    assert not c.peers and c.episode is None and c.t_tx < 0
+    t, acts = run(c, 0.0, 12, sensors(), fix(2.0, 2.0))
+    assert any(a.radio_tx for a in acts), "no radio within 1.2 s of the new clock"

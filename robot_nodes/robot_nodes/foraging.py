@@ -311,6 +311,27 @@ class ForagingController:
         self.v_est = v
         return act
 
+    def new_epoch(self, t: float) -> None:
+        """The clock restarted or jumped (a new simulator): restart every timer, rate limit and window at ``t``.
+
+        What was learned lives in the policy and is kept; so is the stored location (a place, not a time). Peers,
+        messages, open episodes and pending credit belong to the old clock and are dropped."""
+        t = float(t)
+        self.t = t
+        self.t_prev = None
+        self.t_state = self.t_progress = t
+        self.t_wander = self.t_tx = self.no_approach_until = self.backoff_until = -1e9
+        self.stuck_ref = self.local_search = self.food_seen = self.goal_dist = None
+        self.episode = self.goto_meta = self.last_broadcast = self.stored_msg = None
+        if self.stored_target is not None:
+            self.stored_meta = None  # its broadcaster's credit belongs to the old clock
+        for d in (self.peers, self.peer_class, self.last_msg, self.last_heard, self.last_fired, self.episode_end,
+                  self.imitation_src):
+            d.clear()
+        self.recent_eps = []
+        self.tx_queue = []
+        self.r_since = 0
+
     def is_day(self, t: float) -> bool:
         """Day from the clock and the known day/night lengths (day first, from t = 0)."""
         p = self.p
