@@ -309,3 +309,15 @@ def test_new_epoch_restarts_the_timers_and_keeps_the_learning():
     assert not c.peers and c.episode is None and c.t_tx < 0
     t, acts = run(c, 0.0, 12, sensors(), fix(2.0, 2.0))
     assert any(a.radio_tx for a in acts), "no radio within 1.2 s of the new clock"
+
+
+def test_sweep_reports_a_variant_the_parameters_refuse_instead_of_crashing(tmp_path):
+    from robot_nodes.forage_sweep import region_grid, run_sweep
+    grid = region_grid()
+    names = [v["name"] for v in grid["variants"]]
+    assert names[0] == "default" and any(n.startswith("sigma_interfere double") for n in names)
+    bad = {"variants": [{"name": "too wide", "set": {"forage.sigma_interfere": 1.2}}]}
+    out = run_sweep(bad, trials=1, workers=1, progress=False, cache_dir=str(tmp_path), functions=["A_dov"],
+                    minutes=0.05)
+    assert out["rows"] == [] and "sigma_interfere" in out["invalid"]["too wide"]
+    assert not list(tmp_path.iterdir()), "a refused variant was run"

@@ -167,6 +167,9 @@ def build_report(out: str) -> dict:
 
 def _control_section(control: dict, summary: dict) -> list[str]:
     s = control["summary"]
+    if "first_delivery" not in s:
+        return ["## Control experiment", "", "control.json was written by an older version of `socbots forage "
+                "control` (no censored first-delivery measure); run the command again.", ""]
     summary["control"] = {k: s[k] for k in ("social_faster_in", "social_beats_greedy")}
     L = ["## Control experiment: greedy vs the hand-written social policy (Fig. 3)", "",
          f"Command: `{control.get('command', '')}`", "",
@@ -255,6 +258,8 @@ def _sweep_section(out: str, summary: dict) -> list[str]:
         L += [f"## Sensitivity study (`{name}/`)", "", f"Command: `{sw.get('command', '')}`", "",
               f"{sw['trials']} trials of {sw['minutes']:g} min per variant and function; each open magnitude at half "
               "and at double its default.", "", format_table(sw), "",
+              *([f"Not run, because the parameters refuse them: "
+                 + "; ".join(f"{k} ({v})" for k, v in sw["invalid"].items()) + ".", ""] if sw.get("invalid") else []),
               f"{reg.get('function', 'A_dov')} converges in at least {reg.get('threshold', 0.8):.0%} of the trials "
               f"in {len(reg.get('holds', []))} of {len(reg.get('holds', [])) + len(reg.get('fails', []))} variants"
               + (f": {', '.join(reg['holds'])}." if reg.get("holds") else "."), ""]

@@ -108,9 +108,16 @@ def run_sweep(grid: dict, trials: int, seed0: int = 0, workers: int = 2, progres
               cache_dir: str | None = None, functions: list[str] | None = None, minutes: float | None = None) -> dict:
     fns = functions or grid.get("functions") or ["A_d", "A_do", "A_dov"]
     mins = float(minutes if minutes is not None else grid.get("minutes", 30.0))
-    specs, index = [], []
+    specs, index, invalid = [], [], {}
     for v in grid["variants"]:
         forage, learner, cfg = variant_overrides(v)
+        try:  # a variant the parameters refuse (e.g. sigma_interfere doubled past sigma_observe) is reported, not run
+            ForagingParams(**forage)
+            for fn in fns:
+                SocialLearnerParams(reinforcement=fn, **learner)
+        except (TypeError, ValueError) as exc:
+            invalid[v["name"]] = str(exc)
+            continue
         for fn in fns:
             for i in range(trials):
                 specs.append(TrialSpec(mode=fn, seed=seed0 + i, minutes=mins, config_overrides=cfg,
@@ -119,6 +126,8 @@ def run_sweep(grid: dict, trials: int, seed0: int = 0, workers: int = 2, progres
     res = run_many(specs, workers=workers, progress=progress, desc="sweep", cache_dir=cache_dir)
     rows = []
     for v in grid["variants"]:
+        if v["name"] in invalid:
+            continue
         for fn in fns:
             tr = [r for r, k in zip(res, index) if k == (v["name"], fn)]
             s = summarize_learning(tr)
@@ -129,7 +138,7 @@ def run_sweep(grid: dict, trials: int, seed0: int = 0, workers: int = 2, progres
                          "policy_fraction_end": s["policy_fraction_mean"],
                          "rule_learned_fraction": s["rule_learned_fraction"],
                          "convergence_time_s": s["convergence_time_s"]["mean"]})
-    return {"functions": fns, "minutes": mins, "trials": trials, "seed": seed0, "rows": rows}
+    return {"functions": fns, "minutes": mins, "trials": trials, "seed": seed0, "rows": rows, "invalid": invalid}
 
 
 def format_table(out: dict) -> str:
