@@ -25,8 +25,8 @@ def load(path: str) -> tuple[dict | None, str | None]:
     if not path or not os.path.exists(path):
         return None, None
     try:
-        with open(path) as f:
-            return codec.validate("learner_state", json.load(f), topic=path), None
+        with open(path, "rb") as f:
+            return codec.decode("learner_state", f.read(), topic=path), None
     except (OSError, ValueError) as exc:
         kept = path + ".unreadable"
         os.replace(path, kept)

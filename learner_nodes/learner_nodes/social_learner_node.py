@@ -37,6 +37,7 @@ class ForageLearnerNode(Node):
             self.learner = self._resume(params) or SocialLearner(robot_id, params, rng)
             self.policy = self.learner
         self.t = 0.0
+        self._watch_clock()
         self.create_timer(self.state_period, self.publish_state)  # simulated seconds (use_sim_time)
         self.publish_state()
 
@@ -53,6 +54,22 @@ class ForageLearnerNode(Node):
             return None
         self.get_logger().info(f"resumed from {self.checkpoint} (learner time {lrn.stamp:.1f} s)")
         return lrn
+
+    def _watch_clock(self) -> None:
+        from msgs_json.clock_guard import ClockGuard
+        self.clock_guard = ClockGuard(self, on_jump=self.new_epoch)
+
+    def new_epoch(self, kind: str, old: float | None, t: float) -> None:
+        """The clock jumped (a restarted simulator, a forged /clock): the learner's time base restarts at ``t``;
+        its matrix is kept."""
+        self.t = t
+        if self.learner is not None:
+            self.learner.stamp = t
+        self.get_logger().warn(f"clock jumped {kind} from {old:.2f} s to {t:.2f} s: new epoch, learner time "
+                               "restarts, matrix kept")
+        ev = {"stamp": max(0.0, t), "robot": self.robot_id, "event": "new_epoch",
+              "detail": {"cause": f"clock jumped {kind}", "from": old, "to": t}}
+        self.event_pub.publish(String(data=codec.encode("experiment_event", ev)))
 
     def state(self) -> dict:
         if self.learner is None:

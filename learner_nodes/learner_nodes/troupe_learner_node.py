@@ -18,6 +18,7 @@ from std_msgs.msg import Int8, String, UInt8, UInt8MultiArray
 from learner_nodes import checkpoint
 from learner_nodes.language import Config, Follower, Leader
 from msgs_json import codec, qos, radio, topics
+from msgs_json.clock_guard import ClockGuard
 from msgs_json.radio import RadioPacketError
 
 TROUPE_ACTION = "troupe/action"  # std_msgs/UInt8: the action the behaviour node performs
@@ -53,6 +54,7 @@ class TroupeLearnerNode(Node):
         self.updates = 0
         self.iteration = 0
         self.rejected = 0
+        self.clock_guard = ClockGuard(self)  # refuses /clock stamps rclpy cannot hold
         self._restore()
         self.action_pub = self.create_publisher(UInt8, TROUPE_ACTION, qos.COMMAND)
         self.state_pub = self.create_publisher(String, topics.LEARNER_STATE, qos.LATCHED)

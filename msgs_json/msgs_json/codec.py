@@ -4,11 +4,23 @@ One schema file per payload kind: ``schemas/<kind>.schema.json``.
 :func:`encode` and :func:`decode` validate with ``jsonschema`` and raise
 :class:`PayloadError`, whose message names the topic, the field and the problem.
 No ROS in this module.
+
+:func:`decode` is the one decode path for every JSON payload a node receives. It never raises
+anything but PayloadError, whatever the input (wrong type, invalid UTF-8, NaN, nesting deep enough
+to exhaust the interpreter's stack, megabytes of text), and refuses before parsing:
+
+- a payload longer than ``max_bytes`` (default :data:`MAX_BYTES`, 1 MiB; environment variable
+  ``SOCBOTS_MAX_PAYLOAD_BYTES``): the largest payload the graph sends, a 32-robot world snapshot,
+  is about 20 kB;
+- nesting deeper than ``max_depth`` (default :data:`MAX_DEPTH`, 32; ``SOCBOTS_MAX_PAYLOAD_DEPTH``):
+  the deepest schema (world_snapshot) nests 4 levels.
 """
 from __future__ import annotations
 
 import json
 import math
+import os
+import re
 from functools import lru_cache
 from importlib import resources
 from typing import Any
@@ -16,7 +28,10 @@ from typing import Any
 import jsonschema
 from jsonschema.exceptions import best_match
 
-__all__ = ["PayloadError", "encode", "decode", "validate", "kinds", "schema"]
+__all__ = ["PayloadError", "encode", "decode", "validate", "kinds", "schema", "MAX_BYTES", "MAX_DEPTH"]
+
+MAX_BYTES = int(os.environ.get("SOCBOTS_MAX_PAYLOAD_BYTES") or 1 << 20)
+MAX_DEPTH = int(os.environ.get("SOCBOTS_MAX_PAYLOAD_DEPTH") or 32)
 
 
 class PayloadError(ValueError):
@@ -59,7 +74,10 @@ def _field(path) -> str:
 
 def validate(kind: str, obj: Any, topic: str | None = None) -> Any:
     """Raise PayloadError unless ``obj`` matches the schema of ``kind``."""
-    err = best_match(_validator(kind).iter_errors(obj))
+    try:
+        err = best_match(_validator(kind).iter_errors(obj))
+    except RecursionError:
+        raise PayloadError(kind, "(root)", "nested too deeply to validate", topic) from None
     if err is not None:
         field = _field(err.absolute_path)
         if err.validator == "required" and isinstance(err.instance, dict):
@@ -78,11 +96,59 @@ def _reject_constant(name: str):
     raise ValueError(f"{name} is not valid JSON")
 
 
-def decode(kind: str, text: str | bytes, topic: str | None = None) -> Any:
-    """Parse and validate one payload. NaN and Infinity are rejected."""
+def _finite_float(text: str) -> float:
+    v = float(text)
+    if not math.isfinite(v):  # 1e999 parses to inf
+        raise ValueError(f"{text} does not fit a double")
+    return v
+
+
+_STRUCTURE = re.compile(rb'["\\\[\]{}]')  # the only bytes that matter for nesting
+
+
+def _depth_exceeds(raw: bytes, limit: int) -> bool:
+    """Whether brackets outside strings nest deeper than ``limit`` (a linear scan, no recursion)."""
+    depth = 0
+    in_str = False
+    skip = -1  # the byte after a backslash inside a string
+    for m in _STRUCTURE.finditer(raw):
+        i = m.start()
+        if i == skip:
+            continue
+        c = raw[i]
+        if in_str:
+            if c == 0x5C:
+                skip = i + 1
+            elif c == 0x22:
+                in_str = False
+        elif c == 0x22:
+            in_str = True
+        elif c in (0x5B, 0x7B):
+            depth += 1
+            if depth > limit:
+                return True
+        elif c in (0x5D, 0x7D):
+            depth -= 1
+    return False
+
+
+def decode(kind: str, text: str | bytes, topic: str | None = None, max_bytes: int | None = None,
+           max_depth: int | None = None) -> Any:
+    """Parse and validate one payload. NaN, Infinity and numbers beyond a double are rejected; so is anything over the size
+    or depth cap (see the module docstring). Raises PayloadError and nothing else."""
+    max_bytes = MAX_BYTES if max_bytes is None else int(max_bytes)
+    max_depth = MAX_DEPTH if max_depth is None else int(max_depth)
     try:
-        obj = json.loads(text, parse_constant=_reject_constant)
-    except (ValueError, TypeError) as exc:
+        raw = text.encode("utf-8", "surrogatepass") if isinstance(text, str) else bytes(text)
+    except (TypeError, ValueError) as exc:
+        raise PayloadError(kind, "(root)", f"not text: {exc}", topic) from None
+    if len(raw) > max_bytes:
+        raise PayloadError(kind, "(root)", f"{len(raw)} bytes, over the {max_bytes}-byte cap", topic)
+    if _depth_exceeds(raw, max_depth):
+        raise PayloadError(kind, "(root)", f"nested deeper than {max_depth} levels", topic)
+    try:
+        obj = json.loads(raw.decode("utf-8"), parse_constant=_reject_constant, parse_float=_finite_float)
+    except (ValueError, TypeError, RecursionError) as exc:  # UnicodeDecodeError is a ValueError
         raise PayloadError(kind, "(root)", f"not valid JSON: {exc}", topic) from None
     return validate(kind, obj, topic)
 

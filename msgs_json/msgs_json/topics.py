@@ -21,6 +21,7 @@ BEHAVIOUR_EVENTS = "behaviour/events"  # std_msgs/String JSON (experiment_event)
 
 # global
 CLOCK = "/clock"  # rosgraph_msgs/Clock
+SIM_EPOCH = "/sim/epoch"  # std_msgs/UInt32 (latched): a new value each time a simulator starts
 DIAGNOSTICS = "/diagnostics"  # diagnostic_msgs/DiagnosticArray
 WORLD = "/sim/world"  # std_msgs/String JSON (world_snapshot)
 DAY_PHASE = "/sim/day_phase"  # std_msgs/Float32 in [0,1); day while < day_fraction

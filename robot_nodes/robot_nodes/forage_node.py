@@ -16,15 +16,19 @@ the very objects the headless experiments step.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from rclpy.node import Node
 from geometry_msgs.msg import PoseWithCovarianceStamped, Twist
-from std_msgs.msg import String, UInt8MultiArray
+from std_msgs.msg import String, UInt32, UInt8MultiArray
 
 from learner_nodes.social_learner_node import ForageLearnerNode
 from msgs_json import codec, qos, topics
 from msgs_json.codec import PayloadError
 from msgs_json.params import declare_dataclass
+from msgs_json.clock_guard import ClockGuard
+from msgs_json.epoch import JumpDetector
 from robot_nodes.foraging import ForagingController, ForagingParams
 from robot_nodes.seeding import robot_seed_sequences
 from sim_bridge.conversions import pose_to_fix
@@ -34,6 +38,32 @@ def robot_streams(seed: int, robot_id: int) -> tuple[np.random.Generator, np.ran
     """The controller's and the learner's random streams (as in the headless runner)."""
     c, lr = robot_seed_sequences(seed, robot_id)
     return np.random.default_rng(c), np.random.default_rng(lr)
+
+
+# the controller's timing fields and their fresh values (as ForagingController.__init__ sets them); a field
+# holding a time of the old clock would hold back a rate limit, a timer or a window on the new one
+_FAR_PAST = -1e9
+
+
+def restart_controller(controller, t: float) -> None:
+    """Restart a ForagingController's timers, rate limits and windows at time ``t`` (its policy is kept).
+
+    Uses ``controller.new_epoch(t)`` when the controller has one; otherwise resets the timing fields it knows.
+    """
+    if callable(getattr(controller, "new_epoch", None)):
+        controller.new_epoch(t)
+        return
+    t = float(t)
+    fresh = {"t_prev": None, "t_state": t, "t_wander": _FAR_PAST, "t_tx": _FAR_PAST, "t_progress": t,
+             "no_approach_until": _FAR_PAST, "backoff_until": _FAR_PAST, "stuck_ref": None, "local_search": None,
+             "food_seen": None, "episode": None, "t": t}
+    for name, value in fresh.items():
+        if hasattr(controller, name):
+            setattr(controller, name, value)
+    for name in ("last_msg", "last_fired", "peers", "recent_eps"):
+        v = getattr(controller, name, None)
+        if hasattr(v, "clear"):
+            v.clear()
 
 
 class ForageBehaviourNode(Node):
@@ -57,33 +87,72 @@ class ForageBehaviourNode(Node):
         self.create_subscription(String, topics.SENSORS, self.on_sensors, qos.SENSOR)
         self.last_seq: int | None = None
         self.last_twist = Twist()
+        self._watch_epochs()
+
+    def _bad(self, what: str) -> None:
+        self.rejected += 1
+        self.get_logger().warn(what, throttle_duration_sec=1.0)
 
     def on_position(self, msg):
-        self.fix = pose_to_fix(msg)
+        fix = pose_to_fix(msg)
+        if not all(math.isfinite(v) for v in (fix["x"], fix["y"], fix["theta"], *fix["cov"])):
+            return self._bad(f"position fix with non-finite values {fix} ignored")
+        self.fix = fix
 
     def on_radio(self, msg):
         data = bytes(msg.data)
         if len(data) != 6:
-            self.rejected += 1
-            self.get_logger().warn(f"radio packet of {len(data)} bytes ignored", throttle_duration_sec=1.0)
-            return
+            return self._bad(f"radio packet of {len(data)} bytes ignored")
         self.rx.append((data[0] & 0x0F, data))
+
+    # ---- epochs: a restarted simulator or a clock that jumped ------------------------------------------
+    def _watch_epochs(self) -> None:
+        self.clock_guard = ClockGuard(self)
+        self.stamp_jumps = JumpDetector()
+        self.sim_epoch: int | None = None
+        self.epoch_pending: str | None = None
+        self.epochs = 0
+        self.create_subscription(UInt32, topics.SIM_EPOCH, self.on_sim_epoch, qos.LATCHED)
+
+    def on_sim_epoch(self, msg: UInt32) -> None:
+        e = int(msg.data)
+        if self.sim_epoch is not None and e != self.sim_epoch:
+            self.epoch_pending = f"simulator epoch {self.sim_epoch} -> {e}"
+        self.sim_epoch = e
+
+    def new_epoch(self, t: float, cause: str) -> None:
+        """Restart the controller's timers, rate limits and windows on the new clock; the learning is kept."""
+        self.epochs += 1
+        restart_controller(self.controller, t)
+        self.fix, self.rx, self.last_seq = None, [], None
+        self.get_logger().warn(f"new epoch at t={t:.2f} s ({cause}): timers and rate limits restart, learning kept")
+        ev = {"stamp": max(0.0, t), "robot": self.robot_id, "event": "new_epoch", "detail": {"cause": cause}}
+        self.events.publish(String(data=codec.encode("experiment_event", ev)))
 
     def on_sensors(self, msg: String):
         try:
             bundle = codec.decode("sensors", msg.data, topic=self.resolve_topic_name(topics.SENSORS))
         except PayloadError as exc:
-            self.rejected += 1
-            self.get_logger().warn(f"{exc}; stopping for this tick", throttle_duration_sec=1.0)
+            self._bad(f"{exc}; stopping for this tick")
             self.cmd.publish(Twist())
             return
+        jump = self.stamp_jumps.check(bundle["stamp"])
+        if jump or self.epoch_pending:
+            self.new_epoch(bundle["stamp"], self.epoch_pending or f"sensor time jumped {jump}")
+            self.epoch_pending = None
         if bundle["seq"] == self.last_seq:  # the same tick again (lockstep start-up): answer, don't step twice
             self.cmd.publish(self.last_twist)
             return
         self.last_seq = bundle["seq"]
         fix, rx = self.fix, self.rx
         self.fix, self.rx = None, []
-        act = self.controller.step(bundle["stamp"], bundle, fix, rx)
+        try:
+            act = self.controller.step(bundle["stamp"], bundle, fix, rx)
+        except (ArithmeticError, ValueError, TypeError, KeyError, IndexError) as exc:
+            # a schema-valid bundle the controller cannot use (e.g. extreme values): this tick is lost, not the robot
+            self._bad(f"sensor bundle seq {bundle['seq']} not usable ({type(exc).__name__}: {exc}); stopping for this tick")
+            self.cmd.publish(Twist())
+            return
         # cmd_vel last: it is this tick's answer, and a lockstep simulator steps once every robot answered
         if act.gripper:
             self.grip.publish(String(data=codec.encode("gripper_command", act.gripper)))

@@ -5,13 +5,13 @@ benchmark (every robot answers every sensor message) and the integration tests u
 """
 from __future__ import annotations
 
-import json
-
 from rclpy.node import Node
 from geometry_msgs.msg import Twist
 from std_msgs.msg import String, UInt8MultiArray
 
-from msgs_json import qos, radio, topics
+from msgs_json import codec, qos, radio, topics
+from msgs_json.clock_guard import ClockGuard
+from msgs_json.codec import PayloadError
 
 radio.register(radio.Layout(
     "beacon", 15,
@@ -40,15 +40,28 @@ class PatternNode(Node):
         self.twist.angular.z = float(self.p["w"])
         self.seq = 0
         self.next_beacon = 0.0
+        self.rejected = 0
+        self.clock_guard = ClockGuard(self)  # refuses /clock stamps rclpy cannot hold
 
     def on_sensors(self, msg: String):
         self.cmd.publish(self.twist)
         period = float(self.p["beacon_period_s"])
         if period > 0:
-            t = float(json.loads(msg.data)["stamp"])
+            try:
+                t = float(codec.decode("sensors", msg.data, topic=self.resolve_topic_name(topics.SENSORS))["stamp"])
+            except PayloadError as exc:
+                self.rejected += 1
+                self.get_logger().warn(f"{exc}; no beacon this tick", throttle_duration_sec=1.0)
+                return
             if t + 1e-9 >= self.next_beacon:
                 self.next_beacon = t + period
-                data = radio.pack("beacon", self.robot_id, seq=self.seq % 65536, stamp_ds=int(t * 10) % 65536)
+                try:
+                    stamp_ds = int(t * 10) % 65536
+                except OverflowError:  # a schema-valid stamp like 1e308
+                    self.rejected += 1
+                    self.get_logger().warn(f"sensor stamp {t} unusable; no beacon", throttle_duration_sec=1.0)
+                    return
+                data = radio.pack("beacon", self.robot_id, seq=self.seq % 65536, stamp_ds=stamp_ds)
                 self.seq += 1
                 m = UInt8MultiArray()
                 m.data = data

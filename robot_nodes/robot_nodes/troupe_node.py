@@ -6,14 +6,14 @@ node in the same process) starts at the time of the latest sensor bundle.
 """
 from __future__ import annotations
 
-import json
-
 from rclpy.node import Node
 from geometry_msgs.msg import Twist
 from std_msgs.msg import String, UInt8
 
 from learner_nodes.troupe_learner_node import TROUPE_ACTION, TroupeLearnerNode
 from msgs_json import codec, qos, topics
+from msgs_json.clock_guard import ClockGuard
+from msgs_json.codec import PayloadError
 from robot_nodes.troupe import MOTIONS, MotionPlan, motion_name
 
 PARAMETERS = {
@@ -27,6 +27,8 @@ class TroupeBehaviourNode(Node):
         self.robot_id = robot_id
         self.plan = MotionPlan(act_s=float(self.declare_parameter("act_s", PARAMETERS["act_s"][0]).value))
         self.t = 0.0
+        self.rejected = 0
+        self.clock_guard = ClockGuard(self)  # refuses /clock stamps rclpy cannot hold
         self.cmd = self.create_publisher(Twist, topics.CMD_VEL, qos.COMMAND)
         self.events = self.create_publisher(String, topics.BEHAVIOUR_EVENTS, qos.EVENT)
         self.create_subscription(String, topics.SENSORS, self.on_sensors, qos.SENSOR)
@@ -34,9 +36,10 @@ class TroupeBehaviourNode(Node):
 
     def on_sensors(self, msg: String):
         try:
-            self.t = float(json.loads(msg.data)["stamp"])
-        except (ValueError, KeyError, TypeError):
-            self.get_logger().warn("unreadable sensor bundle", throttle_duration_sec=1.0)
+            self.t = float(codec.decode("sensors", msg.data, topic=self.resolve_topic_name(topics.SENSORS))["stamp"])
+        except PayloadError as exc:
+            self.rejected += 1
+            self.get_logger().warn(f"{exc}; going on with the last time", throttle_duration_sec=1.0)
         v, w = self.plan.command(self.t)
         tw = Twist()
         tw.linear.x, tw.angular.z = v, w
@@ -45,6 +48,7 @@ class TroupeBehaviourNode(Node):
     def on_action(self, msg: UInt8):
         a = int(msg.data)
         if not 0 <= a < len(MOTIONS):
+            self.rejected += 1
             self.get_logger().warn(f"action {a} unknown; ignored", throttle_duration_sec=1.0)
             return
         self.plan.begin(a, self.t)
