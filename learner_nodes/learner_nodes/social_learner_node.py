@@ -6,6 +6,10 @@ in process: the two nodes share the robot's process and executor, and the contro
 every condition onset. It publishes learner/state (latched, every ``state_period_s`` simulated
 and on shutdown) and learner/events, and checkpoints to ``checkpoint`` so that a restarted
 learner resumes where it stopped. Every SocialLearnerParams field is a ROS parameter.
+
+Every stop saves: ``destroy_node`` (reached on Ctrl-C, SIGTERM and the launcher's stop) writes the final
+checkpoint before it touches anything that needs a live ROS context. A checkpoint of another robot,
+algorithm or shape is refused and kept aside (:mod:`learner_nodes.checkpoint`); ``force_fresh`` starts over.
 """
 from __future__ import annotations
 
@@ -14,6 +18,7 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from learner_nodes import checkpoint
+from learner_nodes.checkpoint import Writer, params_hash
 from learner_nodes.social import SocialLearner, SocialLearnerParams, greedy_policy, social_policy
 from msgs_json import codec, qos, topics
 from msgs_json.params import declare_dataclass
@@ -21,11 +26,17 @@ from msgs_json.params import declare_dataclass
 
 class ForageLearnerNode(Node):
     def __init__(self, robot_id: int, learner: str, rng: np.random.Generator | None = None, checkpoint: str = "",
-                 **kwargs):
+                 force_fresh: bool = False, **kwargs):
         super().__init__("learner", namespace=topics.robot_ns(robot_id), **kwargs)
         self.robot_id, self.kind = robot_id, learner
         self.checkpoint = self.declare_parameter("checkpoint", checkpoint).value
         self.state_period = float(self.declare_parameter("state_period_s", 1.0).value)
+        # simulated seconds between checkpoint saves (0 = only on stop); the final save happens on every stop
+        self.checkpoint_period = float(self.declare_parameter("checkpoint_period_s", self.state_period).value)
+        self.force_fresh = bool(force_fresh)
+        self.writer = Writer(self.checkpoint, self.get_logger())
+        self._saved_t = 0.0
+        self._final_saved = False
         self.state_pub = self.create_publisher(String, topics.LEARNER_STATE, qos.LATCHED)
         self.event_pub = self.create_publisher(String, topics.LEARNER_EVENTS, qos.EVENT)
         rng = rng if rng is not None else np.random.default_rng(robot_id)
@@ -34,6 +45,7 @@ class ForageLearnerNode(Node):
             self.policy = greedy_policy() if learner == "greedy" else social_policy()
         else:
             params = declare_dataclass(self, SocialLearnerParams, SocialLearnerParams(reinforcement=learner))
+            self.params_hash = params_hash(params)
             self.learner = self._resume(params) or SocialLearner(robot_id, params, rng)
             self.policy = self.learner
         self.t = 0.0
@@ -42,15 +54,19 @@ class ForageLearnerNode(Node):
         self.publish_state()
 
     def _resume(self, params) -> SocialLearner | None:
-        state, problem = checkpoint.load(self.checkpoint)
-        if problem:
-            self.get_logger().error(problem + "; starting fresh")
+        state, note = checkpoint.load(self.checkpoint, self.robot_id, self.kind, self.params_hash, self.force_fresh)
         if state is None:
+            if note:
+                self.get_logger().error(note + "; starting fresh")
             return None
+        if note:
+            self.get_logger().warn(note)
         try:
             lrn = SocialLearner.from_state(state, params)
-        except (ValueError, KeyError) as exc:
-            self.get_logger().error(f"checkpoint {self.checkpoint} is not this learner's ({exc}); starting fresh")
+        except (ValueError, KeyError, TypeError, IndexError) as exc:
+            kept = checkpoint.keep_aside(self.checkpoint, "refused")
+            self.get_logger().error(f"checkpoint {self.checkpoint} refused: not this learner's shape ({exc}); "
+                                    f"kept as {kept}; starting fresh")
             return None
         self.get_logger().info(f"resumed from {self.checkpoint} (learner time {lrn.stamp:.1f} s)")
         return lrn
@@ -85,12 +101,34 @@ class ForageLearnerNode(Node):
                 self.event_pub.publish(String(data=codec.encode("experiment_event", ev)))
         s = self.state()
         self.state_pub.publish(String(data=codec.encode("learner_state", s)))
-        if self.checkpoint and self.learner is not None:
-            checkpoint.save(self.checkpoint, s)
+        if self.checkpoint_period > 0 and self.t - self._saved_t >= self.checkpoint_period - 1e-9:
+            self.save_checkpoint(s)
+
+    def save_checkpoint(self, s: dict | None = None) -> bool:
+        """Write the checkpoint now (never raises; see checkpoint.Writer)."""
+        if not self.checkpoint or self.learner is None:
+            return False
+        s = s or self.state()
+        if self.writer.save(checkpoint.stamped(s, self.robot_id, self.kind, self.params_hash)):
+            self._saved_t = self.t
+            return True
+        return False
+
+    def final_save(self) -> None:
+        """The last checkpoint, stamped with the last known time; needs no live ROS context."""
+        if self._final_saved:
+            return
+        self._final_saved = True
+        try:
+            self.t = max(self.t, self.get_clock().now().nanoseconds * 1e-9)
+        except Exception:  # noqa: BLE001 - a clock on a dead context: keep the last time seen
+            pass
+        self.save_checkpoint()
 
     def destroy_node(self):
+        self.final_save()  # first: everything below may fail once the context is shut down
         try:
             self.publish_state()
-        except Exception:  # shutting down: the context may be gone
+        except Exception:  # noqa: BLE001 - shutting down: the context may be gone; the checkpoint is written
             pass
         return super().destroy_node()

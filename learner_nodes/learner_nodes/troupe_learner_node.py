@@ -32,6 +32,7 @@ PARAMETERS = {
     "ties": (_DEFAULTS.ties, "tie rule among equal bounds: random | first | last"),
     "leader_table": (_DEFAULTS.leader, "leader table: joint (action, signal) pairs | separate"),
     "checkpoint": ("", "file to save the tables to after every update and resume from ('' = none)"),
+    "force_fresh": (False, "start over even if the checkpoint holds this member's tables (the old file is kept aside)"),
 }
 
 
@@ -54,6 +55,9 @@ class TroupeLearnerNode(Node):
         self.updates = 0
         self.iteration = 0
         self.rejected = 0
+        self.algorithm = f"interval_estimation/{role}"
+        self.params_hash = checkpoint.params_hash({"k": self.k, **self.cfg.as_dict()})
+        self.writer = checkpoint.Writer(p["checkpoint"], self.get_logger())
         self.clock_guard = ClockGuard(self)  # refuses /clock stamps rclpy cannot hold
         self._restore()
         self.action_pub = self.create_publisher(UInt8, TROUPE_ACTION, qos.COMMAND)
@@ -139,27 +143,38 @@ class TroupeLearnerNode(Node):
 
     def state(self) -> dict:
         return {"robot": self.robot_id, "stamp": max(0.0, self.now()),
-                "algorithm": f"interval_estimation/{self.role}", "matrix": self.tables(),
+                "algorithm": self.algorithm, "matrix": self.tables(),
                 "detail": {"k": self.k, "updates": self.updates, "config": self.cfg.as_dict(), **self.counts()}}
 
     def publish_state(self):
         s = self.state()
+        self.save_checkpoint(s)
         self.state_pub.publish(String(data=codec.encode("learner_state", s)))
-        if self.p["checkpoint"]:
-            checkpoint.save(self.p["checkpoint"], s)
+
+    def save_checkpoint(self, s: dict | None = None) -> bool:
+        """Never raises (checkpoint.Writer); the tables stay in memory if the file cannot be written."""
+        return self.writer.save(checkpoint.stamped(s or self.state(), self.robot_id, self.algorithm, self.params_hash))
+
+    def destroy_node(self):
+        self.save_checkpoint()  # before anything that needs a live context
+        return super().destroy_node()
 
     def _restore(self):
         path = self.p["checkpoint"]
-        s, problem = checkpoint.load(path)
-        if problem:
-            self.get_logger().error(problem + "; starting fresh")
+        s, note = checkpoint.load(path, self.robot_id, self.algorithm, self.params_hash, bool(self.p["force_fresh"]))
         if s is None:
+            if note:
+                self.get_logger().error(note + "; starting fresh")
             return
+        if note:
+            self.get_logger().warn(note)
         d = s.get("detail", {})
         ts = (self.learner.tables if (self.role != "leader" or self.cfg.leader == "joint")
               else self.learner.action_tables + self.learner.signal_tables)
         if d.get("k") != self.k or len(d.get("x", [])) != len(ts):
-            self.get_logger().error(f"checkpoint {path} is for another troupe (k={d.get('k')}); starting fresh")
+            kept = checkpoint.keep_aside(path, "refused")
+            self.get_logger().error(f"checkpoint {path} refused: it is for another troupe (k={d.get('k')}); kept as "
+                                    f"{kept}; starting fresh")
             return
         from learner_nodes.interval_estimation import upper_bound
         for t, xs, ns in zip(ts, d["x"], d["n"]):

@@ -172,6 +172,7 @@ def make_forage_nodes(args, **kw):
     from sim_bridge.world import load_config
     arena = load_config(getattr(args, "config", None) or None)
     _, learner_rng = robot_streams(args.seed, args.id)
-    learner = ForageLearnerNode(args.id, args.learner, rng=learner_rng, checkpoint=args.checkpoint, **kw)
+    learner = ForageLearnerNode(args.id, args.learner, rng=learner_rng, checkpoint=args.checkpoint,
+                                force_fresh=getattr(args, "force_fresh", False), **kw)
     behaviour = ForageBehaviourNode(args.id, learner.policy, seed=args.seed, arena=arena, **kw)
     return [behaviour, learner]

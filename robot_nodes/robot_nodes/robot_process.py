@@ -31,7 +31,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--behaviour", choices=["pattern"], help="test-pattern driver (answers sensors with a fixed cmd)")
     p.add_argument("--seed", type=int, default=0, help="master seed; the robot's streams derive from it and its id")
     p.add_argument("--size", type=int, default=2, help="troupe: language size k (default 2)")
-    p.add_argument("--checkpoint", default="", help="learner checkpoint file (resumed from if it exists)")
+    p.add_argument("--checkpoint", default="", help="learner checkpoint file (resumed from if it exists and is this "
+                   "robot's; another robot's, algorithm's or shape's is refused and kept aside)")
+    p.add_argument("--force-fresh", action="store_true", help="start the learner over even if --checkpoint holds its "
+                   "state (the old file is kept aside as <checkpoint>.previous)")
     p.add_argument("--config", default="", help="arena config the robot is told about at start (home region, size, "
                    "day length); use the simulator's (default: the built-in arena)")
 

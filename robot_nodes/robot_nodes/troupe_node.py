@@ -59,15 +59,18 @@ class TroupeBehaviourNode(Node):
 def make_troupe_nodes(args, **kw):
     return [TroupeBehaviourNode(args.id, **kw),
             TroupeLearnerNode(args.id, args.role, seed=args.seed,
-                              **_with_size(kw, args.size, getattr(args, "checkpoint", "")))]
+                              **_with_size(kw, args.size, getattr(args, "checkpoint", ""),
+                                           getattr(args, "force_fresh", False)))]
 
 
-def _with_size(kw: dict, size: int, checkpoint: str) -> dict:
+def _with_size(kw: dict, size: int, checkpoint: str, force_fresh: bool = False) -> dict:
     from rclpy.parameter import Parameter
     kw = dict(kw)
     over = list(kw.get("parameter_overrides", []))
     over.append(Parameter("size", value=int(size)))
     if checkpoint:
         over.append(Parameter("checkpoint", value=checkpoint))
+    if force_fresh:
+        over.append(Parameter("force_fresh", value=True))
     kw["parameter_overrides"] = over
     return kw
