@@ -39,7 +39,7 @@ def test_at_most_one_packet_per_second_in_sim_time():
     w = radio_world()
     assert w.radio_send(1, PKT)
     assert not w.radio_send(1, PKT), "a second packet in the same second must be dropped"
-    assert w.radio_send(2, PKT), "the limit is per robot"
+    assert w.radio_send(2, bytes([0x12, *PKT[1:]])), "the limit is per robot"
     sent = 0
     for _ in range(9):
         w.step()
@@ -48,6 +48,15 @@ def test_at_most_one_packet_per_second_in_sim_time():
     w.step()
     assert w.radio_send(1, PKT), "one second later the robot may send again"
     assert w.stats[1]["radio_dropped_rate"] == 10 and w.stats[1]["radio_sent"] == 2
+
+
+def test_a_packet_whose_header_names_another_sender_is_dropped_and_counted():
+    w = radio_world()
+    spoofed = bytes([0x13, *PKT[1:]])  # robot 2 claiming to be robot 3
+    assert w.radio_send(2, spoofed) is False
+    assert w.stats[2]["radio_dropped_sender"] == 1 and w.stats[2]["radio_sent"] == 0
+    assert all(tick_rx == [] for tick_rx in w.step().radio_rx.values()), "a spoofed packet reached a receiver"
+    assert w.radio_send(2, bytes([0x12, *PKT[1:]])), "robot 2's own packet must still go out"
 
 
 def test_range_and_latency():

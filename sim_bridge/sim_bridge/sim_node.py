@@ -35,8 +35,10 @@ from std_msgs.msg import Float32, Int8, String, UInt8, UInt8MultiArray  # noqa: 
 
 from msgs_json import codec, qos, topics  # noqa: E402
 from msgs_json.codec import PayloadError  # noqa: E402
+from msgs_json.publisher_gid import participant, want_publisher_gid  # noqa: E402
 from msgs_json.rosutil import quiet_events  # noqa: E402
 from sim_bridge import conversions as conv  # noqa: E402
+from sim_bridge.voice import OneVoice  # noqa: E402
 
 PARAMETERS = {
     # name: (default, description) -- the README's parameter table is generated from this
@@ -77,11 +79,12 @@ class SimNode(Node):
         self.watchdog_stopped: set[int] = set()
         self.pub: dict[tuple[int, str], object] = {}
         self._events = quiet_events()
+        self.voices = OneVoice()
         for r in self.ids:
             ns = topics.robot_ns(r)
-            self._sub(Twist, f"{ns}/{topics.CMD_VEL}", lambda m, r=r: self.on_cmd_vel(r, m), qos.COMMAND)
-            self._sub(String, f"{ns}/{topics.GRIPPER_COMMAND}", lambda m, r=r: self.on_gripper(r, m), qos.COMMAND)
-            self._sub(UInt8MultiArray, f"{ns}/{topics.RADIO_TX}", lambda m, r=r: self.on_radio(r, m), qos.COMMAND)
+            self._robot_sub(Twist, f"{ns}/{topics.CMD_VEL}", lambda m, i, r=r: self.on_cmd_vel(r, m, i))
+            self._robot_sub(String, f"{ns}/{topics.GRIPPER_COMMAND}", lambda m, i, r=r: self.on_gripper(r, m, i))
+            self._robot_sub(UInt8MultiArray, f"{ns}/{topics.RADIO_TX}", lambda m, i, r=r: self.on_radio(r, m, i))
             self.pub[r, "sensors"] = self._pub(String, f"{ns}/{topics.SENSORS}", qos.SENSOR)
             self.pub[r, "position"] = self._pub(PoseWithCovarianceStamped, f"{ns}/{topics.POSITION}", qos.SENSOR)
             self.pub[r, "truth"] = self._pub(Odometry, f"{ns}/{topics.GROUND_TRUTH}", qos.SENSOR)
@@ -116,6 +119,23 @@ class SimNode(Node):
     def _sub(self, cls, name, cb, profile):
         return self.create_subscription(cls, name, cb, profile, event_callbacks=self._events[1])
 
+    def _robot_sub(self, cls, name, cb):
+        """A robot's command input: its callback gets the sender (see _one_voice)."""
+        return want_publisher_gid(self._sub(cls, name, cb, qos.COMMAND))
+
+    def _one_voice(self, r: int, what: str, info) -> bool:
+        """Whether this message comes from robot r's voice (the first process to speak for it); else counted."""
+        sender = participant(info)
+        verdict = self.voices.admit(r, sender, self.world.time)
+        if verdict == "foreign":
+            self._reject(r, "foreign_publisher", f"{what} from a second process (participant {sender.hex()}) refused: "
+                         f"robot_{r} already has a voice")
+            return False
+        if verdict == "takeover":
+            self.get_logger().warn(f"robot_{r}: its voice fell silent; now taking its commands from participant "
+                                   f"{sender.hex()}")
+        return True
+
     # ---- inputs: convert, hand to the world, count what is rejected ---------------------------------
     def _reject(self, r: int | None, cause: str, detail: str):
         if r is None:
@@ -125,8 +145,10 @@ class SimNode(Node):
         who = "instructor" if r is None else f"robot_{r}"
         self.get_logger().warn(f"{who}: {cause}: {detail}", throttle_duration_sec=1.0)
 
-    def on_cmd_vel(self, r: int, msg: Twist):
+    def on_cmd_vel(self, r: int, msg: Twist, info=None):
         self.handled += 1
+        if not self._one_voice(r, "cmd_vel", info):
+            return  # never a lockstep answer
         v, w = conv.twist_to_cmd(msg)
         self.last_cmd_t[r] = self.world.time
         self.counts[r]["cmd_vel_received"] += 1
@@ -139,8 +161,10 @@ class SimNode(Node):
         if not self.world.set_cmd_vel(r, v, w):
             self._reject(r, "rejected_cmd_vel", f"cmd_vel ({v}, {w}) rejected")
 
-    def on_gripper(self, r: int, msg: String):
+    def on_gripper(self, r: int, msg: String, info=None):
         self.handled += 1
+        if not self._one_voice(r, "gripper command", info):
+            return
         try:
             cmd = codec.decode("gripper_command", msg.data, topic=f"{topics.robot_ns(r)}/{topics.GRIPPER_COMMAND}")
         except PayloadError as exc:
@@ -149,8 +173,10 @@ class SimNode(Node):
         if not self.world.set_gripper(r, cmd):
             self._reject(r, "rejected_gripper", f"gripper command {cmd} rejected")
 
-    def on_radio(self, r: int, msg: UInt8MultiArray):
+    def on_radio(self, r: int, msg: UInt8MultiArray, info=None):
         self.handled += 1
+        if not self._one_voice(r, "radio packet", info):
+            return
         data = conv.packet_bytes(msg)
         if not self.world.radio_send(r, data):
             self._reject(r, "radio_dropped", f"{len(data)}-byte packet dropped (size, rate or range rules)")
@@ -348,7 +374,8 @@ class SimNode(Node):
             vals = dict(self.counts[r])
             for k, v in (stats.get(r) or {}).items():
                 vals[f"world_{k}"] = v
-            for k in ("rejected_cmd_vel", "rejected_gripper", "radio_dropped", "lockstep_timeouts", "watchdog_stops"):
+            for k in ("rejected_cmd_vel", "rejected_gripper", "radio_dropped", "foreign_publisher", "lockstep_timeouts",
+                      "watchdog_stops"):
                 vals.setdefault(k, 0)
             level = 1 if r in self.absent else 0
             statuses.append((f"sim: robot_{r}", level, "absent (not answering)" if level else "ok", vals))
@@ -362,9 +389,10 @@ class SimNode(Node):
 def run_sim(ros_args=None) -> int:
     """Entry point shared by ``socbots sim`` and ``ros2 run sim_bridge sim``."""
     rclpy.init(args=["sim", *(ros_args or [])])
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
+    from msgs_json.publisher_gid import GidExecutor
     node = None
-    executor = SingleThreadedExecutor()
+    executor = GidExecutor()  # hands the robots' command callbacks their sender (one voice per robot)
     try:
         node = SimNode()
         executor.add_node(node)

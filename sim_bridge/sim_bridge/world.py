@@ -79,13 +79,15 @@ import numpy as np
 import pymunk
 
 from msgs_json import codec
-from msgs_json.radio import RadioPacketError, check_packet
+from msgs_json.radio import MAX_SENDER, RadioPacketError, check_packet
 from sim_bridge.raycast import cast
 
-__all__ = ["World", "TickResult", "ConfigError", "load_config", "default_config", "scaled_config", "STAT_KEYS"]
+__all__ = ["World", "TickResult", "ConfigError", "load_config", "default_config", "scaled_config", "STAT_KEYS",
+           "MAX_ROBOTS"]
 
 log = logging.getLogger("sim_bridge.world")
 
+MAX_ROBOTS = MAX_SENDER  # ids 1..15: the radio header's low nibble names the sender
 GRAVITY = 9.81  # m/s^2, for floor friction forces only (the world is seen from above)
 N_IR = 8
 N_BUMP = 8
@@ -98,7 +100,7 @@ _CT_BASE, _CT_FINGER, _CT_PUCK, _CT_WALL = 1, 2, 3, 4
 
 STAT_KEYS = (
     "rejected_cmd", "clamped_cmd", "rejected_gripper",
-    "radio_sent", "radio_dropped_size", "radio_dropped_rate", "radio_lost", "radio_rx",
+    "radio_sent", "radio_dropped_size", "radio_dropped_rate", "radio_dropped_sender", "radio_lost", "radio_rx",
     "ir_rx", "ir_rate_limited", "reinforcement_rx",
     "grasps", "grasp_lost", "releases", "fix_skipped",
 )
@@ -312,6 +314,9 @@ class World:
     def __init__(self, config: None | dict | str | Path = None, n_robots: int = 4, seed: int = 0):
         if not isinstance(n_robots, int) or isinstance(n_robots, bool) or n_robots < 1:
             raise ConfigError(f"n_robots must be a positive integer, got {n_robots!r}")
+        if n_robots > MAX_ROBOTS:
+            raise ConfigError(f"at most {MAX_ROBOTS} robots: the radio header's sender field holds 4 bits "
+                              f"({n_robots} requested)")
         self.config = load_config(config, n_robots)
         self.n_robots = n_robots
         self.seed = int(seed)
@@ -683,8 +688,8 @@ class World:
         return True
 
     def radio_send(self, rid: int, data: bytes) -> bool:
-        """Broadcast one packet from robot ``rid``. Exactly 6 bytes, at most ``radio.max_rate_hz``
-        per robot (simulated time); otherwise dropped (False) and counted."""
+        """Broadcast one packet from robot ``rid``. Exactly 6 bytes, its header's sender nibble ``rid``, at
+        most ``radio.max_rate_hz`` per robot (simulated time); otherwise dropped (False) and counted."""
         r = self._robot(rid, "radio_send")
         if r is None:
             return False
@@ -693,6 +698,11 @@ class World:
         except RadioPacketError as exc:
             r.stats["radio_dropped_size"] += 1
             self._throttle.warn("radio_dropped_size", "robot %d: radio packet dropped: %s", r.rid, exc)
+            return False
+        if pkt[0] & 0x0F != r.rid:  # one voice per robot: the header's sender must be the robot it came from
+            r.stats["radio_dropped_sender"] += 1
+            self._throttle.warn("radio_dropped_sender", "robot %d: radio packet dropped: its header says sender %d",
+                                r.rid, pkt[0] & 0x0F)
             return False
         rc = self.config["radio"]
         now = self.time
