@@ -18,6 +18,7 @@ Loop (one control tick = ``world.control_dt`` of simulated time, 0.1 s by defaul
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections import defaultdict
 
@@ -31,7 +32,7 @@ from geometry_msgs.msg import PoseWithCovarianceStamped, Twist  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from std_msgs.msg import Float32, Int8, String, UInt8, UInt8MultiArray  # noqa: E402
+from std_msgs.msg import Float32, Int8, String, UInt8, UInt32, UInt8MultiArray  # noqa: E402
 
 from msgs_json import codec, qos, topics  # noqa: E402
 from msgs_json.codec import PayloadError  # noqa: E402
@@ -97,6 +98,7 @@ class SimNode(Node):
         self.world_pub = self._pub(String, topics.WORLD, qos.LATCHED)
         self.day_pub = self._pub(Float32, topics.DAY_PHASE, qos.LATCHED)
         self.diag_pub = self._pub(DiagnosticArray, topics.DIAGNOSTICS, qos.EVENT)
+        self._publish_epoch()
         self.global_counts: dict[str, int] = defaultdict(int)
         self.handled = 0  # callbacks run: lets drain() stop as soon as nothing is ready
         self.ticks = 0
@@ -112,6 +114,14 @@ class SimNode(Node):
         self.get_logger().info(
             f"simulating {len(self.ids)} robots, seed {p['seed']}, "
             + ("lockstep" if p["lockstep"] else ("rtf max" if p["rtf"] <= 0 else f"rtf {p['rtf']:g}")))
+
+    def _publish_epoch(self) -> None:
+        """A new id each time a simulator starts (latched): robots take a change as a new epoch, even when the
+        new clock did not visibly jump. Random, not from the seed: it must differ between two runs of one seed
+        (and it never reaches the physics)."""
+        self.epoch = int.from_bytes(os.urandom(4), "big")
+        self.epoch_pub = self._pub(UInt32, topics.SIM_EPOCH, qos.LATCHED)
+        self.epoch_pub.publish(UInt32(data=self.epoch))
 
     def _pub(self, cls, name, profile):
         return self.create_publisher(cls, name, profile, event_callbacks=self._events[0])
@@ -381,7 +391,8 @@ class SimNode(Node):
             statuses.append((f"sim: robot_{r}", level, "absent (not answering)" if level else "ok", vals))
         statuses.append(("sim: world", 0, "ok", {
             "real_time_factor": f"{self.real_time_factor():.2f}", "sim_time_s": f"{self.world.time:.2f}",
-            "ticks": self.ticks, "day_phase": f"{self.world.day_phase:.3f}", **self.global_counts,
+            "ticks": self.ticks, "day_phase": f"{self.world.day_phase:.3f}", "epoch": self.epoch,
+            **self.global_counts,
         }))
         return conv.diagnostics(self.world.time, statuses)
 
