@@ -40,6 +40,17 @@ os.environ["ROS_DOMAIN_ID"] = str(_claim_domain())
 
 
 @pytest.fixture
+def context():
+    """An rclpy Context of the test's own, for nodes built in process (they pass context= on to Node)."""
+    import rclpy
+    from rclpy.context import Context
+    ctx = Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+@pytest.fixture
 def ros():
     """A RosHarness on its own Context, closed in order after the test."""
     from graph import RosHarness

@@ -3,21 +3,10 @@ never crash a learner node."""
 import json
 
 import numpy as np
-import pytest
-import rclpy
-from rclpy.context import Context
 from rclpy.parameter import Parameter
 
 from learner_nodes import checkpoint
 from learner_nodes.social_learner_node import ForageLearnerNode
-
-
-@pytest.fixture
-def context():
-    ctx = Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 def _learned_node(context, path, robot=1, kind="A_dov", **kw):

@@ -2,8 +2,6 @@
 treats it as a new epoch: it transmits again within seconds of the new clock, and keeps its matrix."""
 import numpy as np
 import pytest
-import rclpy
-from rclpy.context import Context
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String, UInt32
@@ -21,14 +19,6 @@ def test_jump_detector_bounds():
     assert d.check(5.0) == "backwards"
     assert d.check(5.0 + 61.0) == "forwards"
     assert d.epochs == 2
-
-
-@pytest.fixture
-def context():
-    ctx = Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 class Sent(list):

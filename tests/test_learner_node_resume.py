@@ -5,20 +5,9 @@ The nodes take **kwargs for Node.__init__, so this test gives them a Context of 
 import json
 
 import numpy as np
-import pytest
-import rclpy
-from rclpy.context import Context
 from rclpy.parameter import Parameter
 
 from learner_nodes.social_learner_node import ForageLearnerNode
-
-
-@pytest.fixture
-def context():
-    ctx = Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 def test_restarted_learner_node_resumes_from_its_checkpoint(context, tmp_path):
