@@ -12,7 +12,7 @@ import tempfile
 
 import pytest
 
-from msgs_json.rosenv import ensure_local_dds
+from msgs_json.rosenv import clean_stale_fastdds_shm, ensure_local_dds
 
 ensure_local_dds()
 _LOCK = None
@@ -37,6 +37,7 @@ def _claim_domain() -> int:
 
 
 os.environ["ROS_DOMAIN_ID"] = str(_claim_domain())
+clean_stale_fastdds_shm()  # what killed test graphs left in /dev/shm (only segments no live process holds)
 
 
 @pytest.fixture

@@ -39,3 +39,58 @@ def split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:
         return argv, []
     i = argv.index("--ros-args")
     return argv[:i], argv[i:]
+
+
+def die_with_parent():
+    """A ``preexec_fn`` for child processes: the kernel sends the child SIGTERM when its parent dies
+    (``PR_SET_PDEATHSIG``), so a launcher killed with SIGKILL leaves no children running; SIGTERM ends a
+    robot with its final checkpoint. Linux only (elsewhere: None, nothing is set)."""
+    import ctypes
+    import signal
+    try:
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+    parent = os.getpid()
+
+    def preexec():  # runs in the child between fork and exec: no imports, no locks
+        prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
+        if os.getppid() != parent:  # the parent died before prctl took effect
+            os._exit(1)
+    return preexec
+
+
+def clean_stale_fastdds_shm(folder: str = "/dev/shm") -> list[str]:
+    """Remove Fast DDS shared-memory files that no live process holds; returns what was removed.
+
+    Fast DDS keeps an exclusive ``flock`` on ``<segment>_el`` for as long as a participant uses the segment,
+    so a lock we can take marks the segment (and its ``_el``/``_sl`` files and port mutex) as left behind by
+    a killed process. Segments without an ``_el`` file are left alone.
+    """
+    import fcntl
+    import glob
+    removed: list[str] = []
+    for el in sorted(glob.glob(os.path.join(folder, "fastrtps_*_el"))):
+        base = el[: -len("_el")]
+        try:
+            fd = os.open(el, os.O_RDWR)
+        except OSError:
+            continue
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:  # held: a live participant
+            os.close(fd)
+            continue
+        try:
+            name = os.path.basename(base)
+            for f in (base, base + "_sl", os.path.join(folder, f"sem.{name}_mutex"), el):
+                try:
+                    os.unlink(f)
+                    removed.append(f)
+                except FileNotFoundError:
+                    pass
+                except OSError:
+                    pass
+        finally:
+            os.close(fd)
+    return removed

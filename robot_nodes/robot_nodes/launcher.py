@@ -3,7 +3,9 @@
 Used by ``socbots run``, ``socbots demo``, ``socbots forage learn --ros`` and ``socbots bench sim --ros``.
 Every child gets the same ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (unless set).
 Ctrl-C, a child that dies, or the simulator reaching its duration stops every process:
-SIGINT first, SIGKILL after a grace period.
+SIGINT first, SIGKILL after a grace period. The children die with the launcher even if it is killed
+(PR_SET_PDEATHSIG: they get SIGTERM, which ends a robot with its final checkpoint), and Fast DDS
+shared-memory files left by killed graphs are removed at start.
 """
 from __future__ import annotations
 
@@ -15,7 +17,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from msgs_json.rosenv import child_env
+from msgs_json.rosenv import child_env, clean_stale_fastdds_shm, die_with_parent
 
 
 def socbots_argv(*args: str) -> list[str]:
@@ -34,7 +36,7 @@ class Child:
     def start(self, env: dict):
         self.log = open(self.log_path, "w")
         self.popen = subprocess.Popen(self.argv, stdout=self.log, stderr=subprocess.STDOUT, env=env,
-                                      start_new_session=True)
+                                      start_new_session=True, preexec_fn=die_with_parent())
         return self
 
     def alive(self) -> bool:
@@ -68,6 +70,7 @@ class Graph:
 
     def start(self, extra_env: dict | None = None) -> "Graph":
         self.log_dir.mkdir(parents=True, exist_ok=True)
+        clean_stale_fastdds_shm()  # what killed graphs left in /dev/shm
         self.env = child_env(extra_env)
         for c in self.children:
             c.start(self.env)
@@ -116,6 +119,10 @@ def startup_subscribers(args, *own: str) -> dict:
 
 def sim_argv(robots: int, seed: int, rtf: str, lockstep: bool, duration: float, summary_file: Path,
              config: str = "", extra_params: dict | None = None) -> list[str]:
+    from sim_bridge.world import graph_robot_count_problem
+    problem = graph_robot_count_problem(robots, config or None)
+    if problem:  # said up front, in one line, before any process starts
+        raise SystemExit(f"socbots: {problem}")
     argv = socbots_argv("sim", "--robots", str(robots), "--seed", str(seed), "--rtf", str(rtf),
                         "--duration", str(duration))
     if lockstep:

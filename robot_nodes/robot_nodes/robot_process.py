@@ -57,8 +57,10 @@ def make_nodes(args, **node_kwargs):
 
 def run(args, ros_args: list[str]) -> int:
     from msgs_json.rosutil import spin_node
-    if args.id < 1 or args.id > 15:
-        print("socbots robot: --id must be 1..15 (the radio header holds 4 bits)", file=sys.stderr)
+    from sim_bridge.world import MAX_ROBOTS
+    if args.id < 1 or args.id > MAX_ROBOTS:
+        print(f"socbots robot: --id must be 1..{MAX_ROBOTS} (the radio header's sender field holds 4 bits; the "
+              "simulator takes as many robots)", file=sys.stderr)
         return 2
     return spin_node(lambda: make_nodes(args), ros_args)
 

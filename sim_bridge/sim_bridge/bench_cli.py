@@ -99,7 +99,6 @@ def run_headless(n_robots: int, seconds: float, seed: int = 0, config=None, cont
     if not controller:
         for rid in world.robot_ids:
             world.set_cmd_vel(rid, 0.8 * vmax, 0.3 * wmax)
-    pkt = bytes([0x10, 0, 0, 0, 0, 0])
     n_sensor_msgs = n_fixes = n_rx = 0
     t0 = time.perf_counter()
     c0 = time.process_time()
@@ -120,7 +119,7 @@ def run_headless(n_robots: int, seconds: float, seed: int = 0, config=None, cont
                     bb = s["break_beam"][0]
                     world.set_gripper(rid, {"grip": "close", "lift": "up"} if bb else {"grip": "open", "lift": "down"})
                 if k % 10 == rid % 10:
-                    world.radio_send(rid, pkt)
+                    world.radio_send(rid, bytes([0x10 | (rid & 0x0F), 0, 0, 0, 0, 0]))
             for msgs in tick.radio_rx.values():
                 n_rx += len(msgs)
         if bar is not None:

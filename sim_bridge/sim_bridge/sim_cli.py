@@ -33,6 +33,12 @@ def sim_ros_args(args) -> list[str]:
 
 
 def cmd_sim(args) -> int:
+    import sys
+    from sim_bridge.world import graph_robot_count_problem
+    problem = graph_robot_count_problem(args.robots, args.config or None)
+    if problem:
+        print(f"socbots sim: {problem}", file=sys.stderr)
+        return 2
     from sim_bridge.sim_node import run_sim
     extra = list(getattr(args, "ros_args", []) or [])
     if extra and extra[0] == "--ros-args":

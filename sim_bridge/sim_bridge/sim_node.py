@@ -69,7 +69,10 @@ class SimNode(Node):
         p = {name: self.declare_parameter(name, default).value for name, (default, _) in PARAMETERS.items()}
         self.p = p
         if world is None:
-            from sim_bridge.world import World
+            from sim_bridge.world import ConfigError, World, graph_robot_count_problem
+            problem = graph_robot_count_problem(int(p["robots"]), p["config"] or None)
+            if problem:
+                raise ConfigError(problem)
             world = World(config=p["config"] or None, n_robots=int(p["robots"]), seed=int(p["seed"]))
         self.world = world
         self.ids = list(world.robot_ids)
@@ -399,6 +402,8 @@ class SimNode(Node):
 
 def run_sim(ros_args=None) -> int:
     """Entry point shared by ``socbots sim`` and ``ros2 run sim_bridge sim``."""
+    import sys
+    from sim_bridge.world import ConfigError
     rclpy.init(args=["sim", *(ros_args or [])])
     from rclpy.executors import ExternalShutdownException
     from msgs_json.publisher_gid import GidExecutor
@@ -410,6 +415,9 @@ def run_sim(ros_args=None) -> int:
         node.run(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except ConfigError as exc:  # e.g. more robots than the arena parks: one line, not a traceback
+        print(f"sim: {exc}", file=sys.stderr)
+        return 2
     finally:
         if node is not None:
             node.get_logger().info(f"stopped at t={node.world.time:.1f} s sim, rtf {node.real_time_factor():.2f}")

@@ -83,11 +83,11 @@ from msgs_json.radio import MAX_SENDER, RadioPacketError, check_packet
 from sim_bridge.raycast import cast
 
 __all__ = ["World", "TickResult", "ConfigError", "load_config", "default_config", "scaled_config", "STAT_KEYS",
-           "MAX_ROBOTS"]
+           "MAX_ROBOTS", "graph_robot_count_problem"]
 
 log = logging.getLogger("sim_bridge.world")
 
-MAX_ROBOTS = MAX_SENDER  # ids 1..15: the radio header's low nibble names the sender
+MAX_ROBOTS = MAX_SENDER  # in a graph: ids 1..15, the radio header's low nibble names the sender
 GRAVITY = 9.81  # m/s^2, for floor friction forces only (the world is seen from above)
 N_IR = 8
 N_BUMP = 8
@@ -218,6 +218,22 @@ def _home_capacity(cfg: dict) -> int:
     return int((x1 - x0) // c) * int((y1 - y0) // c)
 
 
+def graph_robot_count_problem(n_robots: int, config: None | dict | str | Path = None) -> str | None:
+    """One line saying why a graph (simulator + robot processes) of ``n_robots`` cannot run, or None.
+
+    The simulator and ``socbots robot`` both hold to :data:`MAX_ROBOTS` (a headless World has no such limit:
+    its robots need no radio ids), and the arena's home region must park every robot."""
+    if not isinstance(n_robots, int) or not 1 <= n_robots <= MAX_ROBOTS:
+        return (f"--robots must be 1..{MAX_ROBOTS}, got {n_robots}: the radio header's sender field holds 4 bits, "
+                f"so robot ids stop at {MAX_ROBOTS}")
+    try:
+        load_config(config, n_robots)
+    except ConfigError as exc:
+        return (f"{exc}; use --config with an arena whose home region (arena.home) parks {n_robots} robots, "
+                "or fewer robots")
+    return None
+
+
 def scaled_config(n_robots: int, base: None | dict | str | Path = None) -> dict:
     """A config whose arena, home and puck count are scaled with sqrt(n/4) and n/4.
 
@@ -314,9 +330,6 @@ class World:
     def __init__(self, config: None | dict | str | Path = None, n_robots: int = 4, seed: int = 0):
         if not isinstance(n_robots, int) or isinstance(n_robots, bool) or n_robots < 1:
             raise ConfigError(f"n_robots must be a positive integer, got {n_robots!r}")
-        if n_robots > MAX_ROBOTS:
-            raise ConfigError(f"at most {MAX_ROBOTS} robots: the radio header's sender field holds 4 bits "
-                              f"({n_robots} requested)")
         self.config = load_config(config, n_robots)
         self.n_robots = n_robots
         self.seed = int(seed)
@@ -699,7 +712,9 @@ class World:
             r.stats["radio_dropped_size"] += 1
             self._throttle.warn("radio_dropped_size", "robot %d: radio packet dropped: %s", r.rid, exc)
             return False
-        if pkt[0] & 0x0F != r.rid:  # one voice per robot: the header's sender must be the robot it came from
+        # one voice per robot: the header's sender must be the robot it came from (4 bits: a headless world of more
+        # than 15 robots compares the low nibble; a graph holds to MAX_ROBOTS)
+        if pkt[0] & 0x0F != r.rid & 0x0F:
             r.stats["radio_dropped_sender"] += 1
             self._throttle.warn("radio_dropped_sender", "robot %d: radio packet dropped: its header says sender %d",
                                 r.rid, pkt[0] & 0x0F)
