@@ -84,3 +84,17 @@ def test_gid_executor_tells_two_processes_apart_and_the_sim_refuses_the_second(c
         ex.shutdown()
         for n in (own, foreign, sim):
             n.destroy_node()
+
+
+def test_messages_a_queue_dropped_are_counted_from_sequence_gaps(context):
+    from sim_bridge.sim_node import SimNode
+    sim = SimNode(context=context, parameter_overrides=[Parameter("robots", value=1)])
+    try:
+        me = {"publisher_gid": b"P" * 16}
+        for seq in (1, 2, 3, 7, 8, 20):  # 3 then 11 lost in the queue
+            sim.on_cmd_vel(1, Twist(), {**me, "publication_sequence_number": seq})
+        assert sim.counts[1]["cmd_vel_queue_drops"] == 3 + 11
+        vals = {kv.key: kv.value for st in sim.diagnostics_msg().status if st.name == "sim: robot_1" for kv in st.values}
+        assert vals.get("cmd_vel_queue_drops") == "14", vals
+    finally:
+        sim.destroy_node()

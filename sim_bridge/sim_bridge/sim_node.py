@@ -63,6 +63,11 @@ PARAMETERS = {
 }
 
 
+# per robot input, the /diagnostics key counting messages its subscription queue dropped (sequence gaps)
+_QUEUE_DROPS = {"cmd_vel": "cmd_vel_queue_drops", "gripper command": "gripper_queue_drops",
+                "radio packet": "radio_tx_queue_drops"}
+
+
 class SimNode(Node):
     def __init__(self, world=None, **kwargs):
         super().__init__("sim", **kwargs)
@@ -84,6 +89,7 @@ class SimNode(Node):
         self.pub: dict[tuple[int, str], object] = {}
         self._events = quiet_events()
         self.voices = OneVoice()
+        self._last_seq: dict[tuple[int, str], tuple[bytes | None, int]] = {}  # (robot, input) -> (sender, seq)
         for r in self.ids:
             ns = topics.robot_ns(r)
             self._robot_sub(Twist, f"{ns}/{topics.CMD_VEL}", lambda m, i, r=r: self.on_cmd_vel(r, m, i))
@@ -147,7 +153,18 @@ class SimNode(Node):
         if verdict == "takeover":
             self.get_logger().warn(f"robot_{r}: its voice fell silent; now taking its commands from participant "
                                    f"{sender.hex()}")
+        self._count_gap(r, what, sender, (info or {}).get("publication_sequence_number"))
         return True
+
+    def _count_gap(self, r: int, what: str, sender, seq) -> None:
+        """Messages a queue dropped before we took them: gaps in the publisher's sequence numbers."""
+        if not seq:
+            return
+        key = (r, what)
+        last = self._last_seq.get(key)
+        self._last_seq[key] = (sender, int(seq))
+        if last is not None and last[0] == sender and seq > last[1] + 1:
+            self.counts[r][_QUEUE_DROPS[what]] += int(seq) - last[1] - 1
 
     # ---- inputs: convert, hand to the world, count what is rejected ---------------------------------
     def _reject(self, r: int | None, cause: str, detail: str):
@@ -388,7 +405,7 @@ class SimNode(Node):
             for k, v in (stats.get(r) or {}).items():
                 vals[f"world_{k}"] = v
             for k in ("rejected_cmd_vel", "rejected_gripper", "radio_dropped", "foreign_publisher", "lockstep_timeouts",
-                      "watchdog_stops"):
+                      "watchdog_stops", *_QUEUE_DROPS.values()):
                 vals.setdefault(k, 0)
             level = 1 if r in self.absent else 0
             statuses.append((f"sim: robot_{r}", level, "absent (not answering)" if level else "ok", vals))
