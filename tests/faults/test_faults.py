@@ -1,0 +1,190 @@
+"""The fault suite: real processes over real DDS, killed, restarted, starved of disk and lied to.
+
+Each test starts what it needs (the simulator free-running, robots as `socbots robot` processes), does one
+harmful thing, and checks from outside what must hold. Deadline-polled; each takes a few to ~25 wall seconds.
+"""
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Twist
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String, UInt8MultiArray
+
+from graph import SOCBOTS, wait_until
+from msgs_json import qos, topics
+
+pytestmark = [pytest.mark.graph, pytest.mark.slow]
+
+
+def sim_argv(robots: int, rtf: str = "1", *params: str) -> list[str]:
+    ps = ["startup_timeout_s:=0.0", "diagnostics_period_s:=0.5", *params]
+    return [SOCBOTS, "sim", "--robots", str(robots), "--rtf", rtf, "--ros-args",
+            *[x for p in ps for x in ("-p", p)]]
+
+
+def robot_argv(rid: int, *args: str, params: tuple[str, ...] = ()) -> list[str]:
+    argv = [SOCBOTS, "robot", "--id", str(rid), *args]
+    return argv + (["--ros-args", *[x for p in params for x in ("-p", p)]] if params else [])
+
+
+def sim_time(ros) -> float:
+    got = ros.got(topics.CLOCK)
+    return got[-1].clock.sec + got[-1].clock.nanosec * 1e-9 if got else -1.0
+
+
+def robot_diag(ros, rid: int) -> dict:
+    """The simulator's latest /diagnostics values for one robot."""
+    for arr in reversed(ros.got(topics.DIAGNOSTICS)):
+        for st in arr.status:
+            if st.name == f"sim: robot_{rid}":
+                return {kv.key: kv.value for kv in st.values}
+    return {}
+
+
+def _watch(ros, *extra):
+    ros.subscribe(topics.CLOCK, Clock, qos.CLOCK)
+    ros.subscribe(topics.DIAGNOSTICS, DiagnosticArray, qos.EVENT)
+    for t, cls, q in extra:
+        ros.subscribe(t, cls, q)
+
+
+# ---- every stop keeps what was learned -------------------------------------------------------------
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_robot_stopped_by_signal_leaves_a_checkpoint_stamped_at_the_stop(ros, procs, tmp_path, sig):
+    _watch(ros)
+    ckpt = tmp_path / "learner_1.json"
+    procs.start(sim_argv(1), name="sim")
+    bot = procs.start(robot_argv(1, "--checkpoint", str(ckpt), params=("checkpoint_period_s:=0.0",)), name="robot_1")
+    wait_until(lambda: sim_time(ros) >= 6.0, 40, "6 simulated seconds")
+    assert not ckpt.exists() or json.loads(ckpt.read_text())["stamp"] < 1.0, "periodic saves were not off"
+    t_stop = sim_time(ros)
+    bot.kill(sig)
+    rc = bot.wait(15)
+    assert rc == 0, f"robot exited with {rc} on {sig.name}\n{bot.describe()}"
+    assert ckpt.exists(), f"no checkpoint after {sig.name}\n{bot.describe()}"
+    stamp = json.loads(ckpt.read_text())["stamp"]
+    assert abs(stamp - t_stop) <= 1.0, f"checkpoint stamped {stamp:.2f} s for a stop at {t_stop:.2f} s"
+    assert "Traceback" not in bot.output(), bot.describe()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_simulator_stopped_by_signal_exits_cleanly_with_its_summary(procs, tmp_path, sig):
+    summary = tmp_path / "sim.json"
+    sim = procs.start(sim_argv(1, "1", f"summary_file:={summary}"), name="sim")
+    wait_until(lambda: "simulating 1 robots" in sim.output(), 30, "the simulator to start")
+    sim.kill(sig)
+    assert sim.wait(15) == 0, sim.describe()
+    assert json.loads(summary.read_text())["robots"] == 1, "no summary written on the signal"
+
+
+def test_robot_killed_with_sigkill_resumes_from_its_checkpoint(ros, procs, tmp_path):
+    _watch(ros, (topics.robot_topic(1, topics.LEARNER_STATE), String, qos.LATCHED))
+    ckpt = tmp_path / "learner_1.json"
+    procs.start(sim_argv(1, "4"), name="sim")
+    bot = procs.start(robot_argv(1, "--checkpoint", str(ckpt)), name="robot_1")
+    wait_until(lambda: ckpt.exists() and json.loads(ckpt.read_text())["stamp"] >= 10.0, 40,
+               "a periodic checkpoint at 10 simulated s or later")
+    bot.kill(signal.SIGKILL)
+    bot.wait(10)
+    saved = json.loads(ckpt.read_text())
+    n_before = len(ros.got(topics.robot_topic(1, topics.LEARNER_STATE)))
+    again = procs.start(robot_argv(1, "--checkpoint", str(ckpt)), name="robot_1_again")
+    wait_until(lambda: "resumed from" in again.output(), 30, f"the restarted robot to resume\n{again.describe()}")
+    states = ros.wait_for(topics.robot_topic(1, topics.LEARNER_STATE), n_before + 1, 20)
+    first = json.loads(states[n_before].data)
+    assert first["matrix"] == saved["matrix"], "the restarted learner did not start from the checkpoint's matrix"
+    assert first["stamp"] >= saved["stamp"] - 1e-6
+
+
+# ---- a restarted simulator resumes the society ------------------------------------------------------
+def test_after_a_simulator_restart_every_robot_transmits_within_15_s_of_the_new_clock(ros, procs):
+    tx = [topics.robot_topic(r, topics.RADIO_TX) for r in (1, 2)]
+    _watch(ros, *[(t, UInt8MultiArray, qos.COMMAND) for t in tx])
+    sim = procs.start(sim_argv(2, "3"), name="sim")
+    bots = [procs.start(robot_argv(r), name=f"robot_{r}") for r in (1, 2)]
+    wait_until(lambda: sim_time(ros) >= 25.0 and all(ros.got(t) for t in tx), 60,
+               "25 simulated seconds with both robots transmitting")
+    sim.kill(signal.SIGKILL)
+    sim.wait(10)
+    sent_before = {t: len(ros.got(t)) for t in tx}
+    n_clock = len(ros.got(topics.CLOCK))
+    procs.start(sim_argv(2, "3"), name="sim_again")
+    wait_until(lambda: len(ros.got(topics.CLOCK)) > n_clock and sim_time(ros) < 20.0, 30, "the new simulator's clock")
+    wait_until(lambda: all(len(ros.got(t)) > sent_before[t] for t in tx) or sim_time(ros) > 15.0, 40,
+               "radio from every robot, or 15 s of the new clock")
+    silent = [t for t in tx if len(ros.got(t)) == sent_before[t]]
+    assert not silent, (f"no radio on {silent} within 15 s of the new clock (at {sim_time(ros):.1f} s)\n"
+                        + "\n".join(b.describe() for b in bots))
+    assert all("new epoch" in b.output() for b in bots), "a robot did not log the new epoch"
+
+
+# ---- a full disk ------------------------------------------------------------------------------------
+@pytest.fixture
+def tiny_disk(tmp_path):
+    folder = tmp_path / "tiny"
+    folder.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4k", "tmpfs", str(folder)],
+                      capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a tmpfs here (needs root)")
+    try:
+        yield folder
+    finally:
+        subprocess.run(["umount", "-l", str(folder)], capture_output=True)
+
+
+def test_a_full_checkpoint_disk_is_logged_once_retried_and_never_crashes_the_robot(ros, procs, tiny_disk):
+    cmd = topics.robot_topic(1, topics.CMD_VEL)
+    _watch(ros, (cmd, Twist, qos.COMMAND))
+    ckpt = tiny_disk / "learner_1.json"
+    procs.start(sim_argv(1, "4"), name="sim")
+    bot = procs.start(robot_argv(1, "--checkpoint", str(ckpt)), name="robot_1")
+    wait_until(lambda: "cannot write checkpoint" in bot.output(), 30, f"the failed save logged\n{bot.describe()}")
+    wait_until(lambda: sim_time(ros) >= 8.0, 30, "8 simulated seconds with the disk full")
+    n = len(ros.got(cmd))
+    wait_until(lambda: len(ros.got(cmd)) > n + 20, 20, "the robot still driving with its disk full")
+    assert bot.output().count("cannot write checkpoint") == 1, "the failure was logged more than once"
+    subprocess.run(["mount", "-o", "remount,size=1m", str(tiny_disk)], check=True)
+    wait_until(lambda: ckpt.exists() and "written again" in bot.output(), 20, "the save retried once there is room")
+    assert bot.alive() and "Traceback" not in bot.output(), bot.describe()
+
+
+# ---- no process speaks for a robot it is not ----------------------------------------------------------
+def test_spoofed_headers_never_reach_a_receiver_and_a_second_cmd_vel_publisher_is_refused(ros, procs):
+    rx1 = topics.robot_topic(1, topics.RADIO_RX)
+    _watch(ros, (rx1, UInt8MultiArray, qos.EVENT))
+    procs.start(sim_argv(3, "1"), name="sim")
+    procs.start(robot_argv(1, "--behaviour", "pattern"), name="robot_1")
+    # this test process is robot 3's only voice; it also tries to drive robot 1, which has its own
+    tx3 = ros.publisher(topics.robot_topic(3, topics.RADIO_TX), UInt8MultiArray)
+    intruder = ros.publisher(topics.robot_topic(1, topics.CMD_VEL), Twist)
+    ros.wait_for_subscribers(topics.robot_topic(3, topics.RADIO_TX), 1, 30)
+    wait_until(lambda: robot_diag(ros, 1).get("cmd_vel_received", "0") != "0", 30, "robot 1's driver answering")
+
+    def attack():
+        spoof, own = UInt8MultiArray(), UInt8MultiArray()
+        spoof.data = bytes([0x12, 0xAA, 0, 0, 0, 0])  # sent on robot 3's topic, claiming to be robot 2
+        own.data = bytes([0x13, 0xBB, 0, 0, 0, 0])
+        tx3.publish(spoof)
+        tx3.publish(own)
+        for _ in range(5):
+            intruder.publish(Twist())
+        d1, d3 = robot_diag(ros, 1), robot_diag(ros, 3)
+        return (int(d1.get("foreign_publisher", 0)) >= 20 and int(d3.get("world_radio_dropped_sender", 0)) >= 3
+                and any(bytes(m.data)[1] == 0xBB for m in ros.got(rx1)))
+    wait_until(attack, 40, "foreign cmd_vel refused, spoofed packets dropped, robot 3's own packet delivered")
+    senders = {bytes(m.data)[0] & 0x0F for m in ros.got(rx1)}
+    assert senders == {3}, f"robot 1 heard packets with senders {senders}; only robot 3 sent any"
+    assert not any(bytes(m.data)[1] == 0xAA for m in ros.got(rx1)), "a spoofed packet reached robot 1"
+
+
+def test_robots_warn_when_clock_has_a_second_publisher(ros, procs):
+    _watch(ros)
+    procs.start(sim_argv(1, "1"), name="sim")
+    bot = procs.start(robot_argv(1, "--behaviour", "pattern"), name="robot_1")
+    ros.publisher(topics.CLOCK, Clock, qos.CLOCK)  # never publishes: being there is enough to be suspicious
+    wait_until(lambda: "/clock has 2 publishers" in bot.output(), 30, f"the robot's warning\n{bot.describe()}")
