@@ -1,8 +1,10 @@
 """A monitor node for orchestrating processes: follows /clock, /sim/world and every learner/state."""
 from __future__ import annotations
 
-import json
 import time
+
+from msgs_json import codec
+from msgs_json.codec import PayloadError
 
 
 class Monitor:
@@ -23,6 +25,7 @@ class Monitor:
         self.sim_time = 0.0
         self.world: dict | None = None
         self.learners: dict[str, dict] = {}
+        self.rejected = 0
         self.node.create_subscription(Clock, topics.CLOCK, self._on_clock, qos.CLOCK)
         self.node.create_subscription(String, topics.WORLD, self._on_world, qos.LATCHED)
         for rid in range(1, robots + 1):
@@ -32,11 +35,21 @@ class Monitor:
     def _on_clock(self, msg):
         self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
 
+    def _decode(self, kind: str, msg):
+        try:
+            return codec.decode(kind, msg.data)
+        except PayloadError as exc:
+            self.rejected += 1
+            self.node.get_logger().warn(str(exc), throttle_duration_sec=1.0)
+            return None
+
     def _on_world(self, msg):
-        self.world = json.loads(msg.data)
+        self.world = self._decode("world_snapshot", msg) or self.world
 
     def _on_learner(self, rid, msg):
-        self.learners[f"robot_{rid}"] = json.loads(msg.data)
+        state = self._decode("learner_state", msg)
+        if state is not None:
+            self.learners[f"robot_{rid}"] = state
 
     def spin(self, seconds: float) -> None:
         end = time.monotonic() + seconds

@@ -79,9 +79,9 @@ def _scalar(v) -> str:
 def _json_payload(text: str):
     if not text or text[0] not in "{[":
         return None
-    try:
+    try:  # echo prints any String; a payload too deep for json (RecursionError) is printed as text
         return json.loads(text)
-    except ValueError:
+    except (ValueError, RecursionError):
         return None
 
 
@@ -133,9 +133,10 @@ def cmd_echo(args) -> int:
                 print(json.dumps({"topic": topic, "type": type_name, "received": time.time(), "message": data}),
                       flush=True)
             else:
-                if type_name == "std_msgs/msg/String" and _json_payload(msg.data) is not None:
+                payload = _json_payload(msg.data) if type_name == "std_msgs/msg/String" else None
+                if payload is not None:
                     print("data: |")
-                    print("\n".join("  " + ln for ln in json.dumps(json.loads(msg.data), indent=2).splitlines()))
+                    print("\n".join("  " + ln for ln in json.dumps(payload, indent=2).splitlines()))
                 else:
                     print("\n".join(format_yaml(data)))
                 print("---", flush=True)

@@ -82,6 +82,28 @@ def test_simulator_stopped_by_signal_exits_cleanly_with_its_summary(procs, tmp_p
     assert json.loads(summary.read_text())["robots"] == 1, "no summary written on the signal"
 
 
+KINDS = {  # argv, and the node that shows it is up
+    "troupe_leader": (lambda ck: robot_argv(1, "--role", "leader", "--checkpoint", ck), "learner"),
+    "pattern_robot": (lambda ck: robot_argv(1, "--behaviour", "pattern"), "pattern"),
+    "instructor": (lambda ck: [SOCBOTS, "instructor", "--size", "2", "--members", "2"], "instructor"),
+}
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("kind", KINDS)
+def test_every_other_process_kind_exits_cleanly_on_a_signal(ros, procs, tmp_path, kind, sig):
+    ckpt = tmp_path / "member.json"
+    argv, node = KINDS[kind]
+    p = procs.start(argv(str(ckpt)), name=kind)
+    wait_until(lambda: not p.alive() or node in ros.node.get_node_names(), 30, f"{kind}'s {node} node in the graph")
+    assert p.alive(), p.describe()
+    p.kill(sig)
+    assert p.wait(15) == 0, f"{kind} did not exit 0 on {sig.name}\n{p.describe()}"
+    assert "Traceback" not in p.output(), p.describe()
+    if kind == "troupe_leader":
+        assert json.loads(ckpt.read_text())["checkpoint"]["algorithm"] == "interval_estimation/leader"
+
+
 def test_robot_killed_with_sigkill_resumes_from_its_checkpoint(ros, procs, tmp_path):
     _watch(ros, (topics.robot_topic(1, topics.LEARNER_STATE), String, qos.LATCHED))
     ckpt = tmp_path / "learner_1.json"
