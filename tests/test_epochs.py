@@ -106,3 +106,30 @@ def test_a_forged_clock_far_ahead_does_not_freeze_the_learner_time(context):
     finally:
         behaviour.destroy_node()
         learner.destroy_node()
+
+
+def test_the_robot_counts_lost_bundles_fixes_and_packets_in_diagnostics(context):
+    from std_msgs.msg import UInt8MultiArray
+    behaviour, learner = _robot(context)
+    try:
+        world = World(n_robots=2, seed=1)
+        for k in range(12):
+            tick = world.step()
+            if k in (4, 5, 6):  # three bundles lost on the way
+                continue
+            behaviour.on_sensors(String(data=codec.encode("sensors", tick.sensors[1], validate_payload=False)))
+        pos = next(s for s in behaviour.subscriptions if s.topic_name == "/robot_1/position")
+        rx = next(s for s in behaviour.subscriptions if s.topic_name == "/robot_1/radio/rx")
+        pkt = UInt8MultiArray()
+        pkt.data = bytes([0x12, 0, 0, 0, 0, 0])
+        for seq in (1, 2, 9):  # six packets lost in the queue
+            rx.callback(pkt, {"publication_sequence_number": seq})
+        pos.callback(conv.fix_to_pose({"x": 1.0, "y": 1.0, "theta": 0.0}, 1.0), {"publication_sequence_number": 5})
+        sent = Sent()
+        behaviour.diag_pub = sent
+        behaviour.publish_diagnostics()
+        vals = {kv.key: kv.value for st in sent[0].status for kv in st.values}
+        assert (vals["sensors_dropped"], vals["radio_rx_dropped"], vals["position_dropped"]) == ("3", "6", "0"), vals
+    finally:
+        behaviour.destroy_node()
+        learner.destroy_node()

@@ -28,10 +28,11 @@ from msgs_json import codec, qos, topics
 from msgs_json.codec import PayloadError
 from msgs_json.params import declare_dataclass
 from msgs_json.clock_guard import ClockGuard
+from msgs_json.drops import GapCounter
 from msgs_json.epoch import JumpDetector
 from robot_nodes.foraging import ForagingController, ForagingParams
 from robot_nodes.seeding import robot_seed_sequences
-from sim_bridge.conversions import pose_to_fix
+from sim_bridge.conversions import diagnostics, pose_to_fix
 
 
 def robot_streams(seed: int, robot_id: int) -> tuple[np.random.Generator, np.random.Generator]:
@@ -88,6 +89,7 @@ class ForageBehaviourNode(Node):
         self.last_seq: int | None = None
         self.last_twist = Twist()
         self._watch_epochs()
+        self._watch_drops()
 
     def _bad(self, what: str) -> None:
         self.rejected += 1
@@ -104,6 +106,28 @@ class ForageBehaviourNode(Node):
         if len(data) != 6:
             return self._bad(f"radio packet of {len(data)} bytes ignored")
         self.rx.append((data[0] & 0x0F, data))
+
+    # ---- drops: what the inputs' queues lost, counted and published in /diagnostics ---------------------
+    def _watch_drops(self) -> None:
+        """Count gaps in the sensor bundles' seq and in the fixes' and packets' publication sequence numbers."""
+        from diagnostic_msgs.msg import DiagnosticArray
+        self.gaps = GapCounter()
+        for sub in self.subscriptions:
+            stream = {self.resolve_topic_name(topics.POSITION): "position",
+                      self.resolve_topic_name(topics.RADIO_RX): "radio_rx"}.get(sub.topic_name)
+            if stream:
+                def counted(msg, info, inner=sub.callback, stream=stream):
+                    self.gaps.see(stream, info.get("publication_sequence_number"))
+                    inner(msg)
+                sub.callback = counted  # rclpy now passes the MessageInfo too
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.EVENT)
+        self.create_timer(1.0, self.publish_diagnostics)  # simulated seconds
+
+    def publish_diagnostics(self) -> None:
+        vals = {"rejected": self.rejected, "epochs": self.epochs, **self.clock_guard.counts,
+                **{f"{s}_dropped": self.gaps.dropped[s] for s in ("sensors", "position", "radio_rx")}}
+        t = self.get_clock().now().nanoseconds * 1e-9
+        self.diag_pub.publish(diagnostics(t, [(f"robot_{self.robot_id}: behaviour", 0, "ok", vals)]))
 
     # ---- epochs: a restarted simulator or a clock that jumped ------------------------------------------
     def _watch_epochs(self) -> None:
@@ -136,6 +160,7 @@ class ForageBehaviourNode(Node):
             self._bad(f"{exc}; stopping for this tick")
             self.cmd.publish(Twist())
             return
+        self.gaps.see("sensors", bundle["seq"])
         jump = self.stamp_jumps.check(bundle["stamp"])
         if jump or self.epoch_pending:
             self.new_epoch(bundle["stamp"], self.epoch_pending or f"sensor time jumped {jump}")

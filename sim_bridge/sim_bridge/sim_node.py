@@ -36,6 +36,7 @@ from std_msgs.msg import Float32, Int8, String, UInt8, UInt32, UInt8MultiArray  
 
 from msgs_json import codec, qos, topics  # noqa: E402
 from msgs_json.codec import PayloadError  # noqa: E402
+from msgs_json.drops import GapCounter  # noqa: E402
 from msgs_json.publisher_gid import participant, want_publisher_gid  # noqa: E402
 from msgs_json.rosutil import quiet_events  # noqa: E402
 from sim_bridge import conversions as conv  # noqa: E402
@@ -89,7 +90,7 @@ class SimNode(Node):
         self.pub: dict[tuple[int, str], object] = {}
         self._events = quiet_events()
         self.voices = OneVoice()
-        self._last_seq: dict[tuple[int, str], tuple[bytes | None, int]] = {}  # (robot, input) -> (sender, seq)
+        self.gaps = GapCounter()  # messages the robots' command queues dropped
         for r in self.ids:
             ns = topics.robot_ns(r)
             self._robot_sub(Twist, f"{ns}/{topics.CMD_VEL}", lambda m, i, r=r: self.on_cmd_vel(r, m, i))
@@ -153,20 +154,11 @@ class SimNode(Node):
         if verdict == "takeover":
             self.get_logger().warn(f"robot_{r}: its voice fell silent; now taking its commands from participant "
                                    f"{sender.hex()}")
-        self._count_gap(r, what, sender, (info or {}).get("publication_sequence_number"))
+        gap = self.gaps.see((r, what), (info or {}).get("publication_sequence_number"), sender)
+        if gap:
+            self.counts[r][_QUEUE_DROPS[what]] += gap
         return True
 
-    def _count_gap(self, r: int, what: str, sender, seq) -> None:
-        """Messages a queue dropped before we took them: gaps in the publisher's sequence numbers."""
-        if not seq:
-            return
-        key = (r, what)
-        last = self._last_seq.get(key)
-        self._last_seq[key] = (sender, int(seq))
-        if last is not None and last[0] == sender and seq > last[1] + 1:
-            self.counts[r][_QUEUE_DROPS[what]] += int(seq) - last[1] - 1
-
-    # ---- inputs: convert, hand to the world, count what is rejected ---------------------------------
     def _reject(self, r: int | None, cause: str, detail: str):
         if r is None:
             self.global_counts[cause] += 1
