@@ -121,3 +121,20 @@ def test_a_node_whose_checkpoint_folder_cannot_be_made_keeps_learning(context, t
         assert node.writer.failures >= 1 and np.any(node.learner.matrix)
     finally:
         node.destroy_node()  # the final save fails too, without raising
+
+
+def test_a_troupe_leaders_checkpoint_is_refused_by_a_follower_and_kept(context, tmp_path):
+    from learner_nodes.troupe_learner_node import TroupeLearnerNode
+    path = tmp_path / "member.json"
+    over = [Parameter("checkpoint", value=str(path))]
+    leader = TroupeLearnerNode(1, "leader", context=context, parameter_overrides=over)
+    leader.learner.reinforce(0, 1, 1, 1)
+    leader.destroy_node()
+    original = path.read_text()
+    assert json.loads(original)["checkpoint"]["algorithm"] == "interval_estimation/leader"
+    follower = TroupeLearnerNode(1, "follower", context=context, parameter_overrides=over)
+    try:
+        assert follower.updates == 0
+        assert (tmp_path / "member.json.refused").read_text() == original, "the leader's tables were not kept aside"
+    finally:
+        follower.destroy_node()
