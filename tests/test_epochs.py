@@ -133,3 +133,18 @@ def test_the_robot_counts_lost_bundles_fixes_and_packets_in_diagnostics(context)
     finally:
         behaviour.destroy_node()
         learner.destroy_node()
+
+
+def test_periodic_checkpoints_go_on_after_the_clock_went_back(context, tmp_path):
+    import json
+    from learner_nodes.social_learner_node import ForageLearnerNode
+    ckpt = tmp_path / "l.json"
+    node = ForageLearnerNode(1, "A_dov", checkpoint=str(ckpt), context=context,
+                             parameter_overrides=[Parameter("use_sim_time", value=True)])
+    try:
+        for t in (100.0, 101.5, 5.0, 6.5):  # a restarted simulator between 101.5 s and 5 s
+            node.clock_guard.on_clock(Clock(clock=conv.stamp(t)))
+            node.publish_state()
+        assert json.loads(ckpt.read_text())["stamp"] == pytest.approx(6.5), "no periodic save on the new clock"
+    finally:
+        node.destroy_node()

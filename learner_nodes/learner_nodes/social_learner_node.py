@@ -78,7 +78,7 @@ class ForageLearnerNode(Node):
     def new_epoch(self, kind: str, old: float | None, t: float) -> None:
         """The clock jumped (a restarted simulator, a forged /clock): the learner's time base restarts at ``t``;
         its matrix is kept."""
-        self.t = t
+        self.t = self._saved_t = t  # the periodic checkpoint restarts on the new clock too
         if self.learner is not None:
             self.learner.stamp = t
         self.get_logger().warn(f"clock jumped {kind} from {old:.2f} s to {t:.2f} s: new epoch, learner time "

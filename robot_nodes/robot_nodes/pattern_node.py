@@ -11,6 +11,7 @@ from std_msgs.msg import String, UInt8MultiArray
 
 from msgs_json import codec, qos, radio, topics
 from msgs_json.clock_guard import ClockGuard
+from msgs_json.epoch import JumpDetector
 from msgs_json.codec import PayloadError
 
 radio.register(radio.Layout(
@@ -42,6 +43,7 @@ class PatternNode(Node):
         self.next_beacon = 0.0
         self.rejected = 0
         self.clock_guard = ClockGuard(self)  # refuses /clock stamps rclpy cannot hold
+        self.stamp_jumps = JumpDetector()  # a restarted simulator: the beacon timer restarts
 
     def on_sensors(self, msg: String):
         self.cmd.publish(self.twist)
@@ -53,6 +55,8 @@ class PatternNode(Node):
                 self.rejected += 1
                 self.get_logger().warn(f"{exc}; no beacon this tick", throttle_duration_sec=1.0)
                 return
+            if self.stamp_jumps.check(t):
+                self.next_beacon = 0.0
             if t + 1e-9 >= self.next_beacon:
                 self.next_beacon = t + period
                 try:

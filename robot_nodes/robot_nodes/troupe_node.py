@@ -13,6 +13,7 @@ from std_msgs.msg import String, UInt8
 from learner_nodes.troupe_learner_node import TROUPE_ACTION, TroupeLearnerNode
 from msgs_json import codec, qos, topics
 from msgs_json.clock_guard import ClockGuard
+from msgs_json.epoch import JumpDetector
 from msgs_json.codec import PayloadError
 from robot_nodes.troupe import MOTIONS, MotionPlan, motion_name
 
@@ -29,6 +30,7 @@ class TroupeBehaviourNode(Node):
         self.t = 0.0
         self.rejected = 0
         self.clock_guard = ClockGuard(self)  # refuses /clock stamps rclpy cannot hold
+        self.stamp_jumps = JumpDetector()  # a restarted simulator: the motion under way is dropped
         self.cmd = self.create_publisher(Twist, topics.CMD_VEL, qos.COMMAND)
         self.events = self.create_publisher(String, topics.BEHAVIOUR_EVENTS, qos.EVENT)
         self.create_subscription(String, topics.SENSORS, self.on_sensors, qos.SENSOR)
@@ -40,6 +42,10 @@ class TroupeBehaviourNode(Node):
         except PayloadError as exc:
             self.rejected += 1
             self.get_logger().warn(f"{exc}; going on with the last time", throttle_duration_sec=1.0)
+        if self.stamp_jumps.check(self.t):
+            self.plan.action = None
+            self.get_logger().warn(f"new epoch at t={self.t:.2f} s (sensor time jumped): the motion under way is "
+                                   "dropped")
         v, w = self.plan.command(self.t)
         tw = Twist()
         tw.linear.x, tw.angular.z = v, w
