@@ -210,3 +210,38 @@ def test_robots_warn_when_clock_has_a_second_publisher(ros, procs):
     bot = procs.start(robot_argv(1, "--behaviour", "pattern"), name="robot_1")
     ros.publisher(topics.CLOCK, Clock, qos.CLOCK)  # never publishes: being there is enough to be suspicious
     wait_until(lambda: "/clock has 2 publishers" in bot.output(), 30, f"the robot's warning\n{bot.describe()}")
+
+
+# ---- a long run -----------------------------------------------------------------------------------------------
+def _rss_mb(pid: int) -> float:
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    raise AssertionError(f"no VmRSS for pid {pid}")
+
+
+def test_simulator_memory_stays_flat_over_ten_simulated_minutes_of_15_robots_and_junk(ros, procs, tmp_path):
+    """The largest graph (15 robots) for 10 simulated minutes at full speed, while a foreign process floods robot
+    commands with junk: the simulator's memory after the first simulated minute grows by less than 15 MB."""
+    from sim_bridge.world import scaled_config
+    cfg = tmp_path / "arena15.json"
+    cfg.write_text(json.dumps(scaled_config(15)))
+    _watch(ros)
+    argv = [SOCBOTS, "sim", "--robots", "15", "--rtf", "max", "--config", str(cfg), "--ros-args",
+            "-p", "startup_timeout_s:=0.0", "-p", "watchdog_timeout_s:=1000000.0"]
+    sim = procs.start(argv, name="sim")
+    junk = [ros.publisher(topics.robot_topic(r, topics.GRIPPER_COMMAND), String) for r in (1, 8, 15)]
+    deep = String(data="[" * 5000 + "]" * 5000)
+
+    def at(t: float):
+        for p in junk:
+            p.publish(deep)
+        return sim_time(ros) >= t or not sim.alive()
+    wait_until(lambda: at(60.0), 120, "60 simulated seconds")
+    base = _rss_mb(sim.popen.pid)
+    wait_until(lambda: at(600.0), 400, "600 simulated seconds")
+    assert sim.alive(), sim.describe()
+    grown = _rss_mb(sim.popen.pid) - base
+    assert grown < 15.0, f"the simulator grew by {grown:.1f} MB between 60 and 600 simulated s (from {base:.1f} MB)"
+    wait_until(lambda: int(robot_diag(ros, 8).get("rejected_gripper", 0)) > 0, 10, "the junk rejected and counted")
