@@ -25,11 +25,11 @@ from std_msgs.msg import String, UInt32, UInt8MultiArray
 
 from learner_nodes.social_learner_node import ForageLearnerNode
 from msgs_json import codec, qos, topics
-from msgs_json.codec import PayloadError
-from msgs_json.params import declare_dataclass
 from msgs_json.clock_guard import ClockGuard
+from msgs_json.codec import PayloadError
 from msgs_json.drops import GapCounter
 from msgs_json.epoch import JumpDetector
+from msgs_json.params import declare_dataclass
 from robot_nodes.foraging import ForagingController, ForagingParams
 from robot_nodes.seeding import robot_seed_sequences
 from sim_bridge.conversions import diagnostics, pose_to_fix
@@ -148,7 +148,7 @@ class ForageBehaviourNode(Node):
         """Restart the controller's timers, rate limits and windows on the new clock; the learning is kept."""
         self.epochs += 1
         restart_controller(self.controller, t)
-        self.fix, self.rx, self.last_seq = None, [], None
+        self.last_seq = None  # the fix and packets that came with this bundle are the new simulator's: kept
         self.get_logger().warn(f"new epoch at t={t:.2f} s ({cause}): timers and rate limits restart, learning kept")
         ev = {"stamp": max(0.0, t), "robot": self.robot_id, "event": "new_epoch", "detail": {"cause": cause}}
         self.events.publish(String(data=codec.encode("experiment_event", ev)))
