@@ -18,6 +18,7 @@ Loop (one control tick = ``world.control_dt`` of simulated time, 0.1 s by defaul
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections import defaultdict
 
@@ -31,12 +32,15 @@ from geometry_msgs.msg import PoseWithCovarianceStamped, Twist  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from std_msgs.msg import Float32, Int8, String, UInt8, UInt8MultiArray  # noqa: E402
+from std_msgs.msg import Float32, Int8, String, UInt8, UInt32, UInt8MultiArray  # noqa: E402
 
 from msgs_json import codec, qos, topics  # noqa: E402
 from msgs_json.codec import PayloadError  # noqa: E402
+from msgs_json.drops import GapCounter  # noqa: E402
+from msgs_json.publisher_gid import participant, want_publisher_gid  # noqa: E402
 from msgs_json.rosutil import quiet_events  # noqa: E402
 from sim_bridge import conversions as conv  # noqa: E402
+from sim_bridge.voice import OneVoice  # noqa: E402
 
 PARAMETERS = {
     # name: (default, description) -- the README's parameter table is generated from this
@@ -60,13 +64,21 @@ PARAMETERS = {
 }
 
 
+# per robot input, the /diagnostics key counting messages its subscription queue dropped (sequence gaps)
+_QUEUE_DROPS = {"cmd_vel": "cmd_vel_queue_drops", "gripper command": "gripper_queue_drops",
+                "radio packet": "radio_tx_queue_drops"}
+
+
 class SimNode(Node):
     def __init__(self, world=None, **kwargs):
         super().__init__("sim", **kwargs)
         p = {name: self.declare_parameter(name, default).value for name, (default, _) in PARAMETERS.items()}
         self.p = p
         if world is None:
-            from sim_bridge.world import World
+            from sim_bridge.world import ConfigError, World, graph_robot_count_problem
+            problem = graph_robot_count_problem(int(p["robots"]), p["config"] or None)
+            if problem:
+                raise ConfigError(problem)
             world = World(config=p["config"] or None, n_robots=int(p["robots"]), seed=int(p["seed"]))
         self.world = world
         self.ids = list(world.robot_ids)
@@ -77,11 +89,13 @@ class SimNode(Node):
         self.watchdog_stopped: set[int] = set()
         self.pub: dict[tuple[int, str], object] = {}
         self._events = quiet_events()
+        self.voices = OneVoice()
+        self.gaps = GapCounter()  # messages the robots' command queues dropped
         for r in self.ids:
             ns = topics.robot_ns(r)
-            self._sub(Twist, f"{ns}/{topics.CMD_VEL}", lambda m, r=r: self.on_cmd_vel(r, m), qos.COMMAND)
-            self._sub(String, f"{ns}/{topics.GRIPPER_COMMAND}", lambda m, r=r: self.on_gripper(r, m), qos.COMMAND)
-            self._sub(UInt8MultiArray, f"{ns}/{topics.RADIO_TX}", lambda m, r=r: self.on_radio(r, m), qos.COMMAND)
+            self._robot_sub(Twist, f"{ns}/{topics.CMD_VEL}", lambda m, i, r=r: self.on_cmd_vel(r, m, i))
+            self._robot_sub(String, f"{ns}/{topics.GRIPPER_COMMAND}", lambda m, i, r=r: self.on_gripper(r, m, i))
+            self._robot_sub(UInt8MultiArray, f"{ns}/{topics.RADIO_TX}", lambda m, i, r=r: self.on_radio(r, m, i))
             self.pub[r, "sensors"] = self._pub(String, f"{ns}/{topics.SENSORS}", qos.SENSOR)
             self.pub[r, "position"] = self._pub(PoseWithCovarianceStamped, f"{ns}/{topics.POSITION}", qos.SENSOR)
             self.pub[r, "truth"] = self._pub(Odometry, f"{ns}/{topics.GROUND_TRUTH}", qos.SENSOR)
@@ -94,6 +108,7 @@ class SimNode(Node):
         self.world_pub = self._pub(String, topics.WORLD, qos.LATCHED)
         self.day_pub = self._pub(Float32, topics.DAY_PHASE, qos.LATCHED)
         self.diag_pub = self._pub(DiagnosticArray, topics.DIAGNOSTICS, qos.EVENT)
+        self._publish_epoch()
         self.global_counts: dict[str, int] = defaultdict(int)
         self.handled = 0  # callbacks run: lets drain() stop as soon as nothing is ready
         self.ticks = 0
@@ -110,13 +125,40 @@ class SimNode(Node):
             f"simulating {len(self.ids)} robots, seed {p['seed']}, "
             + ("lockstep" if p["lockstep"] else ("rtf max" if p["rtf"] <= 0 else f"rtf {p['rtf']:g}")))
 
+    def _publish_epoch(self) -> None:
+        """A new id each time a simulator starts (latched): robots take a change as a new epoch, even when the
+        new clock did not visibly jump. Random, not from the seed: it must differ between two runs of one seed
+        (and it never reaches the physics)."""
+        self.epoch = int.from_bytes(os.urandom(4), "big")
+        self.epoch_pub = self._pub(UInt32, topics.SIM_EPOCH, qos.LATCHED)
+        self.epoch_pub.publish(UInt32(data=self.epoch))
+
     def _pub(self, cls, name, profile):
         return self.create_publisher(cls, name, profile, event_callbacks=self._events[0])
 
     def _sub(self, cls, name, cb, profile):
         return self.create_subscription(cls, name, cb, profile, event_callbacks=self._events[1])
 
-    # ---- inputs: convert, hand to the world, count what is rejected ---------------------------------
+    def _robot_sub(self, cls, name, cb):
+        """A robot's command input: its callback gets the sender (see _one_voice)."""
+        return want_publisher_gid(self._sub(cls, name, cb, qos.COMMAND))
+
+    def _one_voice(self, r: int, what: str, info) -> bool:
+        """Whether this message comes from robot r's voice (the first process to speak for it); else counted."""
+        sender = participant(info)
+        verdict = self.voices.admit(r, sender, self.world.time)
+        if verdict == "foreign":
+            self._reject(r, "foreign_publisher", f"{what} from a second process (participant {sender.hex()}) refused: "
+                         f"robot_{r} already has a voice")
+            return False
+        if verdict == "takeover":
+            self.get_logger().warn(f"robot_{r}: its voice fell silent; now taking its commands from participant "
+                                   f"{sender.hex()}")
+        gap = self.gaps.see((r, what), (info or {}).get("publication_sequence_number"), sender)
+        if gap:
+            self.counts[r][_QUEUE_DROPS[what]] += gap
+        return True
+
     def _reject(self, r: int | None, cause: str, detail: str):
         if r is None:
             self.global_counts[cause] += 1
@@ -125,8 +167,10 @@ class SimNode(Node):
         who = "instructor" if r is None else f"robot_{r}"
         self.get_logger().warn(f"{who}: {cause}: {detail}", throttle_duration_sec=1.0)
 
-    def on_cmd_vel(self, r: int, msg: Twist):
+    def on_cmd_vel(self, r: int, msg: Twist, info=None):
         self.handled += 1
+        if not self._one_voice(r, "cmd_vel", info):
+            return  # never a lockstep answer
         v, w = conv.twist_to_cmd(msg)
         self.last_cmd_t[r] = self.world.time
         self.counts[r]["cmd_vel_received"] += 1
@@ -139,8 +183,10 @@ class SimNode(Node):
         if not self.world.set_cmd_vel(r, v, w):
             self._reject(r, "rejected_cmd_vel", f"cmd_vel ({v}, {w}) rejected")
 
-    def on_gripper(self, r: int, msg: String):
+    def on_gripper(self, r: int, msg: String, info=None):
         self.handled += 1
+        if not self._one_voice(r, "gripper command", info):
+            return
         try:
             cmd = codec.decode("gripper_command", msg.data, topic=f"{topics.robot_ns(r)}/{topics.GRIPPER_COMMAND}")
         except PayloadError as exc:
@@ -149,8 +195,10 @@ class SimNode(Node):
         if not self.world.set_gripper(r, cmd):
             self._reject(r, "rejected_gripper", f"gripper command {cmd} rejected")
 
-    def on_radio(self, r: int, msg: UInt8MultiArray):
+    def on_radio(self, r: int, msg: UInt8MultiArray, info=None):
         self.handled += 1
+        if not self._one_voice(r, "radio packet", info):
+            return
         data = conv.packet_bytes(msg)
         if not self.world.radio_send(r, data):
             self._reject(r, "radio_dropped", f"{len(data)}-byte packet dropped (size, rate or range rules)")
@@ -348,29 +396,37 @@ class SimNode(Node):
             vals = dict(self.counts[r])
             for k, v in (stats.get(r) or {}).items():
                 vals[f"world_{k}"] = v
-            for k in ("rejected_cmd_vel", "rejected_gripper", "radio_dropped", "lockstep_timeouts", "watchdog_stops"):
+            for k in ("rejected_cmd_vel", "rejected_gripper", "radio_dropped", "foreign_publisher", "lockstep_timeouts",
+                      "watchdog_stops", *_QUEUE_DROPS.values()):
                 vals.setdefault(k, 0)
             level = 1 if r in self.absent else 0
             statuses.append((f"sim: robot_{r}", level, "absent (not answering)" if level else "ok", vals))
         statuses.append(("sim: world", 0, "ok", {
             "real_time_factor": f"{self.real_time_factor():.2f}", "sim_time_s": f"{self.world.time:.2f}",
-            "ticks": self.ticks, "day_phase": f"{self.world.day_phase:.3f}", **self.global_counts,
+            "ticks": self.ticks, "day_phase": f"{self.world.day_phase:.3f}", "epoch": self.epoch,
+            **self.global_counts,
         }))
         return conv.diagnostics(self.world.time, statuses)
 
 
 def run_sim(ros_args=None) -> int:
     """Entry point shared by ``socbots sim`` and ``ros2 run sim_bridge sim``."""
+    import sys
+    from sim_bridge.world import ConfigError
     rclpy.init(args=["sim", *(ros_args or [])])
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
+    from msgs_json.publisher_gid import GidExecutor
     node = None
-    executor = SingleThreadedExecutor()
+    executor = GidExecutor()  # hands the robots' command callbacks their sender (one voice per robot)
     try:
         node = SimNode()
         executor.add_node(node)
         node.run(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except ConfigError as exc:  # e.g. more robots than the arena parks: one line, not a traceback
+        print(f"sim: {exc}", file=sys.stderr)
+        return 2
     finally:
         if node is not None:
             node.get_logger().info(f"stopped at t={node.world.time:.1f} s sim, rtf {node.real_time_factor():.2f}")
