@@ -1,5 +1,7 @@
 """ament_python packaging for colcon (ros2_ws/src links here); the venv uses the root pyproject.toml."""
 
+from glob import glob
+
 from setuptools import find_packages, setup
 
 package_name = "robot_nodes"
@@ -11,8 +13,9 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", sorted(glob(package_name + "/config/*.yaml"))),
     ],
-    package_data={package_name: ["schemas/*.json", "config/*.json"]},
+    package_data={package_name: ["config/*.yaml"]},
     include_package_data=True,
     install_requires=["setuptools"],
     zip_safe=True,

@@ -16,7 +16,12 @@ from std_msgs.msg import String
 from learner_nodes import checkpoint
 from learner_nodes.social import SocialLearner, SocialLearnerParams, greedy_policy, social_policy
 from msgs_json import codec, qos, topics
-from msgs_json.params import declare_dataclass
+from msgs_json.params import Param, declare_dataclass, declare_params
+
+PARAMETERS = {
+    "checkpoint": Param("", "learner state file, resumed from at start and rewritten every state_period_s"),
+    "state_period_s": Param(1.0, "learner/state and checkpoint period, simulated s", min=0.01, max=3600.0),
+}
 
 
 class ForageLearnerNode(Node):
@@ -24,8 +29,10 @@ class ForageLearnerNode(Node):
                  **kwargs):
         super().__init__("learner", namespace=topics.robot_ns(robot_id), **kwargs)
         self.robot_id, self.kind = robot_id, learner
-        self.checkpoint = self.declare_parameter("checkpoint", checkpoint).value
-        self.state_period = float(self.declare_parameter("state_period_s", 1.0).value)
+        specs = dict(PARAMETERS, checkpoint=Param(checkpoint, PARAMETERS["checkpoint"].description))
+        p = declare_params(self, specs)  # the checkpoint given here is a default: -p checkpoint:=... wins
+        self.checkpoint = p["checkpoint"]
+        self.state_period = float(p["state_period_s"])
         self.state_pub = self.create_publisher(String, topics.LEARNER_STATE, qos.LATCHED)
         self.event_pub = self.create_publisher(String, topics.LEARNER_EVENTS, qos.EVENT)
         rng = rng if rng is not None else np.random.default_rng(robot_id)

@@ -11,26 +11,31 @@ objects the headless experiments use. This node only converts messages:
 """
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import Int8, String, UInt8, UInt8MultiArray
 
 from learner_nodes import checkpoint
-from learner_nodes.language import Config, Follower, Leader
+from learner_nodes.interval_estimation import DENOMINATORS, TIE_RULES
+from learner_nodes.language import LEADER_KINDS, PRIORS, Config, Follower, Leader
 from msgs_json import codec, qos, radio, topics
+from msgs_json.params import Param, declare_params
 from msgs_json.radio import RadioPacketError
 
 TROUPE_ACTION = "troupe/action"  # std_msgs/UInt8: the action the behaviour node performs
 
 _DEFAULTS = Config()
 PARAMETERS = {
-    "size": (2, "language size k (inputs = signals = actions)"),
-    "z": (_DEFAULTS.z, "z_alpha/2 of the interval-estimation bound"),
-    "prior": (_DEFAULTS.prior, "virtual start of every entry: failure | untried | success | half"),
-    "denominator": (_DEFAULTS.denominator, "bound denominator: wilson | figure3"),
-    "ties": (_DEFAULTS.ties, "tie rule among equal bounds: random | first | last"),
-    "leader_table": (_DEFAULTS.leader, "leader table: joint (action, signal) pairs | separate"),
-    "checkpoint": ("", "file to save the tables to after every update and resume from ('' = none)"),
+    "size": Param(2, "language size k (inputs = signals = actions)", min=2, max=6),
+    "z": Param(_DEFAULTS.z, "z_alpha/2 of the interval-estimation bound (> 0)", min=1e-6, max=10.0),
+    "prior": Param(_DEFAULTS.prior, "virtual start of every entry", choices=tuple(PRIORS)),
+    "denominator": Param(_DEFAULTS.denominator, "bound denominator", choices=tuple(DENOMINATORS)),
+    "ties": Param(_DEFAULTS.ties, "tie rule among equal bounds", choices=tuple(TIE_RULES)),
+    "leader_table": Param(_DEFAULTS.leader, "leader table: joint (action, signal) pairs or separate tables",
+                          choices=LEADER_KINDS),
+    "checkpoint": Param("", "file to save the tables to after every update and resume from ('' = none)"),
 }
 
 
@@ -39,10 +44,17 @@ def member_rng(seed: int, robot_id: int) -> np.random.Generator:
 
 
 class TroupeLearnerNode(Node):
-    def __init__(self, robot_id: int, role: str, seed: int = 0, **kwargs):
+    def __init__(self, robot_id: int, role: str, seed: int = 0, size: int | None = None, checkpoint: str = "",
+                 **kwargs):
         super().__init__("learner", namespace=topics.robot_ns(robot_id), **kwargs)
         self.robot_id, self.role = robot_id, role
-        p = {k: self.declare_parameter(k, d).value for k, (d, _) in PARAMETERS.items()}
+        # size and checkpoint given here are defaults: the command line and params files win
+        specs = dict(PARAMETERS)
+        if size is not None:
+            specs["size"] = dataclasses.replace(specs["size"], default=int(size))
+        if checkpoint:
+            specs["checkpoint"] = dataclasses.replace(specs["checkpoint"], default=checkpoint)
+        p = declare_params(self, specs)
         self.p = p
         self.k = int(p["size"])
         self.cfg = Config(z=float(p["z"]), prior=p["prior"], denominator=p["denominator"], ties=p["ties"],

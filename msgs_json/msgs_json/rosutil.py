@@ -77,13 +77,29 @@ def quiet_events():
             SubscriptionEventCallbacks(use_default_callbacks=False))
 
 
-def spin_node(factory: Callable[..., Any], args: Sequence[str] | None = None, multithreaded: bool = False) -> int:
+def ros_args_with_defaults(args: Sequence[str] | None, defaults: dict | None = None) -> list[str]:
+    """``--ros-args -p k:=v ...`` for ``defaults``, then the user's ``args``: rcl applies ``-p`` and
+    ``--params-file`` in command-line order, so whatever the user gives wins over these defaults."""
+    out: list[str] = []
+    if defaults:
+        out.append("--ros-args")
+        for k, v in defaults.items():
+            out += ["-p", f"{k}:={str(v).lower() if isinstance(v, bool) else v}"]
+    return out + list(args or [])
+
+
+def spin_node(factory: Callable[..., Any], args: Sequence[str] | None = None, multithreaded: bool = False,
+              defaults: dict | None = None, prog: str | None = None) -> int:
     """init; build the node(s); spin; stop on Ctrl-C or external shutdown; destroy; try_shutdown.
 
     ``factory`` returns one node or a list of nodes (a robot process holds several).
-    ``args`` are the ``--ros-args ...`` arguments, passed to rclpy as ``ros2 run`` passes them.
+    ``args`` are the ``--ros-args ...`` arguments, passed to rclpy as ``ros2 run`` passes them;
+    ``defaults`` are parameter defaults for every node of the process (e.g. use_sim_time) that the
+    command line and params files override. A bad parameter value ends the process with a one-line
+    message and exit status 2.
     """
-    rclpy.init(args=[sys.argv[0], *(args or [])])
+    from msgs_json.params import ParameterError
+    rclpy.init(args=[sys.argv[0], *ros_args_with_defaults(args, defaults)])
     nodes: list = []
     executor = MultiThreadedExecutor() if multithreaded else SingleThreadedExecutor()
     try:
@@ -92,6 +108,9 @@ def spin_node(factory: Callable[..., Any], args: Sequence[str] | None = None, mu
         for n in nodes:
             executor.add_node(n)
         executor.spin()
+    except ParameterError as exc:
+        print(f"{prog or sys.argv[0]}: {exc}", file=sys.stderr)
+        return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

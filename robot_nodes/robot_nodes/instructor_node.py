@@ -104,14 +104,12 @@ class InstructorNode(Node):
 
 def run(args, ros_args) -> int:
     from msgs_json.rosutil import spin_node
-    from rclpy.parameter import Parameter
     if not 2 <= args.size <= 6:
         print("socbots instructor: the embodied troupe supports language sizes 2..6", file=sys.stderr)
         return 2
     try:
-        return spin_node(lambda: InstructorNode(args.size, args.members, args.seed, args.max_iterations, args.summary,
-                                                parameter_overrides=[Parameter("use_sim_time", value=True)]),
-                         ros_args)
+        return spin_node(lambda: InstructorNode(args.size, args.members, args.seed, args.max_iterations, args.summary),
+                         ros_args, defaults={"use_sim_time": True}, prog="socbots instructor")
     except SystemExit as e:
         return int(e.code or 0)
 

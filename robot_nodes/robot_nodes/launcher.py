@@ -56,12 +56,19 @@ class Child:
 
 @dataclass
 class Graph:
-    """A running set of processes: the simulator first, then the robots."""
+    """A running set of processes: the simulator first, then the robots.
+
+    ``ros_args`` (the user's ``--ros-args ...``) go on to every process, after its own arguments,
+    so that ``-p`` and ``--params-file`` win over what the command set.
+    """
     log_dir: Path
     children: list[Child] = field(default_factory=list)
     env: dict = field(default_factory=dict)
+    ros_args: list[str] = field(default_factory=list)
 
     def add(self, name: str, argv: list[str]) -> Child:
+        if self.ros_args:
+            argv = [*argv, *self.ros_args]
         c = Child(name, argv, self.log_dir / f"{name}.log")
         self.children.append(c)
         return c

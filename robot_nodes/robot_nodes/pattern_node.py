@@ -12,6 +12,7 @@ from geometry_msgs.msg import Twist
 from std_msgs.msg import String, UInt8MultiArray
 
 from msgs_json import qos, radio, topics
+from msgs_json.params import Param, declare_params
 
 radio.register(radio.Layout(
     "beacon", 15,
@@ -21,9 +22,10 @@ radio.register(radio.Layout(
 ))
 
 PARAMETERS = {
-    "v": (0.0, "forward speed to command, m/s"),
-    "w": (0.0, "turn rate to command, rad/s"),
-    "beacon_period_s": (0.0, "send a beacon packet this often, simulated seconds (0 = never)"),
+    "v": Param(0.0, "forward speed to command, m/s", min=-1.0, max=1.0, live=True),
+    "w": Param(0.0, "turn rate to command, rad/s", min=-10.0, max=10.0, live=True),
+    "beacon_period_s": Param(0.0, "send a beacon packet this often, simulated seconds (0 = never)", min=0.0,
+                             live=True),
 }
 
 
@@ -31,15 +33,18 @@ class PatternNode(Node):
     def __init__(self, robot_id: int, **kwargs):
         super().__init__("pattern", namespace=topics.robot_ns(robot_id), **kwargs)
         self.robot_id = robot_id
-        self.p = {k: self.declare_parameter(k, d).value for k, (d, _) in PARAMETERS.items()}
+        self.p = declare_params(self, PARAMETERS, on_change=lambda _n, _v: self._set_twist())
         self.cmd = self.create_publisher(Twist, topics.CMD_VEL, qos.COMMAND)
         self.tx = self.create_publisher(UInt8MultiArray, topics.RADIO_TX, qos.COMMAND)
         self.create_subscription(String, topics.SENSORS, self.on_sensors, qos.SENSOR)
+        self._set_twist()
+        self.seq = 0
+        self.next_beacon = 0.0
+
+    def _set_twist(self):
         self.twist = Twist()
         self.twist.linear.x = float(self.p["v"])
         self.twist.angular.z = float(self.p["w"])
-        self.seq = 0
-        self.next_beacon = 0.0
 
     def on_sensors(self, msg: String):
         self.cmd.publish(self.twist)

@@ -36,11 +36,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "day length); use the simulator's (default: the built-in arena)")
 
 
-def make_nodes(args, **node_kwargs):
-    from rclpy.parameter import Parameter
-    overrides = list(node_kwargs.pop("parameter_overrides", []))
-    overrides.append(Parameter("use_sim_time", value=True))
-    kw = dict(node_kwargs, parameter_overrides=overrides)
+# parameter defaults of every node in a robot process; `-p` and `--params-file` override them
+PROCESS_DEFAULTS = {"use_sim_time": True}
+
+
+def make_nodes(args, **kw):
     if args.behaviour == "pattern":
         from robot_nodes.pattern_node import PatternNode
         return [PatternNode(args.id, **kw)]
@@ -57,7 +57,7 @@ def run(args, ros_args: list[str]) -> int:
     if args.id < 1 or args.id > 15:
         print("socbots robot: --id must be 1..15 (the radio header holds 4 bits)", file=sys.stderr)
         return 2
-    return spin_node(lambda: make_nodes(args), ros_args)
+    return spin_node(lambda: make_nodes(args), ros_args, defaults=PROCESS_DEFAULTS, prog="socbots robot")
 
 
 def main(argv: list[str] | None = None) -> int:

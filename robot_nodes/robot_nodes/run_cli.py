@@ -36,7 +36,7 @@ def graph_trial(args, sample_every: float = 0.0, quiet: bool = False) -> tuple[d
     out = Path(args.output or f"runs/{args.command}-{time.strftime('%Y%m%d-%H%M%S')}")
     out.mkdir(parents=True, exist_ok=True)
     summary_file = out / "sim_summary.json"
-    graph = Graph(out / "logs")
+    graph = Graph(out / "logs", ros_args=list(getattr(args, "ros_args", None) or []))
     # the world gets the same derived seed as in a headless trial with this master seed
     # the simulator starts once this process's monitor listens too (it follows /sim/world)
     sim = graph.add("sim", sim_argv(args.robots, world_seed(args.seed), args.rtf, not args.free_running, duration,

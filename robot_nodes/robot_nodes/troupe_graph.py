@@ -10,7 +10,6 @@ import argparse
 import json
 import sys
 import time
-from importlib import resources
 from pathlib import Path
 
 
@@ -23,7 +22,8 @@ def register_args(p: argparse.ArgumentParser) -> None:
 
 
 def troupe_config() -> str:
-    return str(resources.files("sim_bridge") / "config" / "arena_troupe.json")
+    from msgs_json.share import config_file
+    return str(config_file("sim_bridge", "arena_troupe.json"))
 
 
 def run(args) -> int:
@@ -34,7 +34,7 @@ def run(args) -> int:
         return 2
     out = Path(args.output or f"runs/troupe-{time.strftime('%Y%m%d-%H%M%S')}")
     out.mkdir(parents=True, exist_ok=True)
-    graph = Graph(out / "logs")
+    graph = Graph(out / "logs", ros_args=list(getattr(args, "ros_args", None) or []))
     graph.add("sim", sim_argv(args.members, args.seed, args.rtf, not args.free_running, 0.0, out / "sim_summary.json",
                               config=troupe_config(), extra_params=startup_subscribers(args)))
     for rid in range(1, args.members + 1):

@@ -14,10 +14,11 @@ from std_msgs.msg import String, UInt8
 
 from learner_nodes.troupe_learner_node import TROUPE_ACTION, TroupeLearnerNode
 from msgs_json import codec, qos, topics
+from msgs_json.params import Param, declare_params
 from robot_nodes.troupe import MOTIONS, MotionPlan, motion_name
 
 PARAMETERS = {
-    "act_s": (2.0, "simulated seconds an action is performed (then undone for as long)"),
+    "act_s": Param(2.0, "simulated seconds an action is performed (then undone for as long)", min=0.1, max=60.0),
 }
 
 
@@ -25,7 +26,7 @@ class TroupeBehaviourNode(Node):
     def __init__(self, robot_id: int, **kwargs):
         super().__init__("behaviour", namespace=topics.robot_ns(robot_id), **kwargs)
         self.robot_id = robot_id
-        self.plan = MotionPlan(act_s=float(self.declare_parameter("act_s", PARAMETERS["act_s"][0]).value))
+        self.plan = MotionPlan(act_s=float(declare_params(self, PARAMETERS)["act_s"]))
         self.t = 0.0
         self.cmd = self.create_publisher(Twist, topics.CMD_VEL, qos.COMMAND)
         self.events = self.create_publisher(String, topics.BEHAVIOUR_EVENTS, qos.EVENT)
@@ -53,17 +54,7 @@ class TroupeBehaviourNode(Node):
 
 
 def make_troupe_nodes(args, **kw):
+    # --size and --checkpoint are the learner's parameter defaults: -p size:=3 or a params file wins
     return [TroupeBehaviourNode(args.id, **kw),
-            TroupeLearnerNode(args.id, args.role, seed=args.seed,
-                              **_with_size(kw, args.size, getattr(args, "checkpoint", "")))]
-
-
-def _with_size(kw: dict, size: int, checkpoint: str) -> dict:
-    from rclpy.parameter import Parameter
-    kw = dict(kw)
-    over = list(kw.get("parameter_overrides", []))
-    over.append(Parameter("size", value=int(size)))
-    if checkpoint:
-        over.append(Parameter("checkpoint", value=checkpoint))
-    kw["parameter_overrides"] = over
-    return kw
+            TroupeLearnerNode(args.id, args.role, seed=args.seed, size=args.size,
+                              checkpoint=getattr(args, "checkpoint", "") or "", **kw)]

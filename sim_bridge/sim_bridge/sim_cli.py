@@ -7,25 +7,41 @@ import argparse
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("sim", help="run the simulator node (arena, R2 drivers, radio, IR channel, /clock)",
                        description="Run the simulator node. Options map to ROS parameters; anything after --ros-args "
-                       "is passed to rclpy as `ros2 run` passes it (-p name:=value, -r from:=to, __ns).")
-    p.add_argument("--robots", type=int, default=4, help="number of robots, ids 1..N (default 4)")
-    p.add_argument("--config", default="", help="arena config JSON (default: the built-in arena)")
-    p.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
-    p.add_argument("--rtf", default="1", help="real-time factor to pace at (with --lockstep: at most), or 'max' "
-                   "(default 1)")
-    p.add_argument("--lockstep", action="store_true", help="advance only when every robot answered its sensors")
-    p.add_argument("--duration", type=float, default=0.0, help="stop after this many simulated seconds (0 = never)")
+                       "is passed to rclpy as `ros2 run` passes it (-p name:=value, --params-file FILE, -r from:=to, "
+                       "__ns); those come after the options, so they win.")
+    add_arguments(p)
     p.set_defaults(func=cmd_sim)
 
 
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options; one left out leaves its parameter to the params file or the node's default."""
+    p.add_argument("--robots", type=int, help="number of robots, ids 1..N (default 4)")
+    p.add_argument("--config", help="arena config JSON (default: the built-in arena)")
+    p.add_argument("--seed", type=int, help="master seed (default 0)")
+    p.add_argument("--rtf", help="real-time factor to pace at (with --lockstep: at most), or 'max' (default 1)")
+    p.add_argument("--lockstep", action="store_true", default=None,
+                   help="advance only when every robot answered its sensors")
+    p.add_argument("--duration", type=float, help="stop after this many simulated seconds (default 0 = never)")
+
+
 def sim_ros_args(args) -> list[str]:
-    rtf = 0.0 if str(args.rtf).lower() == "max" else float(args.rtf)
-    if rtf < 0:
-        raise SystemExit("socbots sim: --rtf must be positive or 'max'")
-    params = {"robots": args.robots, "seed": args.seed, "rtf": rtf, "lockstep": str(bool(args.lockstep)).lower(),
-              "duration_s": float(args.duration)}
-    if args.config:
-        params["config"] = args.config
+    """``-p`` for each option given: rcl lets a later ``-p`` or ``--params-file`` (the user's) win."""
+    params: dict = {}
+    if args.rtf is not None:
+        try:
+            rtf = 0.0 if str(args.rtf).lower() == "max" else float(args.rtf)
+        except ValueError:
+            rtf = -1.0
+        if not rtf >= 0:
+            raise SystemExit("socbots sim: --rtf must be positive or 'max'")
+        params["rtf"] = rtf
+    for opt, name in (("robots", "robots"), ("seed", "seed"), ("duration", "duration_s"), ("config", "config")):
+        if getattr(args, opt) is not None:
+            params[name] = float(getattr(args, opt)) if opt == "duration" else getattr(args, opt)
+    if args.lockstep:
+        params["lockstep"] = "true"
+    if not params:
+        return []
     out = ["--ros-args"]
     for k, v in params.items():
         out += ["-p", f"{k}:={v}"]
@@ -34,7 +50,4 @@ def sim_ros_args(args) -> list[str]:
 
 def cmd_sim(args) -> int:
     from sim_bridge.sim_node import run_sim
-    extra = list(getattr(args, "ros_args", []) or [])
-    if extra and extra[0] == "--ros-args":
-        extra = extra[1:]
-    return run_sim(sim_ros_args(args) + extra)
+    return run_sim(sim_ros_args(args) + list(getattr(args, "ros_args", []) or []))

@@ -35,36 +35,47 @@ from std_msgs.msg import Float32, Int8, String, UInt8, UInt8MultiArray  # noqa: 
 
 from msgs_json import codec, qos, topics  # noqa: E402
 from msgs_json.codec import PayloadError  # noqa: E402
+from msgs_json.params import Param, ParameterError, declare_params  # noqa: E402
 from msgs_json.rosutil import quiet_events  # noqa: E402
 from sim_bridge import conversions as conv  # noqa: E402
 
 PARAMETERS = {
-    # name: (default, description) -- the README's parameter table is generated from this
-    "robots": (4, "number of robots, ids 1..N"),
-    "config": ("", "arena config JSON file ('' = the default arena)"),
-    "seed": (0, "master seed of every random stream"),
-    "rtf": (1.0, "real-time factor to pace at (in lockstep: at most); 0 = as fast as possible"),
-    "lockstep": (False, "advance a tick only when every robot answered the previous sensors"),
-    "lockstep_timeout_s": (1.0, "wall seconds to wait for a robot's answer before going on without it"),
-    "startup_timeout_s": (30.0, "wall seconds to wait for every robot's cmd_vel publisher before starting"),
-    "startup_subscribers": ("", "comma-separated topics that must have a subscriber before the first tick "
-                            "(e.g. a monitor's /sim/world), within startup_timeout_s"),
-    "watchdog_timeout_s": (0.5, "simulated seconds without cmd_vel after which a robot is stopped"),
-    "clock_rate_hz": (100.0, "maximum /clock publish rate, per wall second"),
-    "world_rate_hz": (2.0, "/sim/world snapshot rate, per simulated second"),
-    "ground_truth_rate_hz": (10.0, "ground_truth rate, per simulated second"),
-    "diagnostics_period_s": (1.0, "/diagnostics period, wall seconds"),
-    "max_callbacks_per_tick": (0, "callbacks handled per tick before stepping (0 = 4 per robot + 8)"),
-    "duration_s": (0.0, "stop after this much simulated time (0 = run until stopped)"),
-    "summary_file": ("", "write a JSON summary (sim/wall seconds, rtf, counters) here on exit ('' = none)"),
+    # the README's parameter table is generated from this; live ones may change while the simulator runs
+    # (`ros2 param set /sim rtf 5`), the others are read-only
+    "robots": Param(4, "number of robots, ids 1..N", min=1, max=15),
+    "config": Param("", "arena config JSON file ('' = the default arena)"),
+    "seed": Param(0, "master seed of every random stream", min=0),
+    "rtf": Param(1.0, "real-time factor to pace at (in lockstep: at most); 0 = as fast as possible", min=0.0,
+                 max=1000.0, live=True),
+    "lockstep": Param(False, "advance a tick only when every robot answered the previous sensors"),
+    "lockstep_timeout_s": Param(1.0, "wall seconds to wait for a robot's answer before going on without it",
+                                min=0.01, max=600.0, live=True),
+    "startup_timeout_s": Param(30.0, "wall seconds to wait for every robot's cmd_vel publisher before starting",
+                               min=0.0, max=3600.0),
+    "startup_subscribers": Param("", "comma-separated topics that must have a subscriber before the first tick "
+                                 "(e.g. a monitor's /sim/world), within startup_timeout_s"),
+    "watchdog_timeout_s": Param(0.5, "simulated seconds without cmd_vel after which a robot is stopped",
+                                min=0.05, max=3600.0, live=True),
+    "clock_rate_hz": Param(100.0, "maximum /clock publish rate, per wall second", min=0.1, max=10000.0, live=True),
+    "world_rate_hz": Param(2.0, "/sim/world snapshot (and arena marker) rate, per simulated second", min=0.01,
+                           max=100.0, live=True),
+    "ground_truth_rate_hz": Param(10.0, "ground_truth rate, per simulated second", min=0.01, max=100.0,
+                                  live=True),
+    "diagnostics_period_s": Param(1.0, "/diagnostics period, wall seconds", min=0.05, max=3600.0, live=True),
+    "max_callbacks_per_tick": Param(0, "callbacks handled per tick before stepping (0 = 4 per robot + 8)",
+                                    min=0, max=100000),
+    "duration_s": Param(0.0, "stop after this much simulated time (0 = run until stopped)", min=0.0),
+    "summary_file": Param("", "write a JSON summary (sim/wall seconds, rtf, counters) here on exit ('' = none)",
+                          live=True),
 }
 
 
 class SimNode(Node):
     def __init__(self, world=None, **kwargs):
         super().__init__("sim", **kwargs)
-        p = {name: self.declare_parameter(name, default).value for name, (default, _) in PARAMETERS.items()}
+        p = declare_params(self, PARAMETERS, on_change=self.on_parameter_change)
         self.p = p
+        self._pace_anchor = None  # (wall, sim) that pacing at rtf counts from; reset when rtf changes
         if world is None:
             from sim_bridge.world import World
             world = World(config=p["config"] or None, n_robots=int(p["robots"]), seed=int(p["seed"]))
@@ -184,8 +195,12 @@ class SimNode(Node):
             self.get_logger().warn(f"starting without {missing} (no cmd_vel publisher and sensors subscriber, or no "
                                    f"subscriber) after {self.p['startup_timeout_s']} s")
 
+    def on_parameter_change(self, name: str, value) -> None:
+        if name == "rtf":
+            self._pace_anchor = (time.monotonic(), self.world.time)  # pace on from here at the new factor
+        self.get_logger().info(f"parameter {name} set to {value!r}")
+
     def run(self, executor) -> None:
-        rtf = float(self.p["rtf"])
         lockstep = bool(self.p["lockstep"])
         budget = int(self.p["max_callbacks_per_tick"]) or 4 * len(self.ids) + 8
         duration = float(self.p["duration_s"])
@@ -196,6 +211,7 @@ class SimNode(Node):
             self.step()
             self.handshake(executor)
         self.wall0 = time.monotonic()
+        self._pace_anchor = (self.wall0, sim_start)
         while rclpy.ok(context=self.context):
             self.drain(executor, budget)
             if lockstep:
@@ -205,8 +221,10 @@ class SimNode(Node):
             if duration and self.world.time - sim_start >= duration - 1e-9:
                 self.get_logger().info(f"duration {duration:g} s reached")
                 break
+            rtf = float(self.p["rtf"])  # live: `ros2 param set /sim rtf 5`
             if rtf > 0:  # paced; in lockstep too, as an upper bound
-                due = self.wall0 + (self.world.time - sim_start) / rtf
+                wall_a, sim_a = self._pace_anchor
+                due = wall_a + (self.world.time - sim_a) / rtf
                 while rclpy.ok(context=self.context):
                     left = due - time.monotonic()
                     if left <= 0:
@@ -369,6 +387,10 @@ def run_sim(ros_args=None) -> int:
         node = SimNode()
         executor.add_node(node)
         node.run(executor)
+    except ParameterError as exc:
+        import sys
+        print(f"sim: {exc}", file=sys.stderr)
+        return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -385,10 +407,17 @@ def run_sim(ros_args=None) -> int:
 
 
 def main(argv=None) -> int:
+    """``ros2 run sim_bridge sim [--robots 8 ...] [--ros-args ...]``: the options of ``socbots sim``."""
+    import argparse
     import sys
     from msgs_json.rosenv import split_ros_args
-    _, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
-    return run_sim(ros_args)
+    from sim_bridge.sim_cli import add_arguments, cmd_sim
+    argv, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
+    p = argparse.ArgumentParser(prog="sim", description="The SocBots simulator node (the same as `socbots sim`).")
+    add_arguments(p)
+    args = p.parse_args(argv)
+    args.ros_args = ros_args
+    return cmd_sim(args)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,22 @@
+# Parameters every foraging robot shares (/robot_<id>/behaviour and /robot_<id>/learner), e.g.
+#   socbots robot --id 2 --ros-args --params-file forager.yaml
+#   socbots run --ros-args --params-file forager.yaml        # reaches every robot of the run
+# The `/**/behaviour` and `/**/learner` keys match those nodes in every robot's namespace. Every
+# parameter, its default and range: README, "Robot parameters". Values here are the defaults.
+/**:
+  ros__parameters:
+    use_sim_time: true
+/**/behaviour:
+  ros__parameters:
+    v_cruise: 0.22
+    sigma_observe: 1.2
+    sigma_interfere: 0.6
+    radio_period_s: 1.0
+/**/learner:
+  ros__parameters:
+    state_period_s: 1.0
+    p_observed: 0.30
+    p_untried: 0.30
+    p_best: 0.35
+    p_random: 0.05
+    stability_window_s: 120.0

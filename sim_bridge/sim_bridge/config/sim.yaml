@@ -1,0 +1,19 @@
+# Parameters of the simulator node (/sim), with their defaults. Use a copy with your values:
+#   socbots sim --ros-args --params-file sim.yaml
+#   ros2 run sim_bridge sim --ros-args --params-file $(ros2 pkg prefix sim_bridge)/share/sim_bridge/config/sim.yaml
+# An integer is fine for a float parameter (rtf: 2). Ranges and meanings: README, "Simulator parameters".
+/sim:
+  ros__parameters:
+    robots: 4
+    config: ""                # arena config JSON ("" = the built-in arena)
+    seed: 0
+    rtf: 1.0                  # 0 = as fast as possible; live: ros2 param set /sim rtf 5
+    lockstep: false
+    lockstep_timeout_s: 1.0
+    startup_timeout_s: 30.0
+    watchdog_timeout_s: 0.5
+    clock_rate_hz: 100.0
+    world_rate_hz: 2.0
+    ground_truth_rate_hz: 10.0
+    diagnostics_period_s: 1.0
+    duration_s: 0.0
