@@ -144,6 +144,35 @@ class RosHarness:
             raise AssertionError(f"{exc}; got {len(self.got(topic))}; topics seen: {known}\n{details}") from None
         return self.got(topic)
 
+    def call(self, srv_type, name: str, request, timeout: float = 20.0):
+        """Call a service of another process (as `ros2 param` / `ros2 service call` do); fail naming it."""
+        client = self.node.create_client(srv_type, name)
+        try:
+            wait_until(client.service_is_ready, timeout, f"service {name}")
+            fut = client.call_async(request)
+            wait_until(fut.done, timeout, f"an answer from {name}")
+            return fut.result()
+        finally:
+            self.node.destroy_client(client)
+
+    def describe_parameters(self, node: str, names: list[str]) -> dict:
+        from rcl_interfaces.srv import DescribeParameters
+        res = self.call(DescribeParameters, f"{node}/describe_parameters", DescribeParameters.Request(names=names))
+        return {d.name: d for d in res.descriptors}
+
+    def get_parameters(self, node: str, names: list[str]) -> dict:
+        from rcl_interfaces.srv import GetParameters
+        from rclpy.parameter import parameter_value_to_python
+        res = self.call(GetParameters, f"{node}/get_parameters", GetParameters.Request(names=names))
+        return {n: parameter_value_to_python(v) for n, v in zip(names, res.values)}
+
+    def set_parameter(self, node: str, name: str, value):
+        """The SetParametersResult of setting ``name`` to ``value`` (typed as given: 5 is an integer)."""
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+        req = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+        return self.call(SetParameters, f"{node}/set_parameters", req).results[0]
+
     def wait_for_subscribers(self, topic: str, n: int = 1, timeout: float = 20.0):
         wait_until(lambda: self.node.count_subscribers(topic) >= n, timeout, f"{n} subscriber(s) on {topic}")
 
