@@ -1,8 +1,12 @@
-"""QoS profiles, defined once for the whole graph.
+"""QoS profiles, defined once for the whole graph, as REP 2003 asks of drivers and consumers.
 
-Sensor streams are BEST_EFFORT (a late reading is worthless, a lost one is
-replaced by the next); commands and events are RELIABLE; state that a late
-joiner needs (learner matrices, the arena) is RELIABLE + TRANSIENT_LOCAL.
+Sensor streams are *published* RELIABLE, VOLATILE, KEEP_LAST 10 (the system default:
+``SENSOR_PUBLISH``), so any subscriber matches, a default ``create_subscription(..., 10)``
+and an RViz / Foxglove display left at Reliable included; the project's own consumers
+*subscribe* with the sensor-data profile (``SENSOR`` = ``qos_profile_sensor_data``:
+BEST_EFFORT, depth 5: a late reading is worthless, a lost one is replaced by the next).
+Commands and events are RELIABLE; state that a late joiner needs (learner matrices,
+the arena, its markers) is RELIABLE + TRANSIENT_LOCAL ("latched").
 """
 from rclpy.qos import (
     DurabilityPolicy,
@@ -12,12 +16,13 @@ from rclpy.qos import (
     qos_profile_sensor_data,
 )
 
-SENSOR = QoSProfile(
+SENSOR_PUBLISH = QoSProfile(  # drivers publish sensor streams with the system default
     history=HistoryPolicy.KEEP_LAST,
     depth=10,
-    reliability=ReliabilityPolicy.BEST_EFFORT,
+    reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
+SENSOR = qos_profile_sensor_data  # consumers subscribe to them with the sensor-data profile
 COMMAND = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=10,
@@ -45,4 +50,4 @@ CLOCK = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 
-__all__ = ["SENSOR", "COMMAND", "EVENT", "LATCHED", "CLOCK", "qos_profile_sensor_data"]
+__all__ = ["SENSOR_PUBLISH", "SENSOR", "COMMAND", "EVENT", "LATCHED", "CLOCK", "qos_profile_sensor_data"]

@@ -31,7 +31,9 @@ from geometry_msgs.msg import PoseWithCovarianceStamped, Twist  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from std_msgs.msg import Float32, Int8, String, UInt8, UInt8MultiArray  # noqa: E402
+from sensor_msgs.msg import BatteryState, LaserScan  # noqa: E402
+from std_msgs.msg import Float32, Float32MultiArray, Int8, String, UInt8, UInt8MultiArray  # noqa: E402
+from visualization_msgs.msg import MarkerArray  # noqa: E402
 
 from msgs_json import codec, qos, topics  # noqa: E402
 from msgs_json.codec import PayloadError  # noqa: E402
@@ -59,6 +61,9 @@ PARAMETERS = {
     "clock_rate_hz": Param(100.0, "maximum /clock publish rate, per wall second", min=0.1, max=10000.0, live=True),
     "world_rate_hz": Param(2.0, "/sim/world snapshot (and arena marker) rate, per simulated second", min=0.01,
                            max=100.0, live=True),
+    "mirror_rate_hz": Param(10.0, "rate of the standard sensor mirrors (ir/scan, battery, motor_current, "
+                            "gripper/force), per simulated second; each only while it has a subscriber",
+                            min=0.01, max=100.0, live=True),
     "ground_truth_rate_hz": Param(10.0, "ground_truth rate, per simulated second", min=0.01, max=100.0,
                                   live=True),
     "diagnostics_period_s": Param(1.0, "/diagnostics period, wall seconds", min=0.05, max=3600.0, live=True),
@@ -68,6 +73,11 @@ PARAMETERS = {
     "summary_file": Param("", "write a JSON summary (sim/wall seconds, rtf, counters) here on exit ('' = none)",
                           live=True),
 }
+
+
+# (publisher key, type, per-robot topic) of the standard mirrors of the sensor bundle
+MIRRORS = (("scan", LaserScan, topics.IR_SCAN), ("battery", BatteryState, topics.BATTERY),
+           ("current", Float32MultiArray, topics.MOTOR_CURRENT), ("force", Float32MultiArray, topics.GRIPPER_FORCE))
 
 
 class SimNode(Node):
@@ -93,9 +103,12 @@ class SimNode(Node):
             self._sub(Twist, f"{ns}/{topics.CMD_VEL}", lambda m, r=r: self.on_cmd_vel(r, m), qos.COMMAND)
             self._sub(String, f"{ns}/{topics.GRIPPER_COMMAND}", lambda m, r=r: self.on_gripper(r, m), qos.COMMAND)
             self._sub(UInt8MultiArray, f"{ns}/{topics.RADIO_TX}", lambda m, r=r: self.on_radio(r, m), qos.COMMAND)
-            self.pub[r, "sensors"] = self._pub(String, f"{ns}/{topics.SENSORS}", qos.SENSOR)
-            self.pub[r, "position"] = self._pub(PoseWithCovarianceStamped, f"{ns}/{topics.POSITION}", qos.SENSOR)
-            self.pub[r, "truth"] = self._pub(Odometry, f"{ns}/{topics.GROUND_TRUTH}", qos.SENSOR)
+            self.pub[r, "sensors"] = self._pub(String, f"{ns}/{topics.SENSORS}", qos.SENSOR_PUBLISH)
+            self.pub[r, "position"] = self._pub(PoseWithCovarianceStamped, f"{ns}/{topics.POSITION}",
+                                                qos.SENSOR_PUBLISH)
+            self.pub[r, "truth"] = self._pub(Odometry, f"{ns}/{topics.GROUND_TRUTH}", qos.SENSOR_PUBLISH)
+            for key, cls, name in MIRRORS:
+                self.pub[r, key] = self._pub(cls, f"{ns}/{name}", qos.SENSOR_PUBLISH)
             self.pub[r, "radio"] = self._pub(UInt8MultiArray, f"{ns}/{topics.RADIO_RX}", qos.EVENT)
             self.pub[r, "ir"] = self._pub(UInt8, f"{ns}/{topics.IR_RX}", qos.EVENT)
             self.pub[r, "reinf"] = self._pub(Int8, f"{ns}/{topics.REINFORCEMENT}", qos.EVENT)
@@ -103,6 +116,7 @@ class SimNode(Node):
         self._sub(Int8, topics.INSTRUCTOR_REINFORCEMENT, self.on_instructor_reinf, qos.COMMAND)
         self.clock_pub = self._pub(Clock, topics.CLOCK, qos.CLOCK)
         self.world_pub = self._pub(String, topics.WORLD, qos.LATCHED)
+        self.markers_pub = self._pub(MarkerArray, topics.MARKERS, qos.LATCHED)
         self.day_pub = self._pub(Float32, topics.DAY_PHASE, qos.LATCHED)
         self.diag_pub = self._pub(DiagnosticArray, topics.DIAGNOSTICS, qos.EVENT)
         self.global_counts: dict[str, int] = defaultdict(int)
@@ -114,6 +128,7 @@ class SimNode(Node):
         self._last_tick = None
         self._last_diag_wall = 0.0
         self._next_world_t = world.time
+        self._next_mirror_t = world.time
         self._next_truth_t = world.time
         self._next_day_t = world.time
         self.clock_pub.publish(conv.clock(world.time))
@@ -289,6 +304,7 @@ class SimNode(Node):
         for r, bundle in tick.sensors.items():
             self.pub[r, "sensors"].publish(String(data=codec.encode("sensors", bundle, validate_payload=False)))
         if periodic:
+            self.publish_mirrors(tick)
             self.publish_periodic(t, wall)
             self._last_tick = tick
 
@@ -306,6 +322,36 @@ class SimNode(Node):
             for v in values:
                 self.pub[r, "reinf"].publish(Int8(data=int(v)))
 
+    def publish_mirrors(self, tick) -> None:
+        """The standard-type mirrors of each bundle, at mirror_rate_hz, each only while subscribed."""
+        t = tick.time
+        if t + 1e-9 < self._next_mirror_t:
+            return
+        self._next_mirror_t += 1.0 / float(self.p["mirror_rate_hz"])
+        if self._next_mirror_t <= t:  # the rate was raised live: go on from now
+            self._next_mirror_t = t + 1.0 / float(self.p["mirror_rate_hz"])
+        cfg = self.world.config
+        for r, bundle in tick.sensors.items():
+            for key, _cls, _name in MIRRORS:
+                pub = self.pub[r, key]
+                if pub.get_subscription_count() == 0:
+                    continue
+                if key == "scan":
+                    pub.publish(conv.ir_scan(bundle, t, r, float(cfg["ir"]["max_range"])))
+                elif key == "battery":
+                    b = cfg["battery"]
+                    pub.publish(conv.battery_state(bundle, t, r, float(b["full_voltage"]), float(b["empty_voltage"])))
+                elif key == "current":
+                    pub.publish(conv.motor_current(bundle))
+                else:
+                    pub.publish(conv.gripper_force(bundle))
+
+    def publish_markers(self, snap: dict) -> None:
+        c = self.world.config
+        self.markers_pub.publish(conv.arena_markers(
+            snap, robot_radius=float(c["robot"]["radius"]), puck_radius=float(c["pucks"]["radius"]),
+            wall=float(c["arena"].get("wall_thickness", 0.02)), finger_length=float(c["gripper"]["finger_length"])))
+
     def publish_periodic(self, t: float, wall: float) -> None:
         w = self.world
         if t + 1e-9 >= self._next_truth_t:
@@ -314,7 +360,9 @@ class SimNode(Node):
                 self.pub[r, "truth"].publish(conv.truth_to_odom(w.ground_truth(r), t, r))
         if t + 1e-9 >= self._next_world_t:
             self._next_world_t += 1.0 / float(self.p["world_rate_hz"])
-            self.world_pub.publish(String(data=codec.encode("world_snapshot", w.snapshot(), validate_payload=False)))
+            snap = w.snapshot()
+            self.world_pub.publish(String(data=codec.encode("world_snapshot", snap, validate_payload=False)))
+            self.publish_markers(snap)
         if t + 1e-9 >= self._next_day_t:
             self._next_day_t += 1.0
             self.day_pub.publish(Float32(data=float(w.day_phase)))
