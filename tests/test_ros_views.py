@@ -95,3 +95,46 @@ def test_standard_mirrors_carry_the_bundle_values(ros, procs):
     assert len(cur.data) == 2 and cur.layout.dim[0].label == "left_right_A"
     force = ros.got("/robot_1/gripper/force")[-1]
     assert len(force.data) == 2 and all(f >= 0 for f in force.data)
+
+
+def _status(msgs, name):
+    for m in reversed(msgs):
+        for s in m.status:
+            if s.name == name:
+                return s
+    return None
+
+
+def test_diagnostics_per_robot_ok_then_warn_then_error_when_a_robot_stops_answering(ros, procs):
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    sim, bots = sim_and_pattern(procs, 2, "--ros-args", "-p", "diagnostics_period_s:=0.2",
+                                "-p", "answer_timeout_s:=600.0")
+    ros.subscribe("/diagnostics", DiagnosticArray)
+
+    def level(rid, want):
+        s = _status(ros.got("/diagnostics"), f"sim: robot_{rid}")
+        return s is not None and s.level == want and s
+    for rid in (1, 2):
+        s = wait_until(lambda rid=rid: level(rid, DiagnosticStatus.OK), 30, f"robot_{rid} reported OK")
+        assert s.hardware_id == f"robot_{rid}", s.hardware_id
+    bots[1].kill()  # robot_2 stops answering: the watchdog stops it (WARN) ...
+    s = wait_until(lambda: level(2, DiagnosticStatus.WARN), 30, "robot_2 reported WARN after the watchdog stop")
+    assert "watchdog" in s.message, s.message
+    assert level(1, DiagnosticStatus.OK), "robot_1 still answers and should stay OK"
+    res = ros.set_parameter("/sim", "answer_timeout_s", 1.0)  # ... and once silent for this long, ERROR
+    assert res.successful, res.reason
+    s = wait_until(lambda: level(2, DiagnosticStatus.ERROR), 30, "robot_2 reported ERROR (not answering)")
+    assert "not answering" in s.message and s.hardware_id == "robot_2", (s.message, s.hardware_id)
+    world = _status(ros.got("/diagnostics"), "sim: world")
+    assert world.level == DiagnosticStatus.OK, world
+
+
+def test_robot_level_rules():
+    from diagnostic_msgs.msg import DiagnosticStatus as D
+    from sim_bridge.sim_node import robot_level
+    assert robot_level(0.1, 5.0, False, 0, False)[0] == D.OK
+    assert robot_level(0.6, 5.0, True, 0, False)[0] == D.WARN
+    level, msg = robot_level(0.2, 5.0, False, 2, True)
+    assert level == D.WARN and "lockstep timeout" in msg
+    level, msg = robot_level(6.0, 5.0, True, 1, True)
+    assert level == D.ERROR and "not answering" in msg

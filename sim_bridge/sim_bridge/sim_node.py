@@ -30,7 +30,7 @@ from rclpy.node import Node  # noqa: E402
 from geometry_msgs.msg import PoseWithCovarianceStamped, Twist  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from sensor_msgs.msg import BatteryState, LaserScan  # noqa: E402
 from std_msgs.msg import Float32, Float32MultiArray, Int8, String, UInt8, UInt8MultiArray  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
@@ -66,6 +66,8 @@ PARAMETERS = {
                             min=0.01, max=100.0, live=True),
     "ground_truth_rate_hz": Param(10.0, "ground_truth rate, per simulated second", min=0.01, max=100.0,
                                   live=True),
+    "answer_timeout_s": Param(5.0, "simulated seconds without cmd_vel after which /diagnostics reports a robot as "
+                              "not answering (ERROR)", min=0.1, max=3600.0, live=True),
     "diagnostics_period_s": Param(1.0, "/diagnostics period, wall seconds", min=0.05, max=3600.0, live=True),
     "max_callbacks_per_tick": Param(0, "callbacks handled per tick before stepping (0 = 4 per robot + 8)",
                                     min=0, max=100000),
@@ -78,6 +80,20 @@ PARAMETERS = {
 # (publisher key, type, per-robot topic) of the standard mirrors of the sensor bundle
 MIRRORS = (("scan", LaserScan, topics.IR_SCAN), ("battery", BatteryState, topics.BATTERY),
            ("current", Float32MultiArray, topics.MOTOR_CURRENT), ("force", Float32MultiArray, topics.GRIPPER_FORCE))
+
+
+def robot_level(silent_s: float, answer_timeout_s: float, watchdog_stopped: bool, new_lockstep_timeouts: int,
+                absent: bool) -> tuple[bytes, str]:
+    """A robot's /diagnostics level and message: ERROR when it stopped answering (no cmd_vel for
+    ``answer_timeout_s``), WARN while the watchdog holds it or after a lockstep timeout since the
+    last report, else OK."""
+    if silent_s > answer_timeout_s:
+        return DiagnosticStatus.ERROR, f"not answering: no cmd_vel for {silent_s:.1f} s"
+    if new_lockstep_timeouts or absent:
+        return DiagnosticStatus.WARN, f"lockstep timeout ({new_lockstep_timeouts} since the last report)"
+    if watchdog_stopped:
+        return DiagnosticStatus.WARN, "stopped by the watchdog (no recent cmd_vel)"
+    return DiagnosticStatus.OK, "ok"
 
 
 class SimNode(Node):
@@ -96,6 +112,7 @@ class SimNode(Node):
         self.answered = {r: False for r in self.ids}
         self.absent: set[int] = set()  # not answering in lockstep: not waited for until they answer
         self.watchdog_stopped: set[int] = set()
+        self._reported_timeouts = {r: 0 for r in self.ids}  # lockstep timeouts up to the last /diagnostics
         self.pub: dict[tuple[int, str], object] = {}
         self._events = quiet_events()
         for r in self.ids:
@@ -416,9 +433,13 @@ class SimNode(Node):
                 vals[f"world_{k}"] = v
             for k in ("rejected_cmd_vel", "rejected_gripper", "radio_dropped", "lockstep_timeouts", "watchdog_stops"):
                 vals.setdefault(k, 0)
-            level = 1 if r in self.absent else 0
-            statuses.append((f"sim: robot_{r}", level, "absent (not answering)" if level else "ok", vals))
-        statuses.append(("sim: world", 0, "ok", {
+            timeouts = self.counts[r].get("lockstep_timeouts", 0)
+            level, message = robot_level(self.world.time - self.last_cmd_t[r], float(self.p["answer_timeout_s"]),
+                                         r in self.watchdog_stopped, timeouts - self._reported_timeouts[r],
+                                         r in self.absent)
+            self._reported_timeouts[r] = timeouts
+            statuses.append((f"sim: robot_{r}", level, message, vals, f"robot_{r}"))
+        statuses.append(("sim: world", DiagnosticStatus.OK, "ok", {
             "real_time_factor": f"{self.real_time_factor():.2f}", "sim_time_s": f"{self.world.time:.2f}",
             "ticks": self.ticks, "day_phase": f"{self.world.day_phase:.3f}", **self.global_counts,
         }))
