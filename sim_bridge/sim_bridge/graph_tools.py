@@ -1,9 +1,9 @@
 """``socbots topics`` and ``socbots echo``: monitoring without the ros2 command line.
 
 ``echo`` finds a topic's type from the graph, subscribes with a QoS that matches
-its publishers, and prints each message as ``ros2 topic echo`` does (YAML-like,
-``---`` between messages); JSON payloads of std_msgs/String are pretty-printed.
-``--json`` prints one JSON object per line instead. A topic that does not
+its publishers, and prints each message exactly as ``ros2 topic echo`` does
+(:mod:`msgs_json.rosyaml`, the rules of rosidl_runtime_py's convert module).
+``--json`` prints one JSON object per line instead, JSON payloads of std_msgs/String parsed. A topic that does not
 appear within ``--timeout`` ends with a message naming it and exit status 1.
 """
 from __future__ import annotations
@@ -14,6 +14,7 @@ import sys
 import time
 
 DEFAULT_TIMEOUT_S = 10.0
+DEFAULT_TRUNCATE_LENGTH = 128  # as ros2 topic echo (msgs_json.rosyaml)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -27,53 +28,30 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_topics)
 
     e = sub.add_parser("echo", help="print the messages on a topic, as `ros2 topic echo` does",
-                       description="Print the messages on TOPIC. JSON payloads of std_msgs/String are pretty-printed.")
+                       description="Print the messages on TOPIC exactly as `ros2 topic echo` does (YAML, `---` after "
+                       "each; strings, bytes and arrays cut at --truncate-length). --json prints one JSON object per "
+                       "line instead.")
     e.add_argument("topic", help="topic name, e.g. /clock or /robot_1/sensors")
     e.add_argument("--once", action="store_true", help="print one message and exit")
     e.add_argument("--count", type=int, default=0, help="exit after N messages (default: run until Ctrl-C)")
-    e.add_argument("--json", action="store_true", help="one JSON object per line: {topic, type, stamp, message}")
+    e.add_argument("--field", default=None, metavar="A.B",
+                   help="print only this field ('.' selects sub-fields), e.g. --field pose.pose.position")
+    e.add_argument("--full-length", "-f", action="store_true", help="do not truncate strings, bytes and arrays")
+    e.add_argument("--truncate-length", "-l", type=int, default=DEFAULT_TRUNCATE_LENGTH,
+                   help=f"cut strings, bytes and arrays after this many elements (default {DEFAULT_TRUNCATE_LENGTH})")
+    e.add_argument("--no-arr", action="store_true", help="do not print array fields of messages")
+    e.add_argument("--no-str", action="store_true", help="do not print string fields of messages")
+    e.add_argument("--flow-style", action="store_true", help="YAML flow style")
+    e.add_argument("--json", action="store_true",
+                   help="one JSON object per line: {topic, type, received, message}, received being the wall-clock Unix "
+                   "time (s) it arrived; a "
+                   "std_msgs/String holding JSON has its payload parsed in message.data; with --field, message is "
+                   "that field's value")
     e.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT_S,
                    help=f"seconds to wait for the topic and its first message (default {DEFAULT_TIMEOUT_S:g})")
     e.add_argument("--type", dest="type_name", default=None,
                    help="message type (e.g. std_msgs/msg/String) if the topic has no publisher yet")
     e.set_defaults(func=cmd_echo)
-
-
-def format_yaml(value, indent: int = 0) -> list[str]:
-    """Render plain data as ``ros2 topic echo`` prints messages."""
-    pad = "  " * indent
-    lines: list[str] = []
-    if isinstance(value, dict):
-        for k, v in value.items():
-            if isinstance(v, dict) and v:
-                lines.append(f"{pad}{k}:")
-                lines.extend(format_yaml(v, indent + 1))
-            elif isinstance(v, list) and v and isinstance(v[0], dict):
-                lines.append(f"{pad}{k}:")
-                for item in v:
-                    sub = format_yaml(item, indent + 1)
-                    sub[0] = f"{pad}- " + sub[0][len(pad) + 2:]
-                    lines.extend(sub)
-            elif isinstance(v, list) and v:
-                lines.append(f"{pad}{k}:")
-                lines.extend(f"{pad}- {_scalar(x)}" for x in v)
-            else:
-                lines.append(f"{pad}{k}: {_scalar(v)}")
-    else:
-        lines.append(f"{pad}{_scalar(value)}")
-    return lines
-
-
-def _scalar(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return "''" if v == "" else (json.dumps(v) if (":" in v or v.strip() != v or "\n" in v) else v)
-    if isinstance(v, list):
-        return "[]"
-    if isinstance(v, dict):
-        return "{}"
-    return str(v)
 
 
 def _json_payload(text: str):
@@ -97,6 +75,7 @@ def _wait_for_type(node, topic: str, deadline: float):
 
 def cmd_echo(args) -> int:
     from msgs_json.rosutil import message_class, message_to_dict, qos_for_subscribing
+    from msgs_json.rosyaml import echo_text, select_field
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
@@ -119,26 +98,30 @@ def cmd_echo(args) -> int:
             print(f"socbots echo: {exc}", file=sys.stderr)
             return 1
 
+        cut = None if args.full_length else max(0, args.truncate_length)
+        if args.field is not None:
+            try:
+                select_field(cls(), args.field)
+            except ValueError as exc:
+                print(f"socbots echo: {exc} (type {type_name})", file=sys.stderr)
+                return 1
+
         def on_msg(msg):
             nonlocal received
             if limit and received >= limit:
                 return
             received += 1
-            data = message_to_dict(msg)
+            value = msg if args.field is None else select_field(msg, args.field)
             if args.json:
-                if type_name == "std_msgs/msg/String":
+                data = message_to_dict(value)
+                if args.field is None and type_name == "std_msgs/msg/String":
                     payload = _json_payload(msg.data)
                     if payload is not None:
                         data = {"data": payload}
                 print(json.dumps({"topic": topic, "type": type_name, "received": time.time(), "message": data}),
                       flush=True)
             else:
-                if type_name == "std_msgs/msg/String" and _json_payload(msg.data) is not None:
-                    print("data: |")
-                    print("\n".join("  " + ln for ln in json.dumps(json.loads(msg.data), indent=2).splitlines()))
-                else:
-                    print("\n".join(format_yaml(data)))
-                print("---", flush=True)
+                print(echo_text(value, cut, args.no_arr, args.no_str, args.flow_style), end="", flush=True)
 
         node.create_subscription(cls, topic, on_msg, qos_for_subscribing(node, topic))
         while not limit or received < limit:
