@@ -69,3 +69,21 @@ def test_an_installed_executable_starts_from_the_install_tree(workspace, tmp_pat
     where = subprocess.run([sys.executable, "-c", "import msgs_json.codec as c; print(c.__file__)"],
                            capture_output=True, text=True, cwd=str(tmp_path), env=_installed_env(workspace))
     assert str(workspace) in where.stdout, f"imported from {where.stdout!r}, not the install tree"
+
+
+def test_config_files_are_installed_under_share_and_found_through_the_ament_index(workspace, tmp_path):
+    for pkg, name in (("sim_bridge", "sim.yaml"), ("sim_bridge", "arena_troupe.json"),
+                      ("robot_nodes", "forager.yaml"), ("robot_nodes", "troupe.yaml")):
+        assert (workspace / pkg / "share" / pkg / "config" / name).is_file(), f"share/{pkg}/config/{name} missing"
+    env = _installed_env(workspace)
+    env["AMENT_PREFIX_PATH"] = os.pathsep.join(str(workspace / p) for p in ("sim_bridge", "robot_nodes"))
+    code = ("from msgs_json.share import config_file; "
+            "print(config_file('sim_bridge', 'sim.yaml')); print(config_file('robot_nodes', 'troupe.yaml'))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=str(tmp_path), env=env)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == [str(workspace / "sim_bridge" / "share" / "sim_bridge" / "config" / "sim.yaml"),
+                                  str(workspace / "robot_nodes" / "share" / "robot_nodes" / "config" / "troupe.yaml")]
+    # without the ament index (the venv), the package data
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=str(REPO),
+                         env=child_env({"AMENT_PREFIX_PATH": ""}))
+    assert out.stdout.split()[0] == str(REPO / "sim_bridge" / "sim_bridge" / "config" / "sim.yaml"), out

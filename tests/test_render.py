@@ -158,24 +158,20 @@ def test_cli_gif_window_and_speedup(tmp_path, run_bag):
     assert Image.open(out).n_frames == 3  # 0.5, 1.0, 1.5
 
 
-def test_cli_mp4_needs_ffmpeg(tmp_path, run_bag):
+def test_cli_mp4_works_without_a_system_ffmpeg(tmp_path, run_bag):
     bag, _ = run_bag
     out = tmp_path / "run.mp4"
-    env = child_env({"PATH": str(VENV_BIN)})  # no ffmpeg on this PATH
-    res = subprocess.run([SOCBOTS, "render", str(bag), "--output", str(out)], capture_output=True, text=True,
-                         timeout=60, env=env)
-    assert res.returncode != 0 and "ffmpeg" in res.stderr and "Traceback" not in res.stderr, res.stderr
-    if R.ffmpeg_path() is None:
-        pytest.skip("ffmpeg not installed: MP4 output itself not tested")
-    res = run("render", str(bag), "--output", str(out), "--speedup", "1", "--width", "320", "--height", "240")
+    env = child_env({"PATH": str(VENV_BIN)})  # no system ffmpeg on this PATH: the imageio-ffmpeg wheel's is used
+    res = subprocess.run([SOCBOTS, "render", str(bag), "--output", str(out), "--speedup", "1", "--width", "320",
+                          "--height", "240"], capture_output=True, text=True, timeout=120, env=env)
     assert res.returncode == 0, res.stderr
     assert out.stat().st_size > 1000
-    import shutil
-    if shutil.which("ffprobe"):
-        probe = subprocess.run(["ffprobe", "-v", "error", "-count_frames", "-select_streams", "v:0", "-show_entries",
-                                "stream=nb_read_frames,width,height", "-of", "csv=p=0", str(out)],
-                               capture_output=True, text=True, timeout=60)
-        assert probe.stdout.strip() == "320,240,21", probe.stdout + probe.stderr
+    assert "site-packages" in R.ffmpeg_path() and "imageio_ffmpeg" in R.ffmpeg_path(), R.ffmpeg_path()
+    probe = subprocess.run([R.ffmpeg_path(), "-hide_banner", "-i", str(out), "-map", "0:v:0", "-f", "null", "-"],
+                           capture_output=True, text=True, timeout=60)
+    assert "Video: h264" in probe.stderr and "320x240" in probe.stderr, probe.stderr[-2000:]
+    frames = [ln for ln in probe.stderr.replace("\r", "\n").splitlines() if ln.startswith("frame=")]
+    assert frames and int(frames[-1].split("=")[1].split()[0]) == 21, frames[-1:]
 
 
 def test_cli_rejects_other_formats(tmp_path, run_bag):

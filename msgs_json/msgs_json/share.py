@@ -22,6 +22,6 @@ def config_file(package: str, name: str) -> Path:
             p = Path(get_package_share_directory(package)) / "config" / name
             if p.is_file():
                 return p
-        except (PackageNotFoundError, ValueError, LookupError):
+        except (PackageNotFoundError, ValueError, LookupError, OSError):  # OSError: no AMENT_PREFIX_PATH
             pass
     return Path(str(resources.files(package) / "config" / name))

@@ -79,7 +79,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "robots with heading, gripper and carried puck, radio traffic as short-lived rings "
                        "(radio/tx or radio/rx topics, else the snapshots' radio_tx flags), simulated time and "
                        "day/night phase. FILE.png: one frame (the last snapshot in the window, or --at). "
-                       "FILE.gif / FILE.mp4: an animation at --speedup (MP4 needs ffmpeg).")
+                       "FILE.gif / FILE.mp4: an animation at --speedup (MP4 through the ffmpeg that imageio-ffmpeg bundles).")
     d.add_argument("bag", help="bag folder (or .mcap file)")
     d.add_argument("--output", "-o", required=True, metavar="FILE", help="FILE.png, FILE.gif or FILE.mp4")
     d.add_argument("--from", dest="t_from", type=float, default=None, metavar="S",
@@ -240,8 +240,8 @@ def cmd_render(args) -> int:
     if args.at is not None and kind != "png":
         return _fail("render", "--at draws one frame: use it with a .png output (or --from/--to for animations)")
     if kind == "mp4" and R.ffmpeg_path() is None:
-        return _fail("render", "writing MP4 needs the ffmpeg program (Debian package ffmpeg), which is not "
-                     "installed; install it or write a .gif")
+        return _fail("render", "writing MP4 needs ffmpeg, which the imageio-ffmpeg package bundles; it is not "
+                     "installed (pip install imageio-ffmpeg), or write a .gif")
     parent = os.path.dirname(os.path.abspath(out))
     if not os.path.isdir(parent):
         return _fail("render", f"cannot write {out}: folder {parent} does not exist")

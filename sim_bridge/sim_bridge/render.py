@@ -219,8 +219,14 @@ def write_gif(frames, path: str, fps: float = DEFAULT_FPS) -> int:
 
 
 def ffmpeg_path() -> str | None:
-    import shutil
-    return shutil.which("ffmpeg")
+    """The ffmpeg program: the one bundled with the imageio-ffmpeg wheel (no root, no system package
+    needed; IMAGEIO_FFMPEG_EXE overrides it), else one on PATH, else None."""
+    try:
+        import imageio_ffmpeg
+        return imageio_ffmpeg.get_ffmpeg_exe()
+    except (ImportError, RuntimeError):
+        import shutil
+        return shutil.which("ffmpeg")
 
 
 def write_mp4(frames, path: str, width_px: int, height_px: int, fps: float = DEFAULT_FPS) -> int:
@@ -230,8 +236,8 @@ def write_mp4(frames, path: str, width_px: int, height_px: int, fps: float = DEF
     import subprocess
     exe = ffmpeg_path()
     if exe is None:
-        raise RuntimeError("writing MP4 needs the ffmpeg program (Debian package ffmpeg); install it, "
-                           "or write a .gif instead")
+        raise RuntimeError("writing MP4 needs ffmpeg: the imageio-ffmpeg package bundles it (pip install "
+                           "imageio-ffmpeg), or write a .gif instead")
     cmd = [exe, "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{width_px}x{height_px}",
            "-r", f"{fps:g}", "-i", "-", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-pix_fmt", "yuv420p",
            "-vcodec", "libx264", path]

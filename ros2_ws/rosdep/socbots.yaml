@@ -1,0 +1,56 @@
+# rosdep keys that ros/rosdistro does not have (yet), installed from PyPI. Register once, then rosdep resolves them:
+#   echo "yaml file://$PWD/ros2_ws/rosdep/socbots.yaml" | sudo tee /etc/ros/rosdep/sources.list.d/50-socbots.list
+#   rosdep update && rosdep install --from-paths ros2_ws/src --ignore-src -y
+# Keys follow the rosdistro convention for pip-only packages (python3-<name>-pip).
+python3-pymunk-pip:
+  debian:
+    pip:
+      packages: [pymunk]
+  fedora:
+    pip:
+      packages: [pymunk]
+  osx:
+    pip:
+      packages: [pymunk]
+  ubuntu:
+    pip:
+      packages: [pymunk]
+python3-imageio-ffmpeg-pip:
+  debian:
+    pip:
+      packages: [imageio-ffmpeg]
+  fedora:
+    pip:
+      packages: [imageio-ffmpeg]
+  osx:
+    pip:
+      packages: [imageio-ffmpeg]
+  ubuntu:
+    pip:
+      packages: [imageio-ffmpeg]
+python3-mcap-pip:
+  debian:
+    pip:
+      packages: [mcap]
+  fedora:
+    pip:
+      packages: [mcap]
+  osx:
+    pip:
+      packages: [mcap]
+  ubuntu:
+    pip:
+      packages: [mcap]
+python3-mcap-ros2-support-pip:
+  debian:
+    pip:
+      packages: [mcap-ros2-support]
+  fedora:
+    pip:
+      packages: [mcap-ros2-support]
+  osx:
+    pip:
+      packages: [mcap-ros2-support]
+  ubuntu:
+    pip:
+      packages: [mcap-ros2-support]
