@@ -3,6 +3,10 @@
 Every command takes ``--seed`` and ``--json`` (one JSON object on stdout) and the variant flags
 (``--variant`` preset, then individual flags override it; see ``language.Config``).
 ``--out FILE`` also writes the JSON object to FILE.  Heavy imports stay inside the commands.
+
+Committed results are never overwritten by accident: without ``--out`` a command writes nothing,
+and ``plot`` writes to a new folder under ``runs/`` unless ``--outdir`` is given;
+``results/language/run_all.sh`` refreshes the committed reproduction with explicit paths.
 """
 from __future__ import annotations
 
@@ -160,7 +164,8 @@ def register(subparsers) -> None:
     pl = sub.add_parser("plot", help="pictures from the JSON written by table/trace (--out)")
     pl.add_argument("--tables", nargs="+", required=True, help="table JSON files (label=path or path)")
     pl.add_argument("--trace", help="trace JSON file")
-    pl.add_argument("--outdir", default="results/language", help="where the PNGs go")
+    pl.add_argument("--outdir", default=None, help="where the PNGs go (default: a new folder runs/language-plot-<time>; "
+                    "the committed figures are refreshed only by an explicit --outdir results/language)")
     pl.add_argument("--seed", type=int, default=0, help="unused (uniform CLI)")
     pl.add_argument("--json", action="store_true", help="print the written file names as JSON")
     pl.set_defaults(func=cmd_plot)
@@ -353,7 +358,9 @@ def cmd_bench(args) -> int:
 # ---------------------------------------------------------------- plot
 def cmd_plot(args) -> int:
     from learner_nodes.language_plots import plot_all
-    files = plot_all(args.tables, args.trace, args.outdir)
+    import time
+    outdir = args.outdir or f"runs/language-plot-{time.strftime('%Y%m%d-%H%M%S')}"
+    files = plot_all(args.tables, args.trace, outdir)
     if args.json:
         print(json.dumps({"command": "plot", "files": files}))
     else:
