@@ -24,6 +24,7 @@
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-imageio-ffmpeg-pip</exec_depend>
+  <exec_depend>python3-foxglove-sdk-pip</exec_depend>
   <exec_depend>learner_nodes</exec_depend>
   <!-- learner_nodes: socbots bench language. The ROS graph bench also starts robot_nodes processes; robot_nodes owns the socbots command that runs it -->
 
@@ -32,6 +33,7 @@
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-mcap-pip</test_depend>
   <test_depend>python3-mcap-ros2-support-pip</test_depend>
+  <test_depend>python3-websockets</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -152,3 +152,19 @@ def test_socbots_run_passes_ros_args_to_every_process(ros, procs, tmp_path):
         assert ros.get_parameters("/sim", ["world_rate_hz"]) == {"world_rate_hz": 1.0}
     except AssertionError as exc:
         raise AssertionError(f"{exc}\n{run.describe()}") from None
+    run.stop(timeout=30)  # Ctrl-C: the run stops every process it started
+    wait_until(lambda: not processes_mentioning(str(tmp_path / "run")), 10,
+               f"the interrupted run's processes to exit (left: {processes_mentioning(str(tmp_path / 'run'))})")
+
+
+def processes_mentioning(text: str) -> list[str]:
+    from pathlib import Path
+    found = []
+    for d in Path("/proc").iterdir():
+        try:
+            cmd = (d / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        if text in cmd:
+            found.append(f"{d.name}: {cmd[:120]}")
+    return found

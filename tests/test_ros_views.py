@@ -26,8 +26,9 @@ def test_a_default_qos_subscriber_receives_sensors_published_reliable(ros, procs
     pubs = ros.node.get_publishers_info_by_topic("/robot_1/sensors")
     assert pubs and all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE for p in pubs), \
         [(p.node_name, p.qos_profile.reliability) for p in pubs]
-    subs = [s for s in ros.node.get_subscriptions_info_by_topic("/robot_1/sensors") if s.node_name == "pattern"]
-    assert subs and subs[0].qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT, \
+    subs = wait_until(lambda: [s for s in ros.node.get_subscriptions_info_by_topic("/robot_1/sensors")
+                               if s.node_name == "pattern"], 20, "the robot's sensors subscription in the graph")
+    assert subs[0].qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT, \
         "the robot's own subscription should use the sensor-data profile (BEST_EFFORT)"
 
 

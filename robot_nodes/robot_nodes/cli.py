@@ -18,6 +18,7 @@ SUBCOMMAND_MODULES = [
     "sim_bridge.sim_cli",          # sim
     "robot_nodes.robot_cli",       # robot, instructor, run, demo
     "sim_bridge.graph_tools",      # topics, echo
+    "sim_bridge.view",             # view (Foxglove)
     "sim_bridge.bench_cli",        # bench
     "robot_nodes.forage_cli",      # forage
     "learner_nodes.language_cli",  # language

@@ -15,8 +15,11 @@ class Monitor:
 
         from msgs_json import qos, topics
 
+        from rclpy.signals import SignalHandlerOptions
         self.context = Context()
-        rclpy.init(context=self.context)
+        # no rclpy signal handler: Ctrl-C is the orchestrating process's KeyboardInterrupt, and the monitor
+        # must keep working while that process stops its children
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node("socbots_monitor", context=self.context, start_parameter_services=False)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -40,7 +43,7 @@ class Monitor:
 
     def spin(self, seconds: float) -> None:
         end = time.monotonic() + seconds
-        while time.monotonic() < end:
+        while time.monotonic() < end and self.context.ok():
             self.executor.spin_once(timeout_sec=max(0.0, min(0.02, end - time.monotonic())))
 
     def pucks_home(self) -> int:

@@ -21,6 +21,8 @@ def add_run_arguments(p, minutes: float) -> None:
     p.add_argument("--minutes", type=float, default=minutes, help=f"simulated minutes (default {minutes:g})")
     add_graph_options(p, "default: 20 x simulated time + 120", 0.0)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--view", nargs="?", const=8765, type=int, default=None, metavar="PORT",
+                   help="also run `socbots view`: a Foxglove WebSocket server on 127.0.0.1:PORT (default 8765)")
 
 
 def graph_trial(args, sample_every: float = 0.0, quiet: bool = False) -> tuple[dict, object]:
@@ -47,6 +49,10 @@ def graph_trial(args, sample_every: float = 0.0, quiet: bool = False) -> tuple[d
         graph.add(f"robot_{rid}", argv)
     if args.record:
         graph.add("record", socbots_argv("record", "--all", "--output", args.record))
+    if getattr(args, "view", None):
+        graph.add("view", socbots_argv("view", "--port", str(args.view)))
+        if not quiet:
+            print(f"socbots {args.command}: live view for Foxglove on ws://127.0.0.1:{args.view}", file=sys.stderr)
     if not quiet:
         print(f"socbots {args.command}: simulator + {args.robots} robot processes ({args.learner}), "
               f"{args.minutes:g} simulated minutes, {'free-running' if args.free_running else 'lockstep'}, "
@@ -84,7 +90,7 @@ def graph_trial(args, sample_every: float = 0.0, quiet: bool = False) -> tuple[d
         state = "interrupted"
     finally:
         mon.spin(0.5)  # last latched states
-        codes = graph.stop()
+        codes = graph.stop()  # always: an interrupted run must not leave its processes behind
         mon.spin(0.3)  # the learners' final states, published as they shut down
         mon.close()
         if bar is not None:

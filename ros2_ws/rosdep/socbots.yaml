@@ -54,3 +54,16 @@ python3-mcap-ros2-support-pip:
   ubuntu:
     pip:
       packages: [mcap-ros2-support]
+python3-foxglove-sdk-pip:
+  debian:
+    pip:
+      packages: [foxglove-sdk]
+  fedora:
+    pip:
+      packages: [foxglove-sdk]
+  osx:
+    pip:
+      packages: [foxglove-sdk]
+  ubuntu:
+    pip:
+      packages: [foxglove-sdk]

@@ -15,5 +15,7 @@
     clock_rate_hz: 100.0
     world_rate_hz: 2.0
     ground_truth_rate_hz: 10.0
+    mirror_rate_hz: 10.0      # ir/scan, battery, motor_current, gripper/force (each only while subscribed)
+    answer_timeout_s: 5.0     # /diagnostics ERROR for a robot silent this long
     diagnostics_period_s: 1.0
     duration_s: 0.0
