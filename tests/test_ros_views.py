@@ -139,3 +139,33 @@ def test_robot_level_rules():
     assert level == D.WARN and "lockstep timeout" in msg
     level, msg = robot_level(6.0, 5.0, True, 1, True)
     assert level == D.ERROR and "not answering" in msg
+
+
+def test_tf_carries_map_to_every_robots_base_link_from_ground_truth(ros, procs):
+    try:
+        from tf2_msgs.msg import TFMessage
+    except ImportError:
+        raise AssertionError("tf2_msgs is not installed: scripts/setup builds it (scripts/build_tf2_msgs)") from None
+    from nav_msgs.msg import Odometry
+    sim, bots = sim_and_pattern(procs, robots=2)
+    ros.subscribe("/tf", TFMessage, qos.TF)
+    ros.subscribe("/robot_2/ground_truth", Odometry, qos.SENSOR)
+    ros.wait_for("/tf", 3, timeout=30, procs=[sim, *bots])
+    tf = ros.got("/tf")[-1]
+    assert sorted((t.header.frame_id, t.child_frame_id) for t in tf.transforms) == \
+        [("map", "robot_1/base_link"), ("map", "robot_2/base_link")]
+
+    def same_stamp():
+        truths = {(m.header.stamp.sec, m.header.stamp.nanosec): m for m in ros.got("/robot_2/ground_truth")}
+        for msg in ros.got("/tf"):
+            for tr in msg.transforms:
+                key = (tr.header.stamp.sec, tr.header.stamp.nanosec)
+                if tr.child_frame_id == "robot_2/base_link" and key in truths:
+                    return tr, truths[key]
+        return None
+    tr, odom = wait_until(same_stamp, 20, "a /tf transform with the stamp of a robot_2 ground_truth")
+    p = odom.pose.pose
+    assert math.isclose(tr.transform.translation.x, p.position.x) and math.isclose(tr.transform.translation.y,
+                                                                                    p.position.y)
+    assert math.isclose(tr.transform.rotation.z, p.orientation.z) and math.isclose(tr.transform.rotation.w,
+                                                                                    p.orientation.w)

@@ -41,6 +41,13 @@ LATCHED = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
+# /tf as tf2_ros publishes it (RELIABLE, VOLATILE, keep last 100); its listeners subscribe the same way
+TF = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
 # rclpy's TimeSource subscribes /clock BEST_EFFORT; a RELIABLE publisher serves it
 # and RELIABLE monitors alike.
 CLOCK = QoSProfile(
@@ -50,4 +57,4 @@ CLOCK = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 
-__all__ = ["SENSOR_PUBLISH", "SENSOR", "COMMAND", "EVENT", "LATCHED", "CLOCK", "qos_profile_sensor_data"]
+__all__ = ["SENSOR_PUBLISH", "SENSOR", "TF", "COMMAND", "EVENT", "LATCHED", "CLOCK", "qos_profile_sensor_data"]

@@ -26,6 +26,7 @@ BEHAVIOUR_EVENTS = "behaviour/events"  # std_msgs/String JSON (experiment_event)
 
 # global
 CLOCK = "/clock"  # rosgraph_msgs/Clock
+TF = "/tf"  # tf2_msgs/TFMessage, map -> robot_<id>/base_link from ground truth, at the ground_truth rate
 DIAGNOSTICS = "/diagnostics"  # diagnostic_msgs/DiagnosticArray
 WORLD = "/sim/world"  # std_msgs/String JSON (world_snapshot)
 MARKERS = "/sim/markers"  # visualization_msgs/MarkerArray, the arena in map, latched, at the /sim/world rate

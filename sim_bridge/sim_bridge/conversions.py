@@ -91,6 +91,24 @@ def odom_to_truth(m: Odometry) -> dict:
             "v": m.twist.twist.linear.x, "w": m.twist.twist.angular.z}
 
 
+def tf_message(truths: dict, t: float):
+    """map -> robot_<id>/base_link for every robot, from ground truth, as one tf2_msgs/TFMessage."""
+    from geometry_msgs.msg import TransformStamped
+    from tf2_msgs.msg import TFMessage
+    out = TFMessage()
+    st = stamp(t)
+    for rid, g in truths.items():
+        tr = TransformStamped()
+        tr.header.stamp = st
+        tr.header.frame_id = MAP_FRAME
+        tr.child_frame_id = base_frame(rid)
+        tr.transform.translation.x, tr.transform.translation.y = float(g["x"]), float(g["y"])
+        q = tr.transform.rotation
+        q.x, q.y, q.z, q.w = _yaw_quat(float(g["theta"]))
+        out.transforms.append(tr)
+    return out
+
+
 def packet_msg(data: bytes) -> UInt8MultiArray:
     m = UInt8MultiArray()
     m.data = bytes(data)

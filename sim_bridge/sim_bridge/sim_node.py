@@ -64,7 +64,7 @@ PARAMETERS = {
     "mirror_rate_hz": Param(10.0, "rate of the standard sensor mirrors (ir/scan, battery, motor_current, "
                             "gripper/force), per simulated second; each only while it has a subscriber",
                             min=0.01, max=100.0, live=True),
-    "ground_truth_rate_hz": Param(10.0, "ground_truth rate, per simulated second", min=0.01, max=100.0,
+    "ground_truth_rate_hz": Param(10.0, "ground_truth and /tf rate, per simulated second", min=0.01, max=100.0,
                                   live=True),
     "answer_timeout_s": Param(5.0, "simulated seconds without cmd_vel after which /diagnostics reports a robot as "
                               "not answering (ERROR)", min=0.1, max=3600.0, live=True),
@@ -134,6 +134,7 @@ class SimNode(Node):
         self.clock_pub = self._pub(Clock, topics.CLOCK, qos.CLOCK)
         self.world_pub = self._pub(String, topics.WORLD, qos.LATCHED)
         self.markers_pub = self._pub(MarkerArray, topics.MARKERS, qos.LATCHED)
+        self.tf_pub = self._tf_publisher()
         self.day_pub = self._pub(Float32, topics.DAY_PHASE, qos.LATCHED)
         self.diag_pub = self._pub(DiagnosticArray, topics.DIAGNOSTICS, qos.EVENT)
         self.global_counts: dict[str, int] = defaultdict(int)
@@ -152,6 +153,15 @@ class SimNode(Node):
         self.get_logger().info(
             f"simulating {len(self.ids)} robots, seed {p['seed']}, "
             + ("lockstep" if p["lockstep"] else ("rtf max" if p["rtf"] <= 0 else f"rtf {p['rtf']:g}")))
+
+    def _tf_publisher(self):
+        """/tf (map -> robot_<id>/base_link), if tf2_msgs is installed (scripts/build_tf2_msgs builds it)."""
+        try:
+            from tf2_msgs.msg import TFMessage
+        except ImportError:
+            self.get_logger().warn("tf2_msgs is not installed: no /tf (run scripts/build_tf2_msgs)")
+            return None
+        return self._pub(TFMessage, topics.TF, qos.TF)
 
     def _pub(self, cls, name, profile):
         return self.create_publisher(cls, name, profile, event_callbacks=self._events[0])
@@ -373,8 +383,11 @@ class SimNode(Node):
         w = self.world
         if t + 1e-9 >= self._next_truth_t:
             self._next_truth_t += 1.0 / float(self.p["ground_truth_rate_hz"])
+            truths = {r: w.ground_truth(r) for r in self.ids}
             for r in self.ids:
-                self.pub[r, "truth"].publish(conv.truth_to_odom(w.ground_truth(r), t, r))
+                self.pub[r, "truth"].publish(conv.truth_to_odom(truths[r], t, r))
+            if self.tf_pub is not None and self.tf_pub.get_subscription_count():
+                self.tf_pub.publish(conv.tf_message(truths, t))
         if t + 1e-9 >= self._next_world_t:
             self._next_world_t += 1.0 / float(self.p["world_rate_hz"])
             snap = w.snapshot()
