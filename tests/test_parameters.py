@@ -9,9 +9,11 @@ from rcl_interfaces.msg import ParameterType
 
 from graph import REPO, SOCBOTS, wait_until
 from learner_nodes.social import SocialLearnerParams
-from msgs_json.params import dataclass_specs
+from msgs_json.params import as_param, dataclass_specs
 from robot_nodes.foraging import ForagingParams
-from sim_bridge.sim_node import PARAMETERS as SIM
+from sim_bridge.sim_node import PARAMETERS
+
+SIM = {k: as_param(v) for k, v in PARAMETERS.items()}
 
 SIM_YAML = REPO / "sim_bridge" / "sim_bridge" / "config" / "sim.yaml"
 FORAGER_YAML = REPO / "robot_nodes" / "robot_nodes" / "config" / "forager.yaml"

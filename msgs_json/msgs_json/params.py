@@ -48,6 +48,11 @@ class Param:
         return f"[{lo}, {hi}]"
 
 
+def as_param(spec) -> Param:
+    """A :class:`Param`, also from the older ``(default, description)`` pair (read-only, no range)."""
+    return spec if isinstance(spec, Param) else Param(*spec)
+
+
 def _ros_value(v):
     if isinstance(v, tuple):
         return [float(x) for x in v]
@@ -167,6 +172,7 @@ def declare_params(node, specs: dict[str, Param], prefix: str = "",
     from rclpy.parameter import Parameter
     reg = _install_callbacks(node)
     values: dict[str, Any] = {}
+    specs = {k: as_param(v) for k, v in specs.items()}
     for short, spec in specs.items():
         name = prefix + short
         over = node._parameter_overrides.get(name)  # rclpy keeps the command line's and params files' here
