@@ -194,18 +194,17 @@ class _LiveView(Mapping):
     """{short name: current value} of one declare_params call, reading the node's live values."""
 
     def __init__(self, source: dict, prefix: str, names: list[str]):
-        self._source, self._prefix, self._names = source, prefix, list(names)
+        self._source = source
+        self._full = {n: prefix + n for n in names}  # short -> full name, in declaration order
 
     def __getitem__(self, k):
-        if k not in self._names:
-            raise KeyError(k)
-        return self._source[self._prefix + k]
+        return self._source[self._full[k]]
 
     def __iter__(self):
-        return iter(self._names)
+        return iter(self._full)
 
     def __len__(self):
-        return len(self._names)
+        return len(self._full)
 
 
 def field_docs(cls) -> dict:

@@ -96,6 +96,9 @@ def robot_level(silent_s: float, answer_timeout_s: float, watchdog_stopped: bool
     return DiagnosticStatus.OK, "ok"
 
 
+LISTENERS_PERIOD_S = 0.5
+
+
 class SimNode(Node):
     def __init__(self, world=None, **kwargs):
         super().__init__("sim", **kwargs)
@@ -147,6 +150,8 @@ class SimNode(Node):
         self._last_diag_wall = 0.0
         self._next_world_t = world.time
         self._next_mirror_t = world.time
+        self._listened: dict = {}  # publisher key -> has subscribers, refreshed every LISTENERS_PERIOD_S wall
+        self._listened_wall = -1.0
         self._next_truth_t = world.time
         self._next_day_t = world.time
         self.clock_pub.publish(conv.clock(world.time))
@@ -361,7 +366,7 @@ class SimNode(Node):
         for r, bundle in tick.sensors.items():
             for key, _cls, _name in MIRRORS:
                 pub = self.pub[r, key]
-                if pub.get_subscription_count() == 0:
+                if not self.listened((r, key), pub):
                     continue
                 if key == "scan":
                     pub.publish(conv.ir_scan(bundle, t, r, float(cfg["ir"]["max_range"])))
@@ -373,7 +378,20 @@ class SimNode(Node):
                 else:
                     pub.publish(conv.gripper_force(bundle))
 
+    def listened(self, key, pub) -> bool:
+        """Whether ``pub`` has subscribers, asked of DDS at most every LISTENERS_PERIOD_S of wall time
+        (the optional outputs, mirrors, markers and /tf, are built only for someone)."""
+        wall = time.monotonic()
+        if wall - self._listened_wall >= LISTENERS_PERIOD_S:
+            self._listened.clear()
+            self._listened_wall = wall
+        if key not in self._listened:
+            self._listened[key] = pub.get_subscription_count() > 0
+        return self._listened[key]
+
     def publish_markers(self, snap: dict) -> None:
+        if not self.listened("markers", self.markers_pub):  # latched: a late joiner gets the next one
+            return
         c = self.world.config
         self.markers_pub.publish(conv.arena_markers(
             snap, robot_radius=float(c["robot"]["radius"]), puck_radius=float(c["pucks"]["radius"]),
@@ -386,7 +404,7 @@ class SimNode(Node):
             truths = {r: w.ground_truth(r) for r in self.ids}
             for r in self.ids:
                 self.pub[r, "truth"].publish(conv.truth_to_odom(truths[r], t, r))
-            if self.tf_pub is not None and self.tf_pub.get_subscription_count():
+            if self.tf_pub is not None and self.listened("tf", self.tf_pub):
                 self.tf_pub.publish(conv.tf_message(truths, t))
         if t + 1e-9 >= self._next_world_t:
             self._next_world_t += 1.0 / float(self.p["world_rate_hz"])
