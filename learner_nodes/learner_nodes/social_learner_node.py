@@ -13,6 +13,8 @@ algorithm or shape is refused and kept aside (:mod:`learner_nodes.checkpoint`); 
 """
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import String
@@ -21,7 +23,18 @@ from learner_nodes import checkpoint
 from learner_nodes.checkpoint import Writer, params_hash
 from learner_nodes.social import SocialLearner, SocialLearnerParams, greedy_policy, social_policy
 from msgs_json import codec, qos, topics
-from msgs_json.params import declare_dataclass
+from msgs_json.params import Param, declare_dataclass, declare_params
+
+PARAMETERS = {
+    "checkpoint": Param("", "learner state file, resumed from at start and rewritten every checkpoint_period_s "
+                        "and on every stop"),
+    "state_period_s": Param(1.0, "learner/state period, simulated s", min=0.01, max=3600.0),
+    "checkpoint_period_s": Param(1.0, "simulated seconds between checkpoint saves, at learner/state publications "
+                                 "(default: state_period_s; 0 = only on stop); the final save happens on every stop",
+                                 min=0.0, max=86400.0),
+    "force_fresh": Param(False, "start over even if the checkpoint holds this robot's learner (the old file is kept "
+                         "aside)"),
+}
 
 
 class ForageLearnerNode(Node):
@@ -29,11 +42,17 @@ class ForageLearnerNode(Node):
                  force_fresh: bool = False, **kwargs):
         super().__init__("learner", namespace=topics.robot_ns(robot_id), **kwargs)
         self.robot_id, self.kind = robot_id, learner
-        self.checkpoint = self.declare_parameter("checkpoint", checkpoint).value
-        self.state_period = float(self.declare_parameter("state_period_s", 1.0).value)
-        # simulated seconds between checkpoint saves (0 = only on stop); the final save happens on every stop
-        self.checkpoint_period = float(self.declare_parameter("checkpoint_period_s", self.state_period).value)
-        self.force_fresh = bool(force_fresh)
+        # the checkpoint and force_fresh given here are defaults: -p checkpoint:=... or a params file wins
+        specs = dict(PARAMETERS, checkpoint=dataclasses.replace(PARAMETERS["checkpoint"], default=checkpoint),
+                     force_fresh=dataclasses.replace(PARAMETERS["force_fresh"], default=bool(force_fresh)))
+        period = specs.pop("checkpoint_period_s")
+        p = declare_params(self, specs)
+        self.checkpoint = p["checkpoint"]
+        self.state_period = float(p["state_period_s"])
+        # its default is state_period_s: declared once that is known
+        self.checkpoint_period = float(declare_params(self, {
+            "checkpoint_period_s": dataclasses.replace(period, default=self.state_period)})["checkpoint_period_s"])
+        self.force_fresh = bool(p["force_fresh"])
         self.writer = Writer(self.checkpoint, self.get_logger())
         self._saved_t = 0.0
         self._final_saved = False

@@ -39,11 +39,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "day length); use the simulator's (default: the built-in arena)")
 
 
-def make_nodes(args, **node_kwargs):
-    from rclpy.parameter import Parameter
-    overrides = list(node_kwargs.pop("parameter_overrides", []))
-    overrides.append(Parameter("use_sim_time", value=True))
-    kw = dict(node_kwargs, parameter_overrides=overrides)
+# parameter defaults of every node in a robot process; `-p` and `--params-file` override them
+PROCESS_DEFAULTS = {"use_sim_time": True}
+
+
+def make_nodes(args, **kw):
     if args.behaviour == "pattern":
         from robot_nodes.pattern_node import PatternNode
         return [PatternNode(args.id, **kw)]
@@ -62,7 +62,7 @@ def run(args, ros_args: list[str]) -> int:
         print(f"socbots robot: --id must be 1..{MAX_ROBOTS} (the radio header's sender field holds 4 bits; the "
               "simulator takes as many robots)", file=sys.stderr)
         return 2
-    return spin_node(lambda: make_nodes(args), ros_args)
+    return spin_node(lambda: make_nodes(args), ros_args, defaults=PROCESS_DEFAULTS, prog="socbots robot")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -15,10 +15,11 @@ from msgs_json import codec, qos, topics
 from msgs_json.clock_guard import ClockGuard
 from msgs_json.epoch import JumpDetector
 from msgs_json.codec import PayloadError
+from msgs_json.params import Param, declare_params
 from robot_nodes.troupe import MOTIONS, MotionPlan, motion_name
 
 PARAMETERS = {
-    "act_s": (2.0, "simulated seconds an action is performed (then undone for as long)"),
+    "act_s": Param(2.0, "simulated seconds an action is performed (then undone for as long)", min=0.1, max=60.0),
 }
 
 
@@ -26,7 +27,7 @@ class TroupeBehaviourNode(Node):
     def __init__(self, robot_id: int, **kwargs):
         super().__init__("behaviour", namespace=topics.robot_ns(robot_id), **kwargs)
         self.robot_id = robot_id
-        self.plan = MotionPlan(act_s=float(self.declare_parameter("act_s", PARAMETERS["act_s"][0]).value))
+        self.plan = MotionPlan(act_s=float(declare_params(self, PARAMETERS)["act_s"]))
         self.t = 0.0
         self.rejected = 0
         self.clock_guard = ClockGuard(self)  # refuses /clock stamps rclpy cannot hold
@@ -63,20 +64,8 @@ class TroupeBehaviourNode(Node):
 
 
 def make_troupe_nodes(args, **kw):
+    # --size, --checkpoint and --force-fresh are the learner's parameter defaults: -p size:=3 or a params file wins
     return [TroupeBehaviourNode(args.id, **kw),
-            TroupeLearnerNode(args.id, args.role, seed=args.seed,
-                              **_with_size(kw, args.size, getattr(args, "checkpoint", ""),
-                                           getattr(args, "force_fresh", False)))]
-
-
-def _with_size(kw: dict, size: int, checkpoint: str, force_fresh: bool = False) -> dict:
-    from rclpy.parameter import Parameter
-    kw = dict(kw)
-    over = list(kw.get("parameter_overrides", []))
-    over.append(Parameter("size", value=int(size)))
-    if checkpoint:
-        over.append(Parameter("checkpoint", value=checkpoint))
-    if force_fresh:
-        over.append(Parameter("force_fresh", value=True))
-    kw["parameter_overrides"] = over
-    return kw
+            TroupeLearnerNode(args.id, args.role, seed=args.seed, size=args.size,
+                              checkpoint_path=getattr(args, "checkpoint", "") or "",
+                              force_fresh=bool(getattr(args, "force_fresh", False)), **kw)]

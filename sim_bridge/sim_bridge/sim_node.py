@@ -31,36 +31,53 @@ from rclpy.node import Node  # noqa: E402
 from geometry_msgs.msg import PoseWithCovarianceStamped, Twist  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from std_msgs.msg import Float32, Int8, String, UInt8, UInt32, UInt8MultiArray  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
+from sensor_msgs.msg import BatteryState, LaserScan  # noqa: E402
+from std_msgs.msg import Float32, Float32MultiArray, Int8, String, UInt8, UInt32, UInt8MultiArray  # noqa: E402
+from visualization_msgs.msg import MarkerArray  # noqa: E402
 
 from msgs_json import codec, qos, topics  # noqa: E402
 from msgs_json.codec import PayloadError  # noqa: E402
 from msgs_json.drops import GapCounter  # noqa: E402
+from msgs_json.params import Param, ParameterError, declare_params  # noqa: E402
 from msgs_json.publisher_gid import participant, want_publisher_gid  # noqa: E402
 from msgs_json.rosutil import quiet_events  # noqa: E402
 from sim_bridge import conversions as conv  # noqa: E402
 from sim_bridge.voice import OneVoice  # noqa: E402
 
 PARAMETERS = {
-    # name: (default, description) -- the README's parameter table is generated from this
-    "robots": (4, "number of robots, ids 1..N"),
-    "config": ("", "arena config JSON file ('' = the default arena)"),
-    "seed": (0, "master seed of every random stream"),
-    "rtf": (1.0, "real-time factor to pace at (in lockstep: at most); 0 = as fast as possible"),
-    "lockstep": (False, "advance a tick only when every robot answered the previous sensors"),
-    "lockstep_timeout_s": (1.0, "wall seconds to wait for a robot's answer before going on without it"),
-    "startup_timeout_s": (30.0, "wall seconds to wait for every robot's cmd_vel publisher before starting"),
-    "startup_subscribers": ("", "comma-separated topics that must have a subscriber before the first tick "
-                            "(e.g. a monitor's /sim/world), within startup_timeout_s"),
-    "watchdog_timeout_s": (0.5, "simulated seconds without cmd_vel after which a robot is stopped"),
-    "clock_rate_hz": (100.0, "maximum /clock publish rate, per wall second"),
-    "world_rate_hz": (2.0, "/sim/world snapshot rate, per simulated second"),
-    "ground_truth_rate_hz": (10.0, "ground_truth rate, per simulated second"),
-    "diagnostics_period_s": (1.0, "/diagnostics period, wall seconds"),
-    "max_callbacks_per_tick": (0, "callbacks handled per tick before stepping (0 = 4 per robot + 8)"),
-    "duration_s": (0.0, "stop after this much simulated time (0 = run until stopped)"),
-    "summary_file": ("", "write a JSON summary (sim/wall seconds, rtf, counters) here on exit ('' = none)"),
+    # the README's parameter table is generated from this; live ones may change while the simulator runs
+    # (`ros2 param set /sim rtf 5`), the others are read-only
+    "robots": Param(4, "number of robots, ids 1..N", min=1, max=15),
+    "config": Param("", "arena config JSON file ('' = the default arena)"),
+    "seed": Param(0, "master seed of every random stream", min=0),
+    "rtf": Param(1.0, "real-time factor to pace at (in lockstep: at most); 0 = as fast as possible", min=0.0,
+                 max=1000.0, live=True),
+    "lockstep": Param(False, "advance a tick only when every robot answered the previous sensors"),
+    "lockstep_timeout_s": Param(1.0, "wall seconds to wait for a robot's answer before going on without it",
+                                min=0.01, max=600.0, live=True),
+    "startup_timeout_s": Param(30.0, "wall seconds to wait for every robot's cmd_vel publisher before starting",
+                               min=0.0, max=3600.0),
+    "startup_subscribers": Param("", "comma-separated topics that must have a subscriber before the first tick "
+                                 "(e.g. a monitor's /sim/world), within startup_timeout_s"),
+    "watchdog_timeout_s": Param(0.5, "simulated seconds without cmd_vel after which a robot is stopped",
+                                min=0.05, max=3600.0, live=True),
+    "clock_rate_hz": Param(100.0, "maximum /clock publish rate, per wall second", min=0.1, max=10000.0, live=True),
+    "world_rate_hz": Param(2.0, "/sim/world snapshot (and arena marker) rate, per simulated second", min=0.01,
+                           max=100.0, live=True),
+    "mirror_rate_hz": Param(10.0, "rate of the standard sensor mirrors (ir/scan, battery, motor_current, "
+                            "gripper/force), per simulated second; each only while it has a subscriber",
+                            min=0.01, max=100.0, live=True),
+    "ground_truth_rate_hz": Param(10.0, "ground_truth and /tf rate, per simulated second", min=0.01, max=100.0,
+                                  live=True),
+    "answer_timeout_s": Param(5.0, "simulated seconds without cmd_vel after which /diagnostics reports a robot as "
+                              "not answering (ERROR)", min=0.1, max=3600.0, live=True),
+    "diagnostics_period_s": Param(1.0, "/diagnostics period, wall seconds", min=0.05, max=3600.0, live=True),
+    "max_callbacks_per_tick": Param(0, "callbacks handled per tick before stepping (0 = 4 per robot + 8)",
+                                    min=0, max=100000),
+    "duration_s": Param(0.0, "stop after this much simulated time (0 = run until stopped)", min=0.0),
+    "summary_file": Param("", "write a JSON summary (sim/wall seconds, rtf, counters) here on exit ('' = none)",
+                          live=True),
 }
 
 
@@ -68,12 +85,34 @@ PARAMETERS = {
 _QUEUE_DROPS = {"cmd_vel": "cmd_vel_queue_drops", "gripper command": "gripper_queue_drops",
                 "radio packet": "radio_tx_queue_drops"}
 
+# (publisher key, type, per-robot topic) of the standard mirrors of the sensor bundle
+MIRRORS = (("scan", LaserScan, topics.IR_SCAN), ("battery", BatteryState, topics.BATTERY),
+           ("current", Float32MultiArray, topics.MOTOR_CURRENT), ("force", Float32MultiArray, topics.GRIPPER_FORCE))
+
+
+def robot_level(silent_s: float, answer_timeout_s: float, watchdog_stopped: bool, new_lockstep_timeouts: int,
+                absent: bool) -> tuple[bytes, str]:
+    """A robot's /diagnostics level and message: ERROR when it stopped answering (no cmd_vel for
+    ``answer_timeout_s``), WARN while the watchdog holds it or after a lockstep timeout since the
+    last report, else OK."""
+    if silent_s > answer_timeout_s:
+        return DiagnosticStatus.ERROR, f"not answering: no cmd_vel for {silent_s:.1f} s"
+    if new_lockstep_timeouts or absent:
+        return DiagnosticStatus.WARN, f"lockstep timeout ({new_lockstep_timeouts} since the last report)"
+    if watchdog_stopped:
+        return DiagnosticStatus.WARN, "stopped by the watchdog (no recent cmd_vel)"
+    return DiagnosticStatus.OK, "ok"
+
+
+LISTENERS_PERIOD_S = 0.5
+
 
 class SimNode(Node):
     def __init__(self, world=None, **kwargs):
         super().__init__("sim", **kwargs)
-        p = {name: self.declare_parameter(name, default).value for name, (default, _) in PARAMETERS.items()}
+        p = declare_params(self, PARAMETERS, on_change=self.on_parameter_change)
         self.p = p
+        self._pace_anchor = None  # (wall, sim) that pacing at rtf counts from; reset when rtf changes
         if world is None:
             from sim_bridge.world import ConfigError, World, graph_robot_count_problem
             problem = graph_robot_count_problem(int(p["robots"]), p["config"] or None)
@@ -87,6 +126,7 @@ class SimNode(Node):
         self.answered = {r: False for r in self.ids}
         self.absent: set[int] = set()  # not answering in lockstep: not waited for until they answer
         self.watchdog_stopped: set[int] = set()
+        self._reported_timeouts = {r: 0 for r in self.ids}  # lockstep timeouts up to the last /diagnostics
         self.pub: dict[tuple[int, str], object] = {}
         self._events = quiet_events()
         self.voices = OneVoice()
@@ -96,9 +136,12 @@ class SimNode(Node):
             self._robot_sub(Twist, f"{ns}/{topics.CMD_VEL}", lambda m, i, r=r: self.on_cmd_vel(r, m, i))
             self._robot_sub(String, f"{ns}/{topics.GRIPPER_COMMAND}", lambda m, i, r=r: self.on_gripper(r, m, i))
             self._robot_sub(UInt8MultiArray, f"{ns}/{topics.RADIO_TX}", lambda m, i, r=r: self.on_radio(r, m, i))
-            self.pub[r, "sensors"] = self._pub(String, f"{ns}/{topics.SENSORS}", qos.SENSOR)
-            self.pub[r, "position"] = self._pub(PoseWithCovarianceStamped, f"{ns}/{topics.POSITION}", qos.SENSOR)
-            self.pub[r, "truth"] = self._pub(Odometry, f"{ns}/{topics.GROUND_TRUTH}", qos.SENSOR)
+            self.pub[r, "sensors"] = self._pub(String, f"{ns}/{topics.SENSORS}", qos.SENSOR_PUBLISH)
+            self.pub[r, "position"] = self._pub(PoseWithCovarianceStamped, f"{ns}/{topics.POSITION}",
+                                                qos.SENSOR_PUBLISH)
+            self.pub[r, "truth"] = self._pub(Odometry, f"{ns}/{topics.GROUND_TRUTH}", qos.SENSOR_PUBLISH)
+            for key, cls, name in MIRRORS:
+                self.pub[r, key] = self._pub(cls, f"{ns}/{name}", qos.SENSOR_PUBLISH)
             self.pub[r, "radio"] = self._pub(UInt8MultiArray, f"{ns}/{topics.RADIO_RX}", qos.EVENT)
             self.pub[r, "ir"] = self._pub(UInt8, f"{ns}/{topics.IR_RX}", qos.EVENT)
             self.pub[r, "reinf"] = self._pub(Int8, f"{ns}/{topics.REINFORCEMENT}", qos.EVENT)
@@ -106,6 +149,8 @@ class SimNode(Node):
         self._sub(Int8, topics.INSTRUCTOR_REINFORCEMENT, self.on_instructor_reinf, qos.COMMAND)
         self.clock_pub = self._pub(Clock, topics.CLOCK, qos.CLOCK)
         self.world_pub = self._pub(String, topics.WORLD, qos.LATCHED)
+        self.markers_pub = self._pub(MarkerArray, topics.MARKERS, qos.LATCHED)
+        self.tf_pub = self._tf_publisher()
         self.day_pub = self._pub(Float32, topics.DAY_PHASE, qos.LATCHED)
         self.diag_pub = self._pub(DiagnosticArray, topics.DIAGNOSTICS, qos.EVENT)
         self._publish_epoch()
@@ -118,6 +163,9 @@ class SimNode(Node):
         self._last_tick = None
         self._last_diag_wall = 0.0
         self._next_world_t = world.time
+        self._next_mirror_t = world.time
+        self._listened: dict = {}  # publisher key -> has subscribers, refreshed every LISTENERS_PERIOD_S wall
+        self._listened_wall = -1.0
         self._next_truth_t = world.time
         self._next_day_t = world.time
         self.clock_pub.publish(conv.clock(world.time))
@@ -132,6 +180,15 @@ class SimNode(Node):
         self.epoch = int.from_bytes(os.urandom(4), "big")
         self.epoch_pub = self._pub(UInt32, topics.SIM_EPOCH, qos.LATCHED)
         self.epoch_pub.publish(UInt32(data=self.epoch))
+
+    def _tf_publisher(self):
+        """/tf (map -> robot_<id>/base_link), if tf2_msgs is installed (scripts/build_tf2_msgs builds it)."""
+        try:
+            from tf2_msgs.msg import TFMessage
+        except ImportError:
+            self.get_logger().warn("tf2_msgs is not installed: no /tf (run scripts/build_tf2_msgs)")
+            return None
+        return self._pub(TFMessage, topics.TF, qos.TF)
 
     def _pub(self, cls, name, profile):
         return self.create_publisher(cls, name, profile, event_callbacks=self._events[0])
@@ -232,8 +289,12 @@ class SimNode(Node):
             self.get_logger().warn(f"starting without {missing} (no cmd_vel publisher and sensors subscriber, or no "
                                    f"subscriber) after {self.p['startup_timeout_s']} s")
 
+    def on_parameter_change(self, name: str, value) -> None:
+        if name == "rtf":
+            self._pace_anchor = (time.monotonic(), self.world.time)  # pace on from here at the new factor
+        self.get_logger().info(f"parameter {name} set to {value!r}")
+
     def run(self, executor) -> None:
-        rtf = float(self.p["rtf"])
         lockstep = bool(self.p["lockstep"])
         budget = int(self.p["max_callbacks_per_tick"]) or 4 * len(self.ids) + 8
         duration = float(self.p["duration_s"])
@@ -244,6 +305,7 @@ class SimNode(Node):
             self.step()
             self.handshake(executor)
         self.wall0 = time.monotonic()
+        self._pace_anchor = (self.wall0, sim_start)
         while rclpy.ok(context=self.context):
             self.drain(executor, budget)
             if lockstep:
@@ -253,8 +315,10 @@ class SimNode(Node):
             if duration and self.world.time - sim_start >= duration - 1e-9:
                 self.get_logger().info(f"duration {duration:g} s reached")
                 break
+            rtf = float(self.p["rtf"])  # live: `ros2 param set /sim rtf 5`
             if rtf > 0:  # paced; in lockstep too, as an upper bound
-                due = self.wall0 + (self.world.time - sim_start) / rtf
+                wall_a, sim_a = self._pace_anchor
+                due = wall_a + (self.world.time - sim_a) / rtf
                 while rclpy.ok(context=self.context):
                     left = due - time.monotonic()
                     if left <= 0:
@@ -319,6 +383,7 @@ class SimNode(Node):
         for r, bundle in tick.sensors.items():
             self.pub[r, "sensors"].publish(String(data=codec.encode("sensors", bundle, validate_payload=False)))
         if periodic:
+            self.publish_mirrors(tick)
             self.publish_periodic(t, wall)
             self._last_tick = tick
 
@@ -336,15 +401,63 @@ class SimNode(Node):
             for v in values:
                 self.pub[r, "reinf"].publish(Int8(data=int(v)))
 
+    def publish_mirrors(self, tick) -> None:
+        """The standard-type mirrors of each bundle, at mirror_rate_hz, each only while subscribed."""
+        t = tick.time
+        if t + 1e-9 < self._next_mirror_t:
+            return
+        self._next_mirror_t += 1.0 / float(self.p["mirror_rate_hz"])
+        if self._next_mirror_t <= t:  # the rate was raised live: go on from now
+            self._next_mirror_t = t + 1.0 / float(self.p["mirror_rate_hz"])
+        cfg = self.world.config
+        for r, bundle in tick.sensors.items():
+            for key, _cls, _name in MIRRORS:
+                pub = self.pub[r, key]
+                if not self.listened((r, key), pub):
+                    continue
+                if key == "scan":
+                    pub.publish(conv.ir_scan(bundle, t, r, float(cfg["ir"]["max_range"])))
+                elif key == "battery":
+                    b = cfg["battery"]
+                    pub.publish(conv.battery_state(bundle, t, r, float(b["full_voltage"]), float(b["empty_voltage"])))
+                elif key == "current":
+                    pub.publish(conv.motor_current(bundle))
+                else:
+                    pub.publish(conv.gripper_force(bundle))
+
+    def listened(self, key, pub) -> bool:
+        """Whether ``pub`` has subscribers, asked of DDS at most every LISTENERS_PERIOD_S of wall time
+        (the optional outputs, mirrors, markers and /tf, are built only for someone)."""
+        wall = time.monotonic()
+        if wall - self._listened_wall >= LISTENERS_PERIOD_S:
+            self._listened.clear()
+            self._listened_wall = wall
+        if key not in self._listened:
+            self._listened[key] = pub.get_subscription_count() > 0
+        return self._listened[key]
+
+    def publish_markers(self, snap: dict) -> None:
+        if not self.listened("markers", self.markers_pub):  # latched: a late joiner gets the next one
+            return
+        c = self.world.config
+        self.markers_pub.publish(conv.arena_markers(
+            snap, robot_radius=float(c["robot"]["radius"]), puck_radius=float(c["pucks"]["radius"]),
+            wall=float(c["arena"].get("wall_thickness", 0.02)), finger_length=float(c["gripper"]["finger_length"])))
+
     def publish_periodic(self, t: float, wall: float) -> None:
         w = self.world
         if t + 1e-9 >= self._next_truth_t:
             self._next_truth_t += 1.0 / float(self.p["ground_truth_rate_hz"])
+            truths = {r: w.ground_truth(r) for r in self.ids}
             for r in self.ids:
-                self.pub[r, "truth"].publish(conv.truth_to_odom(w.ground_truth(r), t, r))
+                self.pub[r, "truth"].publish(conv.truth_to_odom(truths[r], t, r))
+            if self.tf_pub is not None and self.listened("tf", self.tf_pub):
+                self.tf_pub.publish(conv.tf_message(truths, t))
         if t + 1e-9 >= self._next_world_t:
             self._next_world_t += 1.0 / float(self.p["world_rate_hz"])
-            self.world_pub.publish(String(data=codec.encode("world_snapshot", w.snapshot(), validate_payload=False)))
+            snap = w.snapshot()
+            self.world_pub.publish(String(data=codec.encode("world_snapshot", snap, validate_payload=False)))
+            self.publish_markers(snap)
         if t + 1e-9 >= self._next_day_t:
             self._next_day_t += 1.0
             self.day_pub.publish(Float32(data=float(w.day_phase)))
@@ -399,9 +512,13 @@ class SimNode(Node):
             for k in ("rejected_cmd_vel", "rejected_gripper", "radio_dropped", "foreign_publisher", "lockstep_timeouts",
                       "watchdog_stops", *_QUEUE_DROPS.values()):
                 vals.setdefault(k, 0)
-            level = 1 if r in self.absent else 0
-            statuses.append((f"sim: robot_{r}", level, "absent (not answering)" if level else "ok", vals))
-        statuses.append(("sim: world", 0, "ok", {
+            timeouts = self.counts[r].get("lockstep_timeouts", 0)
+            level, message = robot_level(self.world.time - self.last_cmd_t[r], float(self.p["answer_timeout_s"]),
+                                         r in self.watchdog_stopped, timeouts - self._reported_timeouts[r],
+                                         r in self.absent)
+            self._reported_timeouts[r] = timeouts
+            statuses.append((f"sim: robot_{r}", level, message, vals, f"robot_{r}"))
+        statuses.append(("sim: world", DiagnosticStatus.OK, "ok", {
             "real_time_factor": f"{self.real_time_factor():.2f}", "sim_time_s": f"{self.world.time:.2f}",
             "ticks": self.ticks, "day_phase": f"{self.world.day_phase:.3f}", "epoch": self.epoch,
             **self.global_counts,
@@ -424,7 +541,7 @@ def run_sim(ros_args=None) -> int:
         node.run(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ConfigError as exc:  # e.g. more robots than the arena parks: one line, not a traceback
+    except (ParameterError, ConfigError) as exc:  # a bad parameter, more robots than the arena parks: one line
         print(f"sim: {exc}", file=sys.stderr)
         return 2
     finally:
@@ -441,10 +558,17 @@ def run_sim(ros_args=None) -> int:
 
 
 def main(argv=None) -> int:
+    """``ros2 run sim_bridge sim [--robots 8 ...] [--ros-args ...]``: the options of ``socbots sim``."""
+    import argparse
     import sys
     from msgs_json.rosenv import split_ros_args
-    _, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
-    return run_sim(ros_args)
+    from sim_bridge.sim_cli import add_arguments, cmd_sim
+    argv, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
+    p = argparse.ArgumentParser(prog="sim", description="The SocBots simulator node (the same as `socbots sim`).")
+    add_arguments(p)
+    args = p.parse_args(argv)
+    args.ros_args = ros_args
+    return cmd_sim(args)
 
 
 if __name__ == "__main__":
