@@ -32,6 +32,13 @@ def test_an_arena_that_cannot_park_the_robots_is_refused_in_one_line_naming_the_
     assert graph_robot_count_problem(9) is None
 
 
+def test_sim_without_robots_option_takes_the_count_from_parameters_and_checks_it_in_one_line():
+    rc, out = _run("sim", "--duration", "0.2", "--rtf", "max", "--ros-args", "-p", "startup_timeout_s:=0.0")
+    assert rc == 0 and "simulating 4 robots" in out, out
+    rc, out = _run("sim", "--duration", "0.2", "--ros-args", "-p", "robots:=12")
+    assert rc == 2 and len(out.splitlines()) == 1 and "arena.home" in out, out
+
+
 def test_children_die_with_a_killed_launcher():
     parent = subprocess.Popen([sys.executable, "-c", textwrap.dedent("""
         import subprocess, sys, time

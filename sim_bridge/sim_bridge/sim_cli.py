@@ -51,7 +51,8 @@ def sim_ros_args(args) -> list[str]:
 def cmd_sim(args) -> int:
     import sys
     from sim_bridge.world import graph_robot_count_problem
-    problem = graph_robot_count_problem(args.robots, args.config or None)
+    # --robots left out: the count comes from a params file or the default, and the sim node checks it
+    problem = None if args.robots is None else graph_robot_count_problem(args.robots, args.config or None)
     if problem:
         print(f"socbots sim: {problem}", file=sys.stderr)
         return 2
