@@ -49,9 +49,11 @@ def test_shipped_policy_is_the_generated_one():
 def test_only_the_simulator_publishes_clock_sensors_and_deliveries_and_robots_stay_in_their_namespace():
     doc = etree.parse(str(POLICY))
     pubs = _publishers(doc)
-    assert pubs["/clock"] == {"/socbots/sim"}, pubs["/clock"]
+    for t in ("/clock", "/sim/epoch", "/tf", "/sim/world", "/sim/markers"):
+        assert pubs.get(t) == {"/socbots/sim"}, (t, pubs.get(t))
     for r in range(1, MAX_SENDER + 1):
-        for t in ("sensors", "position", "radio/rx", "ir/rx", "reinforcement"):
+        for t in ("sensors", "position", "radio/rx", "ir/rx", "reinforcement", "ir/scan", "battery", "motor_current",
+                  "gripper/force"):
             assert pubs[f"/robot_{r}/{t}"] == {"/socbots/sim"}, (t, pubs[f"/robot_{r}/{t}"])
         assert pubs[f"/robot_{r}/cmd_vel"] == {f"/socbots/robot_{r}"}, pubs[f"/robot_{r}/cmd_vel"]
     for ctx in doc.iter("context"):

@@ -8,7 +8,9 @@
         <topics publish="ALLOW">
           <topic>/clock</topic>
           <topic>/sim/epoch</topic>
+          <topic>/tf</topic>
           <topic>/sim/world</topic>
+          <topic>/sim/markers</topic>
           <topic>/sim/day_phase</topic>
           <topic>/diagnostics</topic>
           <topic>/robot_1/sensors</topic>
@@ -17,90 +19,150 @@
           <topic>/robot_1/radio/rx</topic>
           <topic>/robot_1/ir/rx</topic>
           <topic>/robot_1/reinforcement</topic>
+          <topic>/robot_1/ir/scan</topic>
+          <topic>/robot_1/battery</topic>
+          <topic>/robot_1/motor_current</topic>
+          <topic>/robot_1/gripper/force</topic>
           <topic>/robot_2/sensors</topic>
           <topic>/robot_2/position</topic>
           <topic>/robot_2/ground_truth</topic>
           <topic>/robot_2/radio/rx</topic>
           <topic>/robot_2/ir/rx</topic>
           <topic>/robot_2/reinforcement</topic>
+          <topic>/robot_2/ir/scan</topic>
+          <topic>/robot_2/battery</topic>
+          <topic>/robot_2/motor_current</topic>
+          <topic>/robot_2/gripper/force</topic>
           <topic>/robot_3/sensors</topic>
           <topic>/robot_3/position</topic>
           <topic>/robot_3/ground_truth</topic>
           <topic>/robot_3/radio/rx</topic>
           <topic>/robot_3/ir/rx</topic>
           <topic>/robot_3/reinforcement</topic>
+          <topic>/robot_3/ir/scan</topic>
+          <topic>/robot_3/battery</topic>
+          <topic>/robot_3/motor_current</topic>
+          <topic>/robot_3/gripper/force</topic>
           <topic>/robot_4/sensors</topic>
           <topic>/robot_4/position</topic>
           <topic>/robot_4/ground_truth</topic>
           <topic>/robot_4/radio/rx</topic>
           <topic>/robot_4/ir/rx</topic>
           <topic>/robot_4/reinforcement</topic>
+          <topic>/robot_4/ir/scan</topic>
+          <topic>/robot_4/battery</topic>
+          <topic>/robot_4/motor_current</topic>
+          <topic>/robot_4/gripper/force</topic>
           <topic>/robot_5/sensors</topic>
           <topic>/robot_5/position</topic>
           <topic>/robot_5/ground_truth</topic>
           <topic>/robot_5/radio/rx</topic>
           <topic>/robot_5/ir/rx</topic>
           <topic>/robot_5/reinforcement</topic>
+          <topic>/robot_5/ir/scan</topic>
+          <topic>/robot_5/battery</topic>
+          <topic>/robot_5/motor_current</topic>
+          <topic>/robot_5/gripper/force</topic>
           <topic>/robot_6/sensors</topic>
           <topic>/robot_6/position</topic>
           <topic>/robot_6/ground_truth</topic>
           <topic>/robot_6/radio/rx</topic>
           <topic>/robot_6/ir/rx</topic>
           <topic>/robot_6/reinforcement</topic>
+          <topic>/robot_6/ir/scan</topic>
+          <topic>/robot_6/battery</topic>
+          <topic>/robot_6/motor_current</topic>
+          <topic>/robot_6/gripper/force</topic>
           <topic>/robot_7/sensors</topic>
           <topic>/robot_7/position</topic>
           <topic>/robot_7/ground_truth</topic>
           <topic>/robot_7/radio/rx</topic>
           <topic>/robot_7/ir/rx</topic>
           <topic>/robot_7/reinforcement</topic>
+          <topic>/robot_7/ir/scan</topic>
+          <topic>/robot_7/battery</topic>
+          <topic>/robot_7/motor_current</topic>
+          <topic>/robot_7/gripper/force</topic>
           <topic>/robot_8/sensors</topic>
           <topic>/robot_8/position</topic>
           <topic>/robot_8/ground_truth</topic>
           <topic>/robot_8/radio/rx</topic>
           <topic>/robot_8/ir/rx</topic>
           <topic>/robot_8/reinforcement</topic>
+          <topic>/robot_8/ir/scan</topic>
+          <topic>/robot_8/battery</topic>
+          <topic>/robot_8/motor_current</topic>
+          <topic>/robot_8/gripper/force</topic>
           <topic>/robot_9/sensors</topic>
           <topic>/robot_9/position</topic>
           <topic>/robot_9/ground_truth</topic>
           <topic>/robot_9/radio/rx</topic>
           <topic>/robot_9/ir/rx</topic>
           <topic>/robot_9/reinforcement</topic>
+          <topic>/robot_9/ir/scan</topic>
+          <topic>/robot_9/battery</topic>
+          <topic>/robot_9/motor_current</topic>
+          <topic>/robot_9/gripper/force</topic>
           <topic>/robot_10/sensors</topic>
           <topic>/robot_10/position</topic>
           <topic>/robot_10/ground_truth</topic>
           <topic>/robot_10/radio/rx</topic>
           <topic>/robot_10/ir/rx</topic>
           <topic>/robot_10/reinforcement</topic>
+          <topic>/robot_10/ir/scan</topic>
+          <topic>/robot_10/battery</topic>
+          <topic>/robot_10/motor_current</topic>
+          <topic>/robot_10/gripper/force</topic>
           <topic>/robot_11/sensors</topic>
           <topic>/robot_11/position</topic>
           <topic>/robot_11/ground_truth</topic>
           <topic>/robot_11/radio/rx</topic>
           <topic>/robot_11/ir/rx</topic>
           <topic>/robot_11/reinforcement</topic>
+          <topic>/robot_11/ir/scan</topic>
+          <topic>/robot_11/battery</topic>
+          <topic>/robot_11/motor_current</topic>
+          <topic>/robot_11/gripper/force</topic>
           <topic>/robot_12/sensors</topic>
           <topic>/robot_12/position</topic>
           <topic>/robot_12/ground_truth</topic>
           <topic>/robot_12/radio/rx</topic>
           <topic>/robot_12/ir/rx</topic>
           <topic>/robot_12/reinforcement</topic>
+          <topic>/robot_12/ir/scan</topic>
+          <topic>/robot_12/battery</topic>
+          <topic>/robot_12/motor_current</topic>
+          <topic>/robot_12/gripper/force</topic>
           <topic>/robot_13/sensors</topic>
           <topic>/robot_13/position</topic>
           <topic>/robot_13/ground_truth</topic>
           <topic>/robot_13/radio/rx</topic>
           <topic>/robot_13/ir/rx</topic>
           <topic>/robot_13/reinforcement</topic>
+          <topic>/robot_13/ir/scan</topic>
+          <topic>/robot_13/battery</topic>
+          <topic>/robot_13/motor_current</topic>
+          <topic>/robot_13/gripper/force</topic>
           <topic>/robot_14/sensors</topic>
           <topic>/robot_14/position</topic>
           <topic>/robot_14/ground_truth</topic>
           <topic>/robot_14/radio/rx</topic>
           <topic>/robot_14/ir/rx</topic>
           <topic>/robot_14/reinforcement</topic>
+          <topic>/robot_14/ir/scan</topic>
+          <topic>/robot_14/battery</topic>
+          <topic>/robot_14/motor_current</topic>
+          <topic>/robot_14/gripper/force</topic>
           <topic>/robot_15/sensors</topic>
           <topic>/robot_15/position</topic>
           <topic>/robot_15/ground_truth</topic>
           <topic>/robot_15/radio/rx</topic>
           <topic>/robot_15/ir/rx</topic>
           <topic>/robot_15/reinforcement</topic>
+          <topic>/robot_15/ir/scan</topic>
+          <topic>/robot_15/battery</topic>
+          <topic>/robot_15/motor_current</topic>
+          <topic>/robot_15/gripper/force</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -1537,6 +1599,19 @@
         </topics>
         <services reply="ALLOW">
           <service>/socbots_recorder/*</service>
+        </services>
+      </profile>
+      <profile ns="/" node="socbots_view">
+        <topics publish="ALLOW">
+          <topic>/rosout</topic>
+          <topic>/parameter_events</topic>
+        </topics>
+        <topics subscribe="ALLOW">
+          <topic>*</topic>
+          <topic>/parameter_events</topic>
+        </topics>
+        <services reply="ALLOW">
+          <service>/socbots_view/*</service>
         </services>
       </profile>
       </profiles>
