@@ -128,6 +128,7 @@ def test_the_robot_counts_lost_bundles_fixes_and_packets_in_diagnostics(context)
         sent = Sent()
         behaviour.diag_pub = sent
         behaviour.publish_diagnostics()
+        assert [st.hardware_id for st in sent[0].status] == ["robot_1"], "the robot's status names its hardware"
         vals = {kv.key: kv.value for st in sent[0].status for kv in st.values}
         assert (vals["sensors_dropped"], vals["radio_rx_dropped"], vals["position_dropped"]) == ("3", "6", "0"), vals
     finally:

@@ -20,6 +20,7 @@ import math
 
 import numpy as np
 from rclpy.node import Node
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseWithCovarianceStamped, Twist
 from std_msgs.msg import String, UInt32, UInt8MultiArray
 
@@ -110,7 +111,6 @@ class ForageBehaviourNode(Node):
     # ---- drops: what the inputs' queues lost, counted and published in /diagnostics ---------------------
     def _watch_drops(self) -> None:
         """Count gaps in the sensor bundles' seq and in the fixes' and packets' publication sequence numbers."""
-        from diagnostic_msgs.msg import DiagnosticArray
         self.gaps = GapCounter()
         for sub in self.subscriptions:
             stream = {self.resolve_topic_name(topics.POSITION): "position",
@@ -127,7 +127,8 @@ class ForageBehaviourNode(Node):
         vals = {"rejected": self.rejected, "epochs": self.epochs, **self.clock_guard.counts,
                 **{f"{s}_dropped": self.gaps.dropped[s] for s in ("sensors", "position", "radio_rx")}}
         t = self.get_clock().now().nanoseconds * 1e-9
-        self.diag_pub.publish(diagnostics(t, [(f"robot_{self.robot_id}: behaviour", 0, "ok", vals)]))
+        self.diag_pub.publish(diagnostics(t, [(f"robot_{self.robot_id}: behaviour", DiagnosticStatus.OK, "ok", vals,
+                                                f"robot_{self.robot_id}")]))
 
     # ---- epochs: a restarted simulator or a clock that jumped ------------------------------------------
     def _watch_epochs(self) -> None:
