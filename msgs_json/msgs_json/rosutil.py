@@ -88,6 +88,14 @@ def ros_args_with_defaults(args: Sequence[str] | None, defaults: dict | None = N
     return out + list(args or [])
 
 
+def stopped_by_signal(context=None) -> bool:
+    """Whether a RuntimeError out of an executor means only that a signal stopped the process: rclpy's
+    deferred signal handler shuts the context down from another thread, and an executor that is making its
+    wait set at that moment raises RCLError (a RuntimeError) instead of ExternalShutdownException
+    (ros2/rclpy#398, ros2/ros2cli#854). Then the context is no longer ok."""
+    return not rclpy.ok(context=context)
+
+
 def spin_node(factory: Callable[..., Any], args: Sequence[str] | None = None, multithreaded: bool = False,
               defaults: dict | None = None, prog: str | None = None) -> int:
     """init; build the node(s); spin; stop on Ctrl-C or external shutdown; destroy; try_shutdown.
@@ -113,6 +121,9 @@ def spin_node(factory: Callable[..., Any], args: Sequence[str] | None = None, mu
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        if not stopped_by_signal():
+            raise
     finally:
         executor.shutdown()
         for n in nodes:

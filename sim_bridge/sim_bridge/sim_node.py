@@ -41,7 +41,7 @@ from msgs_json.codec import PayloadError  # noqa: E402
 from msgs_json.drops import GapCounter  # noqa: E402
 from msgs_json.params import Param, ParameterError, declare_params  # noqa: E402
 from msgs_json.publisher_gid import participant, want_publisher_gid  # noqa: E402
-from msgs_json.rosutil import quiet_events  # noqa: E402
+from msgs_json.rosutil import quiet_events, stopped_by_signal  # noqa: E402
 from sim_bridge import conversions as conv  # noqa: E402
 from sim_bridge.voice import OneVoice  # noqa: E402
 
@@ -544,6 +544,9 @@ def run_sim(ros_args=None) -> int:
     except (ParameterError, ConfigError) as exc:  # a bad parameter, more robots than the arena parks: one line
         print(f"sim: {exc}", file=sys.stderr)
         return 2
+    except RuntimeError:
+        if not stopped_by_signal():
+            raise
     finally:
         if node is not None:
             node.get_logger().info(f"stopped at t={node.world.time:.1f} s sim, rtf {node.real_time_factor():.2f}")

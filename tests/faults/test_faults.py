@@ -82,6 +82,35 @@ def test_simulator_stopped_by_signal_exits_cleanly_with_its_summary(procs, tmp_p
     assert json.loads(summary.read_text())["robots"] == 1, "no summary written on the signal"
 
 
+_RACE = """
+import sys
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from msgs_json.rosutil import spin_node
+
+class Node:
+    def destroy_node(self):
+        print("destroyed", flush=True)
+
+def spin(self):  # as rclpy's deferred signal handler can leave it: context shut down while a wait set is made
+    if sys.argv[1] == "signal":
+        rclpy.shutdown()
+    raise RuntimeError("failed to initialize wait set: the given context is not valid")
+
+SingleThreadedExecutor.spin = spin
+sys.exit(spin_node(Node))
+"""
+
+
+def test_a_signal_racing_the_executor_still_ends_the_process_cleanly_and_other_errors_still_raise():
+    import sys
+    done = subprocess.run([sys.executable, "-c", _RACE, "signal"], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0 and "destroyed" in done.stdout, done.stdout + done.stderr
+    done = subprocess.run([sys.executable, "-c", _RACE, "bug"], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 1 and "destroyed" in done.stdout and "RuntimeError" in done.stderr, \
+        done.stdout + done.stderr
+
+
 KINDS = {  # argv, and the node that shows it is up
     "troupe_leader": (lambda ck: robot_argv(1, "--role", "leader", "--checkpoint", ck), "learner"),
     "pattern_robot": (lambda ck: robot_argv(1, "--behaviour", "pattern"), "pattern"),
@@ -228,8 +257,9 @@ def test_simulator_memory_stays_flat_over_ten_simulated_minutes_of_15_robots_and
     cfg = tmp_path / "arena15.json"
     cfg.write_text(json.dumps(scaled_config(15)))
     _watch(ros)
+    # watchdog_timeout_s at its maximum (3600 s): no watchdog stop within the run
     argv = [SOCBOTS, "sim", "--robots", "15", "--rtf", "max", "--config", str(cfg), "--ros-args",
-            "-p", "startup_timeout_s:=0.0", "-p", "watchdog_timeout_s:=1000000.0"]
+            "-p", "startup_timeout_s:=0.0", "-p", "watchdog_timeout_s:=3600.0"]
     sim = procs.start(argv, name="sim")
     junk = [ros.publisher(topics.robot_topic(r, topics.GRIPPER_COMMAND), String) for r in (1, 8, 15)]
     deep = String(data="[" * 5000 + "]" * 5000)
