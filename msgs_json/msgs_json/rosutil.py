@@ -88,11 +88,16 @@ def ros_args_with_defaults(args: Sequence[str] | None, defaults: dict | None = N
     return out + list(args or [])
 
 
+WAKE_PERIOD_S = 0.5  # wall seconds
+
+
 def stopped_by_signal(context=None) -> bool:
     """Whether a RuntimeError out of an executor means only that a signal stopped the process: rclpy's
     deferred signal handler shuts the context down from another thread, and an executor that is making its
     wait set at that moment raises RCLError (a RuntimeError) instead of ExternalShutdownException
-    (ros2/rclpy#398, ros2/ros2cli#854). Then the context is no longer ok."""
+    (ros2/rclpy#398, ros2/ros2cli#854). Then the context is no longer ok. A wait set made just *before* that
+    shutdown waits forever (the handler's wake-up came earlier), so spin_node also runs a wall-clock timer
+    every WAKE_PERIOD_S: the executor then finds the context shut down and stops."""
     return not rclpy.ok(context=context)
 
 
@@ -115,6 +120,9 @@ def spin_node(factory: Callable[..., Any], args: Sequence[str] | None = None, mu
         nodes = list(built) if isinstance(built, (list, tuple)) else [built]
         for n in nodes:
             executor.add_node(n)
+        if nodes:  # a wall-clock wake-up: see stopped_by_signal
+            from rclpy.clock import Clock, ClockType
+            nodes[0].create_timer(WAKE_PERIOD_S, lambda: None, clock=Clock(clock_type=ClockType.STEADY_TIME))
         executor.spin()
     except ParameterError as exc:
         print(f"{prog or sys.argv[0]}: {exc}", file=sys.stderr)

@@ -89,6 +89,9 @@ from rclpy.executors import SingleThreadedExecutor
 from msgs_json.rosutil import spin_node
 
 class Node:
+    def create_timer(self, *args, **kwargs):
+        pass
+
     def destroy_node(self):
         print("destroyed", flush=True)
 
@@ -109,6 +112,38 @@ def test_a_signal_racing_the_executor_still_ends_the_process_cleanly_and_other_e
     done = subprocess.run([sys.executable, "-c", _RACE, "bug"], capture_output=True, text=True, timeout=60)
     assert done.returncode == 1 and "destroyed" in done.stdout and "RuntimeError" in done.stderr, \
         done.stdout + done.stderr
+
+
+_SILENT_SHUTDOWN = """
+import sys, threading, time
+import rclpy
+from rclpy.node import Node
+from msgs_json.rosutil import spin_node
+
+class Probe(Node):
+    def __init__(self):
+        super().__init__("shutdown_probe")
+
+    def destroy_node(self):
+        print("destroyed", flush=True)
+        super().destroy_node()
+
+def later():  # the context shut down without waking the executor, as a signal just after the wait set was made
+    time.sleep(1.0)
+    with rclpy.get_default_context().handle:
+        rclpy.get_default_context().handle.shutdown()
+threading.Thread(target=later, daemon=True).start()
+sys.exit(spin_node(Probe))
+"""
+
+
+def test_a_context_shut_down_without_a_wake_up_still_ends_spin_node():
+    import sys
+    try:
+        done = subprocess.run([sys.executable, "-c", _SILENT_SHUTDOWN], capture_output=True, text=True, timeout=30)
+    except subprocess.TimeoutExpired:
+        raise AssertionError("spin_node still spinning 29 s after its context was shut down") from None
+    assert done.returncode == 0 and "destroyed" in done.stdout, done.stdout + done.stderr
 
 
 KINDS = {  # argv, and the node that shows it is up
