@@ -35,20 +35,25 @@ def test_foxglove_view_advertises_the_graph_and_streams_decodable_cdr(ros, procs
         assert info["op"] == "serverInfo" and "cdr" in info["supportedEncodings"], info
         channels: dict = {}
         need = {"/sim/world", "/robot_1/sensors", "/sim/markers", "/robot_1/ir/scan", "/diagnostics", "/clock"}
+
+        def missing() -> set:  # what others publish and the view has not advertised yet (it looks every second)
+            graph = {t for t, types in ros.node.get_topic_names_and_types()
+                     if any(i.node_name not in ("test_harness", "socbots_view")
+                            for i in ros.node.get_publishers_info_by_topic(t))}
+            return (graph | need) - set(channels)
         deadline = time.monotonic() + 30
-        while not need <= set(channels) and time.monotonic() < deadline:
-            m = ws.recv(timeout=10)
+        while missing() and time.monotonic() < deadline:
+            try:
+                m = ws.recv(timeout=5)
+            except TimeoutError:
+                continue
             if isinstance(m, str) and json.loads(m)["op"] == "advertise":
                 channels.update({c["topic"]: c for c in json.loads(m)["channels"]})
         assert need <= set(channels), f"not advertised: {need - set(channels)}\n{view.describe()}"
+        assert not missing(), f"published topics the view does not advertise: {missing()}"
         for topic, c in channels.items():
             assert c["encoding"] == "cdr" and c["schemaEncoding"] == "ros2msg", c
             assert c["schemaName"].count("/msg/") == 1 and c["schema"], c
-        graph = {t for t, types in ros.node.get_topic_names_and_types()
-                 if any(i.node_name not in ("test_harness", "socbots_view")
-                        for i in ros.node.get_publishers_info_by_topic(t))}
-        missing = graph - set(channels)
-        assert not missing, f"published topics the view does not advertise: {missing}"
         assert channels["/sim/markers"]["schemaName"] == "visualization_msgs/msg/MarkerArray"
 
         subs = {1: "/sim/world", 2: "/robot_1/sensors"}
