@@ -77,13 +77,42 @@ def quiet_events():
             SubscriptionEventCallbacks(use_default_callbacks=False))
 
 
-def spin_node(factory: Callable[..., Any], args: Sequence[str] | None = None, multithreaded: bool = False) -> int:
+def ros_args_with_defaults(args: Sequence[str] | None, defaults: dict | None = None) -> list[str]:
+    """``--ros-args -p k:=v ...`` for ``defaults``, then the user's ``args``: rcl applies ``-p`` and
+    ``--params-file`` in command-line order, so whatever the user gives wins over these defaults."""
+    out: list[str] = []
+    if defaults:
+        out.append("--ros-args")
+        for k, v in defaults.items():
+            out += ["-p", f"{k}:={str(v).lower() if isinstance(v, bool) else v}"]
+    return out + list(args or [])
+
+
+WAKE_PERIOD_S = 0.5  # wall seconds
+
+
+def stopped_by_signal(context=None) -> bool:
+    """Whether a RuntimeError out of an executor means only that a signal stopped the process: rclpy's
+    deferred signal handler shuts the context down from another thread, and an executor that is making its
+    wait set at that moment raises RCLError (a RuntimeError) instead of ExternalShutdownException
+    (ros2/rclpy#398, ros2/ros2cli#854). Then the context is no longer ok. A wait set made just *before* that
+    shutdown waits forever (the handler's wake-up came earlier), so spin_node also runs a wall-clock timer
+    every WAKE_PERIOD_S: the executor then finds the context shut down and stops."""
+    return not rclpy.ok(context=context)
+
+
+def spin_node(factory: Callable[..., Any], args: Sequence[str] | None = None, multithreaded: bool = False,
+              defaults: dict | None = None, prog: str | None = None) -> int:
     """init; build the node(s); spin; stop on Ctrl-C or external shutdown; destroy; try_shutdown.
 
     ``factory`` returns one node or a list of nodes (a robot process holds several).
-    ``args`` are the ``--ros-args ...`` arguments, passed to rclpy as ``ros2 run`` passes them.
+    ``args`` are the ``--ros-args ...`` arguments, passed to rclpy as ``ros2 run`` passes them;
+    ``defaults`` are parameter defaults for every node of the process (e.g. use_sim_time) that the
+    command line and params files override. A bad parameter value ends the process with a one-line
+    message and exit status 2.
     """
-    rclpy.init(args=[sys.argv[0], *(args or [])])
+    from msgs_json.params import ParameterError
+    rclpy.init(args=[sys.argv[0], *ros_args_with_defaults(args, defaults)])
     nodes: list = []
     executor = MultiThreadedExecutor() if multithreaded else SingleThreadedExecutor()
     try:
@@ -91,9 +120,18 @@ def spin_node(factory: Callable[..., Any], args: Sequence[str] | None = None, mu
         nodes = list(built) if isinstance(built, (list, tuple)) else [built]
         for n in nodes:
             executor.add_node(n)
+        if nodes:  # a wall-clock wake-up: see stopped_by_signal
+            from rclpy.clock import Clock, ClockType
+            nodes[0].create_timer(WAKE_PERIOD_S, lambda: None, clock=Clock(clock_type=ClockType.STEADY_TIME))
         executor.spin()
+    except ParameterError as exc:
+        print(f"{prog or sys.argv[0]}: {exc}", file=sys.stderr)
+        return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        if not stopped_by_signal():
+            raise
     finally:
         executor.shutdown()
         for n in nodes:

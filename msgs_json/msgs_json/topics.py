@@ -15,14 +15,22 @@ GROUND_TRUTH = "ground_truth"  # nav_msgs/Odometry, out (monitoring and judging 
 RADIO_RX = "radio/rx"  # std_msgs/UInt8MultiArray, out
 IR_RX = "ir/rx"  # std_msgs/UInt8, out (instructor signal, receivers only)
 REINFORCEMENT = "reinforcement"  # std_msgs/Int8, out (instructor reinforcement)
+# standard mirrors of the sensor bundle, out (published only while subscribed, at mirror_rate_hz)
+IR_SCAN = "ir/scan"  # sensor_msgs/LaserScan, the 8-ray top IR ring in robot_<id>/base_link
+BATTERY = "battery"  # sensor_msgs/BatteryState
+MOTOR_CURRENT = "motor_current"  # std_msgs/Float32MultiArray [left, right] A
+GRIPPER_FORCE = "gripper/force"  # std_msgs/Float32MultiArray [left, right] N
 LEARNER_STATE = "learner/state"  # std_msgs/String JSON (learner_state), out, latched
 LEARNER_EVENTS = "learner/events"  # std_msgs/String JSON (experiment_event), out
 BEHAVIOUR_EVENTS = "behaviour/events"  # std_msgs/String JSON (experiment_event), out
 
 # global
 CLOCK = "/clock"  # rosgraph_msgs/Clock
+SIM_EPOCH = "/sim/epoch"  # std_msgs/UInt32 (latched): a new value each time a simulator starts
+TF = "/tf"  # tf2_msgs/TFMessage, map -> robot_<id>/base_link from ground truth, at the ground_truth rate
 DIAGNOSTICS = "/diagnostics"  # diagnostic_msgs/DiagnosticArray
 WORLD = "/sim/world"  # std_msgs/String JSON (world_snapshot)
+MARKERS = "/sim/markers"  # visualization_msgs/MarkerArray, the arena in map, latched, at the /sim/world rate
 DAY_PHASE = "/sim/day_phase"  # std_msgs/Float32 in [0,1); day while < day_fraction
 INSTRUCTOR_IR = "/instructor/ir"  # std_msgs/UInt8, in to the simulator
 INSTRUCTOR_REINFORCEMENT = "/instructor/reinforcement"  # std_msgs/Int8, in to the simulator

@@ -5,13 +5,15 @@ benchmark (every robot answers every sensor message) and the integration tests u
 """
 from __future__ import annotations
 
-import json
-
 from rclpy.node import Node
 from geometry_msgs.msg import Twist
 from std_msgs.msg import String, UInt8MultiArray
 
-from msgs_json import qos, radio, topics
+from msgs_json import codec, qos, radio, topics
+from msgs_json.clock_guard import ClockGuard
+from msgs_json.epoch import JumpDetector
+from msgs_json.codec import PayloadError
+from msgs_json.params import Param, declare_params
 
 radio.register(radio.Layout(
     "beacon", 15,
@@ -21,9 +23,10 @@ radio.register(radio.Layout(
 ))
 
 PARAMETERS = {
-    "v": (0.0, "forward speed to command, m/s"),
-    "w": (0.0, "turn rate to command, rad/s"),
-    "beacon_period_s": (0.0, "send a beacon packet this often, simulated seconds (0 = never)"),
+    "v": Param(0.0, "forward speed to command, m/s", min=-1.0, max=1.0, live=True),
+    "w": Param(0.0, "turn rate to command, rad/s", min=-10.0, max=10.0, live=True),
+    "beacon_period_s": Param(0.0, "send a beacon packet this often, simulated seconds (0 = never)", min=0.0,
+                             live=True),
 }
 
 
@@ -31,24 +34,43 @@ class PatternNode(Node):
     def __init__(self, robot_id: int, **kwargs):
         super().__init__("pattern", namespace=topics.robot_ns(robot_id), **kwargs)
         self.robot_id = robot_id
-        self.p = {k: self.declare_parameter(k, d).value for k, (d, _) in PARAMETERS.items()}
+        self.p = declare_params(self, PARAMETERS, on_change=lambda _n, _v: self._set_twist())
         self.cmd = self.create_publisher(Twist, topics.CMD_VEL, qos.COMMAND)
         self.tx = self.create_publisher(UInt8MultiArray, topics.RADIO_TX, qos.COMMAND)
         self.create_subscription(String, topics.SENSORS, self.on_sensors, qos.SENSOR)
+        self._set_twist()
+        self.seq = 0
+        self.next_beacon = 0.0
+        self.rejected = 0
+        self.clock_guard = ClockGuard(self)  # refuses /clock stamps rclpy cannot hold
+        self.stamp_jumps = JumpDetector()  # a restarted simulator: the beacon timer restarts
+
+    def _set_twist(self):
         self.twist = Twist()
         self.twist.linear.x = float(self.p["v"])
         self.twist.angular.z = float(self.p["w"])
-        self.seq = 0
-        self.next_beacon = 0.0
 
     def on_sensors(self, msg: String):
         self.cmd.publish(self.twist)
         period = float(self.p["beacon_period_s"])
         if period > 0:
-            t = float(json.loads(msg.data)["stamp"])
+            try:
+                t = float(codec.decode("sensors", msg.data, topic=self.resolve_topic_name(topics.SENSORS))["stamp"])
+            except PayloadError as exc:
+                self.rejected += 1
+                self.get_logger().warn(f"{exc}; no beacon this tick", throttle_duration_sec=1.0)
+                return
+            if self.stamp_jumps.check(t):
+                self.next_beacon = 0.0
             if t + 1e-9 >= self.next_beacon:
                 self.next_beacon = t + period
-                data = radio.pack("beacon", self.robot_id, seq=self.seq % 65536, stamp_ds=int(t * 10) % 65536)
+                try:
+                    stamp_ds = int(t * 10) % 65536
+                except OverflowError:  # a schema-valid stamp like 1e308
+                    self.rejected += 1
+                    self.get_logger().warn(f"sensor stamp {t} unusable; no beacon", throttle_duration_sec=1.0)
+                    return
+                data = radio.pack("beacon", self.robot_id, seq=self.seq % 65536, stamp_ds=stamp_ds)
                 self.seq += 1
                 m = UInt8MultiArray()
                 m.data = data

@@ -6,18 +6,20 @@ node in the same process) starts at the time of the latest sensor bundle.
 """
 from __future__ import annotations
 
-import json
-
 from rclpy.node import Node
 from geometry_msgs.msg import Twist
 from std_msgs.msg import String, UInt8
 
 from learner_nodes.troupe_learner_node import TROUPE_ACTION, TroupeLearnerNode
 from msgs_json import codec, qos, topics
+from msgs_json.clock_guard import ClockGuard
+from msgs_json.epoch import JumpDetector
+from msgs_json.codec import PayloadError
+from msgs_json.params import Param, declare_params
 from robot_nodes.troupe import MOTIONS, MotionPlan, motion_name
 
 PARAMETERS = {
-    "act_s": (2.0, "simulated seconds an action is performed (then undone for as long)"),
+    "act_s": Param(2.0, "simulated seconds an action is performed (then undone for as long)", min=0.1, max=60.0),
 }
 
 
@@ -25,8 +27,11 @@ class TroupeBehaviourNode(Node):
     def __init__(self, robot_id: int, **kwargs):
         super().__init__("behaviour", namespace=topics.robot_ns(robot_id), **kwargs)
         self.robot_id = robot_id
-        self.plan = MotionPlan(act_s=float(self.declare_parameter("act_s", PARAMETERS["act_s"][0]).value))
+        self.plan = MotionPlan(act_s=float(declare_params(self, PARAMETERS)["act_s"]))
         self.t = 0.0
+        self.rejected = 0
+        self.clock_guard = ClockGuard(self)  # refuses /clock stamps rclpy cannot hold
+        self.stamp_jumps = JumpDetector()  # a restarted simulator: the motion under way is dropped
         self.cmd = self.create_publisher(Twist, topics.CMD_VEL, qos.COMMAND)
         self.events = self.create_publisher(String, topics.BEHAVIOUR_EVENTS, qos.EVENT)
         self.create_subscription(String, topics.SENSORS, self.on_sensors, qos.SENSOR)
@@ -34,9 +39,14 @@ class TroupeBehaviourNode(Node):
 
     def on_sensors(self, msg: String):
         try:
-            self.t = float(json.loads(msg.data)["stamp"])
-        except (ValueError, KeyError, TypeError):
-            self.get_logger().warn("unreadable sensor bundle", throttle_duration_sec=1.0)
+            self.t = float(codec.decode("sensors", msg.data, topic=self.resolve_topic_name(topics.SENSORS))["stamp"])
+        except PayloadError as exc:
+            self.rejected += 1
+            self.get_logger().warn(f"{exc}; going on with the last time", throttle_duration_sec=1.0)
+        if self.stamp_jumps.check(self.t):
+            self.plan.action = None
+            self.get_logger().warn(f"new epoch at t={self.t:.2f} s (sensor time jumped): the motion under way is "
+                                   "dropped")
         v, w = self.plan.command(self.t)
         tw = Twist()
         tw.linear.x, tw.angular.z = v, w
@@ -45,6 +55,7 @@ class TroupeBehaviourNode(Node):
     def on_action(self, msg: UInt8):
         a = int(msg.data)
         if not 0 <= a < len(MOTIONS):
+            self.rejected += 1
             self.get_logger().warn(f"action {a} unknown; ignored", throttle_duration_sec=1.0)
             return
         self.plan.begin(a, self.t)
@@ -53,17 +64,8 @@ class TroupeBehaviourNode(Node):
 
 
 def make_troupe_nodes(args, **kw):
+    # --size, --checkpoint and --force-fresh are the learner's parameter defaults: -p size:=3 or a params file wins
     return [TroupeBehaviourNode(args.id, **kw),
-            TroupeLearnerNode(args.id, args.role, seed=args.seed,
-                              **_with_size(kw, args.size, getattr(args, "checkpoint", "")))]
-
-
-def _with_size(kw: dict, size: int, checkpoint: str) -> dict:
-    from rclpy.parameter import Parameter
-    kw = dict(kw)
-    over = list(kw.get("parameter_overrides", []))
-    over.append(Parameter("size", value=int(size)))
-    if checkpoint:
-        over.append(Parameter("checkpoint", value=checkpoint))
-    kw["parameter_overrides"] = over
-    return kw
+            TroupeLearnerNode(args.id, args.role, seed=args.seed, size=args.size,
+                              checkpoint_path=getattr(args, "checkpoint", "") or "",
+                              force_fresh=bool(getattr(args, "force_fresh", False)), **kw)]

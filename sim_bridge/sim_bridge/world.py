@@ -79,13 +79,15 @@ import numpy as np
 import pymunk
 
 from msgs_json import codec
-from msgs_json.radio import RadioPacketError, check_packet
+from msgs_json.radio import MAX_SENDER, RadioPacketError, check_packet
 from sim_bridge.raycast import cast
 
-__all__ = ["World", "TickResult", "ConfigError", "load_config", "default_config", "scaled_config", "STAT_KEYS"]
+__all__ = ["World", "TickResult", "ConfigError", "load_config", "default_config", "scaled_config", "STAT_KEYS",
+           "MAX_ROBOTS", "graph_robot_count_problem"]
 
 log = logging.getLogger("sim_bridge.world")
 
+MAX_ROBOTS = MAX_SENDER  # in a graph: ids 1..15, the radio header's low nibble names the sender
 GRAVITY = 9.81  # m/s^2, for floor friction forces only (the world is seen from above)
 N_IR = 8
 N_BUMP = 8
@@ -98,7 +100,7 @@ _CT_BASE, _CT_FINGER, _CT_PUCK, _CT_WALL = 1, 2, 3, 4
 
 STAT_KEYS = (
     "rejected_cmd", "clamped_cmd", "rejected_gripper",
-    "radio_sent", "radio_dropped_size", "radio_dropped_rate", "radio_lost", "radio_rx",
+    "radio_sent", "radio_dropped_size", "radio_dropped_rate", "radio_dropped_sender", "radio_lost", "radio_rx",
     "ir_rx", "ir_rate_limited", "reinforcement_rx",
     "grasps", "grasp_lost", "releases", "fix_skipped", "robot_collisions", "knocked_loose",
 )
@@ -214,6 +216,22 @@ def _home_capacity(cfg: dict) -> int:
     x0, y0, x1, y1 = cfg["arena"]["home"]
     c = _home_cell(cfg)
     return int((x1 - x0) // c) * int((y1 - y0) // c)
+
+
+def graph_robot_count_problem(n_robots: int, config: None | dict | str | Path = None) -> str | None:
+    """One line saying why a graph (simulator + robot processes) of ``n_robots`` cannot run, or None.
+
+    The simulator and ``socbots robot`` both hold to :data:`MAX_ROBOTS` (a headless World has no such limit:
+    its robots need no radio ids), and the arena's home region must park every robot."""
+    if not isinstance(n_robots, int) or not 1 <= n_robots <= MAX_ROBOTS:
+        return (f"--robots must be 1..{MAX_ROBOTS}, got {n_robots}: the radio header's sender field holds 4 bits, "
+                f"so robot ids stop at {MAX_ROBOTS}")
+    try:
+        load_config(config, n_robots)
+    except ConfigError as exc:
+        return (f"{exc}; use --config with an arena whose home region (arena.home) parks {n_robots} robots, "
+                "or fewer robots")
+    return None
 
 
 def scaled_config(n_robots: int, base: None | dict | str | Path = None) -> dict:
@@ -689,8 +707,8 @@ class World:
         return True
 
     def radio_send(self, rid: int, data: bytes) -> bool:
-        """Broadcast one packet from robot ``rid``. Exactly 6 bytes, at most ``radio.max_rate_hz``
-        per robot (simulated time); otherwise dropped (False) and counted."""
+        """Broadcast one packet from robot ``rid``. Exactly 6 bytes, its header's sender nibble ``rid``, at
+        most ``radio.max_rate_hz`` per robot (simulated time); otherwise dropped (False) and counted."""
         r = self._robot(rid, "radio_send")
         if r is None:
             return False
@@ -699,6 +717,13 @@ class World:
         except RadioPacketError as exc:
             r.stats["radio_dropped_size"] += 1
             self._throttle.warn("radio_dropped_size", "robot %d: radio packet dropped: %s", r.rid, exc)
+            return False
+        # one voice per robot: the header's sender must be the robot it came from (4 bits: a headless world of more
+        # than 15 robots compares the low nibble; a graph holds to MAX_ROBOTS)
+        if pkt[0] & 0x0F != r.rid & 0x0F:
+            r.stats["radio_dropped_sender"] += 1
+            self._throttle.warn("radio_dropped_sender", "robot %d: radio packet dropped: its header says sender %d",
+                                r.rid, pkt[0] & 0x0F)
             return False
         rc = self.config["radio"]
         now = self.time
