@@ -64,5 +64,6 @@ def test_only_the_simulator_publishes_clock_sensors_and_deliveries_and_robots_st
         for topics in ctx.iter("topics"):
             if topics.get("publish") == "ALLOW":
                 outside = [t.text for t in topics.iter("topic")
-                           if not t.text.startswith(ns + "/") and t.text not in ("/rosout", "/parameter_events")]
+                           if not t.text.startswith(ns + "/")
+                           and t.text not in ("/rosout", "/parameter_events", "/diagnostics")]
                 assert not outside, f"{path} may publish outside {ns}/: {outside}"

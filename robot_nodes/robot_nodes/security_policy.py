@@ -54,6 +54,7 @@ def policy_xml(max_robots: int = MAX_SENDER) -> str:
         ns = T.robot_ns(r)
         own_out = [T.robot_topic(r, n) for n in (T.CMD_VEL, T.GRIPPER_COMMAND, T.RADIO_TX, T.BEHAVIOUR_EVENTS,
                                                  T.LEARNER_STATE, T.LEARNER_EVENTS, TROUPE_ACTION)]
+        own_out.append(T.DIAGNOSTICS)  # every node may report its own health there (the behaviour node does)
         own_in = [T.robot_topic(r, n) for n in (T.SENSORS, T.POSITION, T.RADIO_RX, T.IR_RX, T.REINFORCEMENT,
                                                 TROUPE_ACTION)]
         inputs = own_in + [T.CLOCK, T.SIM_EPOCH]

@@ -233,6 +233,7 @@
           <topic>/robot_1/learner/state</topic>
           <topic>/robot_1/learner/events</topic>
           <topic>/robot_1/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -260,6 +261,7 @@
           <topic>/robot_1/learner/state</topic>
           <topic>/robot_1/learner/events</topic>
           <topic>/robot_1/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -287,6 +289,7 @@
           <topic>/robot_1/learner/state</topic>
           <topic>/robot_1/learner/events</topic>
           <topic>/robot_1/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -318,6 +321,7 @@
           <topic>/robot_2/learner/state</topic>
           <topic>/robot_2/learner/events</topic>
           <topic>/robot_2/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -345,6 +349,7 @@
           <topic>/robot_2/learner/state</topic>
           <topic>/robot_2/learner/events</topic>
           <topic>/robot_2/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -372,6 +377,7 @@
           <topic>/robot_2/learner/state</topic>
           <topic>/robot_2/learner/events</topic>
           <topic>/robot_2/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -403,6 +409,7 @@
           <topic>/robot_3/learner/state</topic>
           <topic>/robot_3/learner/events</topic>
           <topic>/robot_3/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -430,6 +437,7 @@
           <topic>/robot_3/learner/state</topic>
           <topic>/robot_3/learner/events</topic>
           <topic>/robot_3/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -457,6 +465,7 @@
           <topic>/robot_3/learner/state</topic>
           <topic>/robot_3/learner/events</topic>
           <topic>/robot_3/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -488,6 +497,7 @@
           <topic>/robot_4/learner/state</topic>
           <topic>/robot_4/learner/events</topic>
           <topic>/robot_4/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -515,6 +525,7 @@
           <topic>/robot_4/learner/state</topic>
           <topic>/robot_4/learner/events</topic>
           <topic>/robot_4/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -542,6 +553,7 @@
           <topic>/robot_4/learner/state</topic>
           <topic>/robot_4/learner/events</topic>
           <topic>/robot_4/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -573,6 +585,7 @@
           <topic>/robot_5/learner/state</topic>
           <topic>/robot_5/learner/events</topic>
           <topic>/robot_5/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -600,6 +613,7 @@
           <topic>/robot_5/learner/state</topic>
           <topic>/robot_5/learner/events</topic>
           <topic>/robot_5/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -627,6 +641,7 @@
           <topic>/robot_5/learner/state</topic>
           <topic>/robot_5/learner/events</topic>
           <topic>/robot_5/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -658,6 +673,7 @@
           <topic>/robot_6/learner/state</topic>
           <topic>/robot_6/learner/events</topic>
           <topic>/robot_6/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -685,6 +701,7 @@
           <topic>/robot_6/learner/state</topic>
           <topic>/robot_6/learner/events</topic>
           <topic>/robot_6/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -712,6 +729,7 @@
           <topic>/robot_6/learner/state</topic>
           <topic>/robot_6/learner/events</topic>
           <topic>/robot_6/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -743,6 +761,7 @@
           <topic>/robot_7/learner/state</topic>
           <topic>/robot_7/learner/events</topic>
           <topic>/robot_7/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -770,6 +789,7 @@
           <topic>/robot_7/learner/state</topic>
           <topic>/robot_7/learner/events</topic>
           <topic>/robot_7/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -797,6 +817,7 @@
           <topic>/robot_7/learner/state</topic>
           <topic>/robot_7/learner/events</topic>
           <topic>/robot_7/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -828,6 +849,7 @@
           <topic>/robot_8/learner/state</topic>
           <topic>/robot_8/learner/events</topic>
           <topic>/robot_8/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -855,6 +877,7 @@
           <topic>/robot_8/learner/state</topic>
           <topic>/robot_8/learner/events</topic>
           <topic>/robot_8/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -882,6 +905,7 @@
           <topic>/robot_8/learner/state</topic>
           <topic>/robot_8/learner/events</topic>
           <topic>/robot_8/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -913,6 +937,7 @@
           <topic>/robot_9/learner/state</topic>
           <topic>/robot_9/learner/events</topic>
           <topic>/robot_9/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -940,6 +965,7 @@
           <topic>/robot_9/learner/state</topic>
           <topic>/robot_9/learner/events</topic>
           <topic>/robot_9/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -967,6 +993,7 @@
           <topic>/robot_9/learner/state</topic>
           <topic>/robot_9/learner/events</topic>
           <topic>/robot_9/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -998,6 +1025,7 @@
           <topic>/robot_10/learner/state</topic>
           <topic>/robot_10/learner/events</topic>
           <topic>/robot_10/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -1025,6 +1053,7 @@
           <topic>/robot_10/learner/state</topic>
           <topic>/robot_10/learner/events</topic>
           <topic>/robot_10/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -1052,6 +1081,7 @@
           <topic>/robot_10/learner/state</topic>
           <topic>/robot_10/learner/events</topic>
           <topic>/robot_10/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -1083,6 +1113,7 @@
           <topic>/robot_11/learner/state</topic>
           <topic>/robot_11/learner/events</topic>
           <topic>/robot_11/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -1110,6 +1141,7 @@
           <topic>/robot_11/learner/state</topic>
           <topic>/robot_11/learner/events</topic>
           <topic>/robot_11/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -1137,6 +1169,7 @@
           <topic>/robot_11/learner/state</topic>
           <topic>/robot_11/learner/events</topic>
           <topic>/robot_11/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -1168,6 +1201,7 @@
           <topic>/robot_12/learner/state</topic>
           <topic>/robot_12/learner/events</topic>
           <topic>/robot_12/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -1195,6 +1229,7 @@
           <topic>/robot_12/learner/state</topic>
           <topic>/robot_12/learner/events</topic>
           <topic>/robot_12/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -1222,6 +1257,7 @@
           <topic>/robot_12/learner/state</topic>
           <topic>/robot_12/learner/events</topic>
           <topic>/robot_12/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -1253,6 +1289,7 @@
           <topic>/robot_13/learner/state</topic>
           <topic>/robot_13/learner/events</topic>
           <topic>/robot_13/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -1280,6 +1317,7 @@
           <topic>/robot_13/learner/state</topic>
           <topic>/robot_13/learner/events</topic>
           <topic>/robot_13/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -1307,6 +1345,7 @@
           <topic>/robot_13/learner/state</topic>
           <topic>/robot_13/learner/events</topic>
           <topic>/robot_13/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -1338,6 +1377,7 @@
           <topic>/robot_14/learner/state</topic>
           <topic>/robot_14/learner/events</topic>
           <topic>/robot_14/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -1365,6 +1405,7 @@
           <topic>/robot_14/learner/state</topic>
           <topic>/robot_14/learner/events</topic>
           <topic>/robot_14/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -1392,6 +1433,7 @@
           <topic>/robot_14/learner/state</topic>
           <topic>/robot_14/learner/events</topic>
           <topic>/robot_14/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -1423,6 +1465,7 @@
           <topic>/robot_15/learner/state</topic>
           <topic>/robot_15/learner/events</topic>
           <topic>/robot_15/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -1450,6 +1493,7 @@
           <topic>/robot_15/learner/state</topic>
           <topic>/robot_15/learner/events</topic>
           <topic>/robot_15/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
@@ -1477,6 +1521,7 @@
           <topic>/robot_15/learner/state</topic>
           <topic>/robot_15/learner/events</topic>
           <topic>/robot_15/troupe/action</topic>
+          <topic>/diagnostics</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>
