@@ -319,8 +319,8 @@ def test_headless_trial_is_deterministic_and_reports_what_the_cli_needs():
     assert 0.0 <= s["converged_fraction"] <= 1.0
 
 
-def test_forage_control_cli_reports_time_to_80_percent_per_seed():
-    """`socbots forage control --json`: per policy and seed the time to 80 % (or None), with mean and spread."""
+def test_forage_control_cli_reports_time_to_80_percent_per_seed_censored():
+    """`socbots forage control --json`: per policy and seed the time to 80 % (or None), censored means, paired wins."""
     import json
     import subprocess
     from graph import SOCBOTS
@@ -329,8 +329,33 @@ def test_forage_control_cli_reports_time_to_80_percent_per_seed():
                           "--json", "--quiet", "--workers", "1"], capture_output=True, text=True, timeout=300,
                          env=child_env())
     assert out.returncode == 0, out.stderr[-2000:]
+    s = json.loads(out.stdout)["summary"]
+    for label in ("first_delivery", "at_home"):
+        for policy in ("greedy", "social"):
+            g = s[label][policy]
+            assert g["n"] == 2 and g["seeds"] == [3, 4] and len(g["t80_s"]) == 2, (label, policy, g)
+            reached = [x for x in g["t80_s"] if x is not None]
+            assert g["reached_80"] == len(reached)
+            # a run that never got to 80 % counts as the trial length (60 s), never as missing
+            expect = (sum(reached) + 60.0 * (2 - len(reached))) / 2
+            assert abs(g["t80_censored_mean_s"] - expect) < 1e-6, (g, expect)
+        assert s[label]["paired_seeds"] == 2 and s[label]["social_faster_in"].endswith("/2 seeds")
+
+
+def test_forage_ablate_cli_reports_each_alternative_paired_by_seed(tmp_path):
+    """`socbots forage ablate --json`: per swapped rule, every alternative with its paired difference and SE."""
+    import json
+    import subprocess
+    from graph import SOCBOTS
+    from msgs_json.rosenv import child_env
+    out = subprocess.run([SOCBOTS, "forage", "ablate", "--seeds", "2", "--minutes", "0.3", "--conditions",
+                          "too_near_moving", "--out", str(tmp_path / "ab"), "--json", "--quiet", "--workers", "1"],
+                         capture_output=True, text=True, timeout=300, env=child_env())
+    assert out.returncode == 0, out.stderr[-2000:]
     res = json.loads(out.stdout)
-    text = json.dumps(res)
-    for policy in ("greedy", "social"):
-        assert policy in text, f"no {policy} results in {sorted(res)}"
-    assert "t80" in text, f"no time-to-80% field in {sorted(res)}"
+    assert list(res["rules"]) == ["too_near_moving"], "only the swapped rule is reported"
+    r = res["rules"]["too_near_moving"]
+    assert r["desired"] == "yield" and sorted(r["alternatives"]) == ["broadcast", "proceed", "store"]
+    for a in r["alternatives"].values():
+        assert isinstance(a["paired_diff_deliveries_per_min"], float) and a["paired_se"] >= 0
+    assert len(list((tmp_path / "ab" / "trials").iterdir())) == 2 * 4, "every variant x seed trial is kept"

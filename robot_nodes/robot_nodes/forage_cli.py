@@ -77,32 +77,23 @@ def register(subparsers) -> None:
                     "instead of headless")
     lr.set_defaults(func=_learn)
 
-    ab = sub.add_parser("ablate", help="the premise, rule by rule: the desired policy against each one-rule swap",
-                        description=(__import__("robot_nodes.forage_ablate", fromlist=["x"]).__doc__),
-                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    _common(ab)
+    ab = _cached_parser(sub, "ablate", "the premise, rule by rule: the desired policy against each one-rule swap",
+                        "robot_nodes.forage_ablate")
     ab.add_argument("--seeds", type=int, default=10, help="number of paired seeds (default 10)")
     ab.add_argument("--minutes", type=float, default=10.0, help="simulated minutes per run (default 10)")
-    ab.add_argument("--cache", default=None, help="keep each finished trial here as JSON; a rerun computes only "
-                    "the missing ones (default: <out>/trials)")
     ab.add_argument("--conditions", default=None, help="comma-separated conditions whose rule is swapped (default: all six)")
     ab.set_defaults(func=_ablate)
 
-    sg = sub.add_parser("signals", help="the learning premise: mean reinforcement per social choice, by source",
-                        description=(__import__("robot_nodes.forage_signals", fromlist=["x"]).__doc__),
-                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    _common(sg)
+    sg = _cached_parser(sub, "signals", "the learning premise: mean reinforcement per social choice, by source",
+                        "robot_nodes.forage_signals")
     sg.add_argument("--trials", type=int, default=6, help="trials (default 6)")
     sg.add_argument("--minutes", type=float, default=20.0, help="simulated minutes per trial (default 20)")
     sg.add_argument("--reinforcement", default="A_dov", choices=["A_d", "A_do", "A_dov"],
                     help="reinforcement function whose signals are summed (default A_dov)")
-    sg.add_argument("--cache", default=None, help="keep each finished trial here (default: <out>/trials)")
     sg.set_defaults(func=_signals)
 
-    sw = sub.add_parser("sweep", help="the sensitivity study: every variant of a grid for A_d, A_do and A_dov",
-                        description=(__import__("robot_nodes.forage_sweep", fromlist=["x"]).__doc__),
-                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    _common(sw)
+    sw = _cached_parser(sub, "sweep", "the sensitivity study: every variant of a grid for A_d, A_do and A_dov",
+                        "robot_nodes.forage_sweep")
     sw.add_argument("--grid", required=True, help="grid JSON file, or 'region' (each open magnitude at half and "
                     "double its default)")
     sw.add_argument("--trials", type=int, default=10, help="trials per variant and function (default 10)")
@@ -110,8 +101,6 @@ def register(subparsers) -> None:
                     "else 30)")
     sw.add_argument("--functions", default=None, help="comma-separated reinforcement functions (default: the "
                     "grid's, else A_d,A_do,A_dov)")
-    sw.add_argument("--cache", default=None, help="keep each finished trial here; a rerun computes only the missing "
-                    "ones (default: <out>/trials)")
     sw.set_defaults(func=_sweep)
 
     r = sub.add_parser("report", help="rebuild report.md and figures from the JSON results")
@@ -121,6 +110,22 @@ def register(subparsers) -> None:
     r.add_argument("--seed", type=int, default=0, help="unused (every command takes --seed)")
     r.set_defaults(func=_report)
     p.set_defaults(func=lambda a: (p.print_help(), 2)[1])
+
+
+def _cached_parser(sub, name: str, help_text: str, module: str) -> argparse.ArgumentParser:
+    """A subcommand whose trials are kept (``--cache``), described by its module's docstring."""
+    import importlib
+    p = sub.add_parser(name, help=help_text, description=importlib.import_module(module).__doc__,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    _common(p)
+    p.add_argument("--cache", default=None, help="keep each finished trial here as JSON; the same command run again "
+                   "computes only the missing ones (default: <out>/trials)")
+    return p
+
+
+def _out_and_cache(args, what: str) -> tuple[str, str | None]:
+    out_dir = _out_dir(args, what)
+    return out_dir, args.cache or (os.path.join(out_dir, "trials") if out_dir else None)
 
 
 def _overrides(args) -> tuple[dict, dict, dict]:
@@ -216,8 +221,7 @@ def _control(args) -> int:
 def _ablate(args) -> int:
     from robot_nodes.forage_ablate import format_table, run_ablation
     forage, learner, cfg = _overrides(args)
-    out_dir = _out_dir(args, "ablate")
-    cache = args.cache or (os.path.join(out_dir, "trials") if out_dir else None)
+    out_dir, cache = _out_and_cache(args, "ablate")
     from learner_nodes.social import CONDITIONS
     conds = tuple(args.conditions.split(",")) if args.conditions else CONDITIONS
     bad = [c for c in conds if c not in CONDITIONS]
@@ -243,8 +247,7 @@ def _ablate(args) -> int:
 def _signals(args) -> int:
     from robot_nodes.forage_signals import format_table, run_signals
     forage, learner, cfg = _overrides(args)
-    out_dir = _out_dir(args, "signals")
-    cache = args.cache or (os.path.join(out_dir, "trials") if out_dir else None)
+    out_dir, cache = _out_and_cache(args, "signals")
     res = run_signals(args.trials, seed0=args.seed, minutes=args.minutes, function=args.reinforcement,
                       workers=args.workers, progress=_progress(args), cache_dir=cache, forage=forage,
                       learner=learner, config_overrides=cfg)
@@ -268,8 +271,7 @@ def _sweep(args) -> int:
         grid = load_grid(args.grid)
     except (OSError, ValueError) as exc:
         raise SystemExit(f"forage sweep: {exc}") from None
-    out_dir = _out_dir(args, "sweep")
-    cache = args.cache or (os.path.join(out_dir, "trials") if out_dir else None)
+    out_dir, cache = _out_and_cache(args, "sweep")
     fns = args.functions.split(",") if args.functions else None
     try:
         res = run_sweep(grid, args.trials, seed0=args.seed, workers=args.workers, progress=_progress(args),
