@@ -323,8 +323,7 @@ class ForagingController:
         self.t_wander = self.t_tx = self.no_approach_until = self.backoff_until = -1e9
         self.stuck_ref = self.local_search = self.food_seen = self.goal_dist = None
         self.episode = self.goto_meta = self.last_broadcast = self.stored_msg = None
-        if self.stored_target is not None:
-            self.stored_meta = None  # its broadcaster's credit belongs to the old clock
+        self.stored_meta = None  # the stored place's credit belongs to the old clock
         for d in (self.peers, self.peer_class, self.last_msg, self.last_heard, self.last_fired, self.episode_end,
                   self.imitation_src):
             d.clear()
@@ -520,55 +519,55 @@ class ForagingController:
             self._store(t, condition, peer)
 
     def _store(self, t: float, condition: str, peer: int | None) -> None:
-        """Keep the latest message of ``peer`` (with no peer involved: the latest message heard from anyone)."""
-        if self.p.store_locations == "any":
-            self._store_any(t, condition, peer)
-            return
+        """Keep the latest message of ``peer`` (with no peer involved: the latest message heard from anyone).
+
+        ``store_locations`` "puck": a puck message's location becomes the goal after the next drop-off, an
+        episode report is recorded for imitation (store behaviour). "any": the one-message memory keeps the peer's
+        latest message whatever it is, and every message specifies a location (a puck message the puck's, any
+        other its sender's position; Mataric 1997, section 7: "it looks up the stored communication message ...
+        and proceeds to the specified location"); a fresh episode report is recorded for imitation as well."""
+        any_msg = self.p.store_locations == "any"
+        latest = self.last_heard if any_msg else self.last_msg
         if peer is None:
-            if not self.last_msg or not self.p.store_without_peer:
+            if not latest or not self.p.store_without_peer:
                 return
-            peer = max(self.last_msg, key=lambda k: self.last_msg[k][2])
+            peer = max(latest, key=lambda k: latest[k][2])
+        if any_msg:
+            heard = self.last_heard.get(peer)
+            if heard is not None:
+                is_puck, loc, tm = heard
+                self._keep_location(t, condition, peer if is_puck else None, peer, loc, tm)
+            rep = self.last_msg.get(peer)
+            if rep is not None and rep[0] == "behaviour":
+                self._record_observation(t, condition, rep[1], rep[2])
+            return
         if peer not in self.last_msg:
             return
         kind, val, tm = self.last_msg[peer]
-        if kind == "puck":  # store location: the goal after the next drop-off (one message is kept)
-            if t - tm > self.p.message_memory_s:
-                return  # nothing recent to keep
-            if self.p.store_dedup and self.stored_msg == (peer, tm):
-                return  # that very message was stored already: storing it again records nothing new
-            self.stored_target = val
-            self.stored_meta = (condition, peer)
-            self.stored_msg = (peer, tm)
-            self.stats["stored_locations"] += 1
-        elif t - tm <= self.p.peer_timeout_s * 10:  # store behaviour: a report of the last 10 peer timeouts
-            self.policy.observe(val[0], val[1], t)
-            self.stats["observed"] += 1
-            self.imitation_src[val[0]] = (val[1], condition, t)
+        if kind == "puck":
+            self._keep_location(t, condition, peer, peer, val, tm)
+        else:
+            self._record_observation(t, condition, val, tm)
 
-    def _store_any(self, t: float, condition: str, peer: int | None) -> None:
-        """store_locations "any": the one-message memory keeps the peer's latest message, whatever it is.
+    def _keep_location(self, t: float, condition: str, broadcaster: int | None, sender: int,
+                       loc: tuple[float, float], tm: float) -> None:
+        """The one-message memory takes a location heard at ``tm``, unless stale or already taken."""
+        if t - tm > self.p.message_memory_s:
+            return  # nothing recent to keep
+        if self.p.store_dedup and self.stored_msg == (sender, tm):
+            return  # that very message was stored already: storing it again records nothing new
+        self.stored_target = loc
+        self.stored_meta = (condition, broadcaster)
+        self.stored_msg = (sender, tm)
+        self.stats["stored_locations"] += 1
 
-        Every message specifies a location: a puck message the puck's, any other its sender's position. After
-        the next drop-off the robot goes there (Mataric 1997, section 7: "it looks up the stored communication
-        message ... and proceeds to the specified location"). A fresh episode report of that peer is recorded
-        for imitation as well (store behaviour)."""
-        if peer is None:
-            if not self.last_heard or not self.p.store_without_peer:
-                return
-            peer = max(self.last_heard, key=lambda k: self.last_heard[k][2])
-        heard = self.last_heard.get(peer)
-        if heard is not None and t - heard[2] <= self.p.message_memory_s:
-            is_puck, loc, tm = heard
-            if not (self.p.store_dedup and self.stored_msg == (peer, tm)):
-                self.stored_target = loc
-                self.stored_meta = (condition, peer if is_puck else None)
-                self.stored_msg = (peer, tm)
-                self.stats["stored_locations"] += 1
-        rep = self.last_msg.get(peer)
-        if rep is not None and rep[0] == "behaviour" and t - rep[2] <= self.p.peer_timeout_s * 10:
-            self.policy.observe(rep[1][0], rep[1][1], t)
-            self.stats["observed"] += 1
-            self.imitation_src[rep[1][0]] = (rep[1][1], condition, t)
+    def _record_observation(self, t: float, condition: str, cb: tuple[str, str], tm: float) -> None:
+        """Store behaviour: a peer's episode report (c, b) of the last 10 peer timeouts, for imitation."""
+        if t - tm > self.p.peer_timeout_s * 10:
+            return
+        self.policy.observe(cb[0], cb[1], t)
+        self.stats["observed"] += 1
+        self.imitation_src[cb[0]] = (cb[1], condition, t)
 
     def _info_outcome(self, t: float, sign: int) -> None:
         """A stored location in use paid (+1: a puck grasped) or failed (-1: none found in time).
