@@ -1,0 +1,300 @@
+"""Compiled (numba ``njit``) implementation of the language experiment: one run per kernel call.
+
+Same algorithm as ``language.run_plain`` (the reference), transcribed over plain arrays so the
+inner loop holds no Python objects.  Random numbers are not drawn inside the kernel: run i's
+Generator (``language.run_generators``) fills a buffer of rows of D = 3 + F uniforms in Python,
+in the order the plain loop consumes them (``Generator.random((rows, D))`` gives the same
+numbers whatever the row count), and the kernel consumes rows until the run converges, reaches
+the cap or the buffer is used up (then Python draws the next rows and calls it again).  The tie
+rule, input functions, bounds (same operation order as ``interval_estimation.upper_bound``) and
+convergence tracker are the plain loop's, so results are equal run for run (tests check this for
+every variant flag; the kernel supports all of them).
+
+``available()`` says whether numba imports; without it callers fall back to ``language_batched``.
+The kernel is compiled on first use and cached on disk (``cache=True``); ``warm_up()`` compiles
+it so that benchmarks do not count compile time.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from learner_nodes.interval_estimation import upper_bound
+from learner_nodes.language import (BLOCK, PRIORS, Config, RunResult, Task, dialect_name, run_generators,
+                                    uniforms_per_iteration)
+
+try:  # numba is a dependency, but the experiment must still run where it cannot be installed
+    import numba
+except ImportError:  # pragma: no cover - exercised only without numba
+    numba = None
+
+TIES = {"random": 0, "first": 1, "last": 2}
+INPUTS = {"biased": 0, "bag": 1, "unbiased": 2}
+MAX_ROWS = 1 << 16  # largest buffer of uniform rows per kernel call (the first is language.BLOCK)
+
+# indices into the per-run int64 state vector
+S_PREV, S_RUNLEN, S_TOTAL, S_DONE, S_VIDX, S_CONV, S_BAGN = range(7)
+
+
+def available() -> bool:
+    return numba is not None
+
+
+def unsupported(cfg: Config) -> str | None:
+    """Why the kernel cannot run ``cfg`` (None: it can).  Every Config field is supported."""
+    return None if available() else "numba is not installed"
+
+
+if numba is not None:
+    @numba.njit(cache=True, inline="always")
+    def _pick(b, u, ties):
+        """``interval_estimation.pick_max`` over one row of bounds."""
+        n = b.shape[0]
+        mx = b[0]
+        for i in range(1, n):
+            if b[i] > mx:
+                mx = b[i]
+        m = 0
+        first = -1
+        for i in range(n):
+            if b[i] == mx:
+                if m == 0:
+                    first = i
+                m += 1
+        if m == 1:
+            return first
+        if ties == 1:
+            j = 0
+        elif ties == 2:
+            j = m - 1
+        else:
+            j = int(u * m)
+            if j > m - 1:
+                j = m - 1
+        seen = -1
+        for i in range(n):
+            if b[i] == mx:
+                seen += 1
+                if seen == j:
+                    return i
+        return -1
+
+    @numba.njit(cache=True, inline="always")
+    def _bound(x, n, z, wilson):
+        z2 = z * z
+        p = x / n
+        num = p + z2 / (2.0 * n) + (z / np.sqrt(n)) * np.sqrt(p * (1.0 - p) + z2 / (4.0 * n))
+        if wilson:
+            den = 1.0 + z2 / n
+        else:
+            den = 1.0 + z2 / (2.0 * n)
+        return num / den
+
+    @numba.njit(cache=True, inline="always")
+    def _upd(X, N, B, i, j, rew, z, wilson):
+        X[i, j] += rew
+        N[i, j] += 1.0
+        B[i, j] = _bound(X[i, j], N[i, j], z, wilson)
+
+    @numba.njit(cache=True)
+    def _advance(U, row, want, st, bag, seen, counts, dialect, fas, LX, LN, LB, FX, FN, FB,
+                 z, wilson, ties, separate, inputs, max_run, counts_criterion, rounds, cap):
+        """Iterate one run from buffer row ``row`` until converged, at the cap or out of rows;
+        returns the next unused row.  State is updated in place."""
+        k = seen.shape[0]
+        F = FX.shape[0]
+        nrows = U.shape[0]
+        while st[S_TOTAL] < cap and row < nrows:
+            u = U[row]
+            row += 1
+            vidx = st[S_VIDX]
+            # --- input: the verification input, else the instructor's (InputSource.next)
+            if vidx >= 0:
+                inp = vidx
+            else:
+                u0 = u[0]
+                prev = st[S_PREV]
+                if inputs == 2:
+                    inp = min(int(u0 * k), k - 1)
+                elif inputs == 1:
+                    cnt = st[S_BAGN]
+                    j = min(int(u0 * cnt), cnt - 1)
+                    seenj = -1
+                    inp = -1
+                    for i in range(k):
+                        if bag[i]:
+                            seenj += 1
+                            if seenj == j:
+                                inp = i
+                                break
+                    bag[inp] = False
+                    st[S_BAGN] = cnt - 1
+                    if cnt == 1:
+                        for i in range(k):
+                            bag[i] = True
+                        st[S_BAGN] = k
+                else:
+                    if prev >= 0 and st[S_RUNLEN] >= max_run and k > 1:
+                        j = min(int(u0 * (k - 1)), k - 2)
+                        inp = j + (1 if j >= prev else 0)
+                    else:
+                        inp = min(int(u0 * k), k - 1)
+                if inp == prev:
+                    st[S_RUNLEN] += 1
+                else:
+                    st[S_RUNLEN] = 1
+                st[S_PREV] = inp
+            # --- leader, followers, reward
+            if separate:
+                a = _pick(LB[0, inp], u[1], ties)
+                s = _pick(LB[1, inp], u[2], ties)
+                jl = 0
+            else:
+                jl = _pick(LB[0, inp], u[1], ties)
+                a = jl // k
+                s = jl % k
+            ok = a == want[inp, 0]
+            for f in range(F):  # every follower chooses before anyone is reinforced
+                fa = _pick(FB[f, s], u[3 + f], ties)
+                if fa != want[inp, 1 + f]:
+                    ok = False
+                fas[f] = fa
+            rew = 1.0 if ok else 0.0
+            if separate:
+                _upd(LX[0], LN[0], LB[0], inp, a, rew, z, wilson)
+                _upd(LX[1], LN[1], LB[1], inp, s, rew, z, wilson)
+            else:
+                _upd(LX[0], LN[0], LB[0], inp, jl, rew, z, wilson)
+            for f in range(F):
+                _upd(FX[f], FN[f], FB[f], s, fas[f], rew, z, wilson)
+            if vidx >= 0:
+                dialect[inp] = s
+            # --- convergence tracker (ConvergenceTracker.record)
+            st[S_TOTAL] += 1
+            if not ok:
+                st[S_DONE] = 0
+                st[S_VIDX] = -1
+                for i in range(k):
+                    seen[i] = False
+                    counts[i] = 0
+            elif vidx >= 0:
+                st[S_VIDX] = vidx + 1
+                if vidx + 1 == k:
+                    st[S_CONV] = 1
+                    st[S_VIDX] = -1
+                    return row
+            elif counts_criterion:
+                counts[inp] += 1
+                mn = counts[0]
+                for i in range(1, k):
+                    if counts[i] < mn:
+                        mn = counts[i]
+                if mn >= rounds:
+                    st[S_VIDX] = 0
+            else:
+                seen[inp] = True
+                full = True
+                for i in range(k):
+                    if not seen[i]:
+                        full = False
+                        break
+                if full:
+                    st[S_DONE] += 1
+                    for i in range(k):
+                        seen[i] = False
+                    if st[S_DONE] >= rounds:
+                        st[S_VIDX] = 0
+        return row
+
+
+class KernelRun:
+    """One run's learners, input source and uniform stream as arrays, advanced by the kernel.
+
+    ``converge(task)`` plays ``language.run_to_convergence`` (a fresh tracker, the same learners,
+    source and stream), so ``adapt`` can continue a run on a changed task."""
+
+    def __init__(self, k: int, members: int, cfg: Config, gen: np.random.Generator):
+        if numba is None:
+            raise RuntimeError("the language kernel needs numba (pip install numba)")
+        self.k, self.cfg, self.gen = k, cfg, gen
+        self.F = members - 1
+        self.D = uniforms_per_iteration(self.F)
+        px, pn = PRIORS[cfg.prior]
+        b0 = upper_bound(px, pn, cfg.z, cfg.denominator)
+        nl = k if cfg.leader == "separate" else k * k
+        self.L = [np.full((2, k, nl), v) for v in (px, pn, b0)]
+        self.Fo = [np.full((self.F, k, k), v) for v in (px, pn, b0)]
+        self.st = np.zeros(7, np.int64)
+        self.st[S_PREV] = -1
+        self.st[S_BAGN] = k
+        self.bag = np.ones(k, np.bool_)
+        self.fas = np.zeros(self.F, np.int64)
+        self.U = np.zeros((0, self.D))
+        self.row = 0
+        self.rows = BLOCK
+
+    def _refill(self) -> None:
+        self.U = self.gen.random((self.rows, self.D))
+        self.row = 0
+        self.rows = min(2 * self.rows, MAX_ROWS)
+
+    def converge(self, task: Task) -> RunResult:
+        cfg, k, st = self.cfg, self.k, self.st
+        st[S_TOTAL] = st[S_DONE] = st[S_CONV] = 0
+        st[S_VIDX] = -1
+        seen = np.zeros(k, np.bool_)
+        counts = np.zeros(k, np.int64)
+        dialect = np.full(k, -1, np.int64)
+        want = np.array(task.actions, dtype=np.int64)
+        while True:
+            if self.row >= self.U.shape[0]:
+                self._refill()
+            self.row = _advance(self.U, self.row, want, st, self.bag, seen, counts, dialect, self.fas,
+                                *self.L, *self.Fo, float(cfg.z), cfg.denominator == "wilson",
+                                TIES[cfg.ties], cfg.leader == "separate", INPUTS[cfg.inputs],
+                                int(cfg.max_run), cfg.criterion == "counts", int(cfg.rounds), int(cfg.cap))
+            total = int(st[S_TOTAL])
+            if st[S_CONV]:
+                its = total if cfg.count_verification else total - k
+                return RunResult(True, its, total, tuple(int(v) for v in dialect))
+            if total >= cfg.cap:
+                return RunResult(False, None, total, None)
+
+
+def run_kernel(k: int, members: int, runs: int, seed: int, cfg: Config, progress=None) -> list[RunResult]:
+    """The compiled loop: same arguments and results as ``language.run_plain``."""
+    if members < 2 or k < 2:
+        raise ValueError(f"need members >= 2 and k >= 2, got members={members} k={k}")
+    task = Task.identity(k, members)
+    out = []
+    for g in run_generators(seed, members, k, runs):
+        out.append(KernelRun(k, members, cfg, g).converge(task))
+        if progress is not None:
+            progress(1)
+    return out
+
+
+def adapt_kernel(k: int, members: int, runs: int, seed: int, cfg: Config, change: str = "leader",
+                 which: int | None = None) -> list[dict]:
+    """``language.adapt_runs`` with the compiled loop (same results)."""
+    task0 = Task.identity(k, members)
+    task1 = task0.changed(change, which)
+    out = []
+    for g in run_generators(seed, members, k, runs):
+        kr = KernelRun(k, members, cfg, g)
+        r0 = kr.converge(task0)
+        r1 = kr.converge(task1) if r0.converged else None
+        d0 = r0.dialect
+        d1 = None if r1 is None else r1.dialect
+        out.append({"first": r0.iterations, "relearn": None if r1 is None else r1.iterations,
+                    "dialect_first": None if d0 is None else dialect_name(d0, k),
+                    "dialect_after": None if d1 is None else dialect_name(d1, k),
+                    "signals_changed": None if d0 is None or d1 is None
+                    else int(sum(a != b for a, b in zip(d0, d1)))})
+    return out
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) the kernel for every flag combination, outside timings."""
+    if numba is None:
+        return
+    run_kernel(2, 2, 1, 0, Config(cap=50))
