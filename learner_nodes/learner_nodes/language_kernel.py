@@ -31,8 +31,13 @@ TIES = {"random": 0, "first": 1, "last": 2}
 INPUTS = {"biased": 0, "bag": 1, "unbiased": 2}
 MAX_ROWS = 1 << 16  # largest buffer of uniform rows per kernel call (the first is language.BLOCK)
 
-# indices into the per-run int64 state vector
+FIRST_ROWS = 256  # rows drawn for a run's first kernel call (doubling up to MAX_ROWS)
+# per-run int64 state vector ``st`` (then the F follower choices of the current iteration)
 S_PREV, S_RUNLEN, S_TOTAL, S_DONE, S_VIDX, S_CONV, S_BAGN = range(7)
+# per-run int64 rows ``tr[row, input]``
+T_SEEN, T_COUNTS, T_DIALECT, T_BAG = range(4)
+# parameter vector ``par``
+P_WILSON, P_TIES, P_SEPARATE, P_INPUTS, P_MAXRUN, P_COUNTS, P_ROUNDS, P_CAP = range(8)
 
 
 def available() -> bool:
@@ -50,15 +55,15 @@ if numba is not None:
         """``interval_estimation.pick_max`` over one row of bounds."""
         n = b.shape[0]
         mx = b[0]
-        for i in range(1, n):
-            if b[i] > mx:
-                mx = b[i]
-        m = 0
-        first = -1
-        for i in range(n):
-            if b[i] == mx:
-                if m == 0:
-                    first = i
+        m = 1
+        first = 0
+        for i in range(1, n):  # one pass: the maximum, where it first occurs, how often
+            v = b[i]
+            if v > mx:
+                mx = v
+                m = 1
+                first = i
+            elif v == mx:
                 m += 1
         if m == 1:
             return first
@@ -96,10 +101,16 @@ if numba is not None:
         B[i, j] = _bound(X[i, j], N[i, j], z, wilson)
 
     @numba.njit(cache=True)
-    def _advance(U, row, want, st, bag, seen, counts, dialect, fas, LX, LN, LB, FX, FN, FB,
-                 z, wilson, ties, separate, inputs, max_run, counts_criterion, rounds, cap):
+    def _advance(U, row, want, st, tr, L, Fo, z, par):
         """Iterate one run from buffer row ``row`` until converged, at the cap or out of rows;
-        returns the next unused row.  State is updated in place."""
+        returns the next unused row.  State (``st``, ``tr``, tables ``L``, ``Fo``: x, n, bound
+        stacked on the first axis) is updated in place."""
+        wilson, ties, separate, inputs = par[P_WILSON], par[P_TIES], par[P_SEPARATE], par[P_INPUTS]
+        max_run, counts_criterion, rounds, cap = par[P_MAXRUN], par[P_COUNTS], par[P_ROUNDS], par[P_CAP]
+        LX, LN, LB = L[0], L[1], L[2]
+        FX, FN, FB = Fo[0], Fo[1], Fo[2]
+        seen, counts, dialect, bag = tr[T_SEEN], tr[T_COUNTS], tr[T_DIALECT], tr[T_BAG]
+        fas = st[7:]
         k = seen.shape[0]
         F = FX.shape[0]
         nrows = U.shape[0]
@@ -126,11 +137,11 @@ if numba is not None:
                             if seenj == j:
                                 inp = i
                                 break
-                    bag[inp] = False
+                    bag[inp] = 0
                     st[S_BAGN] = cnt - 1
                     if cnt == 1:
                         for i in range(k):
-                            bag[i] = True
+                            bag[i] = 1
                         st[S_BAGN] = k
                 else:
                     if prev >= 0 and st[S_RUNLEN] >= max_run and k > 1:
@@ -174,7 +185,7 @@ if numba is not None:
                 st[S_DONE] = 0
                 st[S_VIDX] = -1
                 for i in range(k):
-                    seen[i] = False
+                    seen[i] = 0
                     counts[i] = 0
             elif vidx >= 0:
                 st[S_VIDX] = vidx + 1
@@ -191,83 +202,93 @@ if numba is not None:
                 if mn >= rounds:
                     st[S_VIDX] = 0
             else:
-                seen[inp] = True
+                seen[inp] = 1
                 full = True
                 for i in range(k):
-                    if not seen[i]:
+                    if seen[i] == 0:
                         full = False
                         break
                 if full:
                     st[S_DONE] += 1
                     for i in range(k):
-                        seen[i] = False
+                        seen[i] = 0
                     if st[S_DONE] >= rounds:
                         st[S_VIDX] = 0
         return row
 
 
-class KernelRun:
-    """One run's learners, input source and uniform stream as arrays, advanced by the kernel.
+class _Start:
+    """Initial state and parameters of every run of one (size, troupe, variant) cell."""
 
-    ``converge(task)`` plays ``language.run_to_convergence`` (a fresh tracker, the same learners,
-    source and stream), so ``adapt`` can continue a run on a changed task."""
-
-    def __init__(self, k: int, members: int, cfg: Config, gen: np.random.Generator):
+    def __init__(self, k: int, members: int, cfg: Config):
         if numba is None:
             raise RuntimeError("the language kernel needs numba (pip install numba)")
-        self.k, self.cfg, self.gen = k, cfg, gen
-        self.F = members - 1
-        self.D = uniforms_per_iteration(self.F)
+        self.k, self.cfg, self.D = k, cfg, uniforms_per_iteration(members - 1)
         px, pn = PRIORS[cfg.prior]
         b0 = upper_bound(px, pn, cfg.z, cfg.denominator)
         nl = k if cfg.leader == "separate" else k * k
-        self.L = [np.full((2, k, nl), v) for v in (px, pn, b0)]
-        self.Fo = [np.full((self.F, k, k), v) for v in (px, pn, b0)]
-        self.st = np.zeros(7, np.int64)
+        self.L = np.empty((3, 2, k, nl))
+        self.Fo = np.empty((3, members - 1, k, k))
+        for a in (self.L, self.Fo):
+            a[0], a[1], a[2] = px, pn, b0
+        self.st = np.zeros(7 + members - 1, np.int64)
         self.st[S_PREV] = -1
         self.st[S_BAGN] = k
-        self.bag = np.ones(k, np.bool_)
-        self.fas = np.zeros(self.F, np.int64)
-        self.U = np.zeros((0, self.D))
-        self.row = 0
-        self.rows = BLOCK
+        self.tr = np.zeros((4, k), np.int64)
+        self.tr[T_BAG] = 1
+        self.z = float(cfg.z)
+        self.par = np.array([cfg.denominator == "wilson", TIES[cfg.ties], cfg.leader == "separate",
+                             INPUTS[cfg.inputs], cfg.max_run, cfg.criterion == "counts", cfg.rounds, cfg.cap],
+                            np.int64)
 
-    def _refill(self) -> None:
-        self.U = self.gen.random((self.rows, self.D))
-        self.row = 0
-        self.rows = min(2 * self.rows, MAX_ROWS)
 
-    def converge(self, task: Task) -> RunResult:
-        cfg, k, st = self.cfg, self.k, self.st
+class KernelRun:
+    """One run's learners, input source and uniform stream as arrays, advanced by the kernel.
+
+    ``converge(want)`` plays ``language.run_to_convergence`` (a fresh tracker, the same learners,
+    source and stream), so ``adapt`` can continue a run on a changed task; ``want`` is
+    ``np.array(task.actions)``."""
+
+    def __init__(self, start: _Start, gen: np.random.Generator):
+        self.s, self.gen = start, gen
+        self.L, self.Fo, self.st, self.tr = start.L.copy(), start.Fo.copy(), start.st.copy(), start.tr.copy()
+        self.U = np.zeros((0, start.D))
+        self.row = 0
+        self.rows = FIRST_ROWS
+
+    def converge(self, want: np.ndarray) -> RunResult:
+        s, st, tr = self.s, self.st, self.tr
+        k, cap = s.k, s.cfg.cap
         st[S_TOTAL] = st[S_DONE] = st[S_CONV] = 0
         st[S_VIDX] = -1
-        seen = np.zeros(k, np.bool_)
-        counts = np.zeros(k, np.int64)
-        dialect = np.full(k, -1, np.int64)
-        want = np.array(task.actions, dtype=np.int64)
+        tr[T_SEEN] = tr[T_COUNTS] = 0
+        tr[T_DIALECT] = -1
         while True:
             if self.row >= self.U.shape[0]:
-                self._refill()
-            self.row = _advance(self.U, self.row, want, st, self.bag, seen, counts, dialect, self.fas,
-                                *self.L, *self.Fo, float(cfg.z), cfg.denominator == "wilson",
-                                TIES[cfg.ties], cfg.leader == "separate", INPUTS[cfg.inputs],
-                                int(cfg.max_run), cfg.criterion == "counts", int(cfg.rounds), int(cfg.cap))
+                self.U = self.gen.random((self.rows, s.D))
+                self.row = 0
+                self.rows = min(2 * self.rows, MAX_ROWS)
+            self.row = _advance(self.U, self.row, want, st, tr, self.L, self.Fo, s.z, s.par)
             total = int(st[S_TOTAL])
             if st[S_CONV]:
-                its = total if cfg.count_verification else total - k
-                return RunResult(True, its, total, tuple(int(v) for v in dialect))
-            if total >= cfg.cap:
+                its = total if s.cfg.count_verification else total - k
+                return RunResult(True, its, total, tuple(tr[T_DIALECT].tolist()))
+            if total >= cap:
                 return RunResult(False, None, total, None)
+
+
+def _want(task: Task) -> np.ndarray:
+    return np.array(task.actions, dtype=np.int64)
 
 
 def run_kernel(k: int, members: int, runs: int, seed: int, cfg: Config, progress=None) -> list[RunResult]:
     """The compiled loop: same arguments and results as ``language.run_plain``."""
     if members < 2 or k < 2:
         raise ValueError(f"need members >= 2 and k >= 2, got members={members} k={k}")
-    task = Task.identity(k, members)
+    start, want = _Start(k, members, cfg), _want(Task.identity(k, members))
     out = []
     for g in run_generators(seed, members, k, runs):
-        out.append(KernelRun(k, members, cfg, g).converge(task))
+        out.append(KernelRun(start, g).converge(want))
         if progress is not None:
             progress(1)
     return out
@@ -277,12 +298,13 @@ def adapt_kernel(k: int, members: int, runs: int, seed: int, cfg: Config, change
                  which: int | None = None) -> list[dict]:
     """``language.adapt_runs`` with the compiled loop (same results)."""
     task0 = Task.identity(k, members)
-    task1 = task0.changed(change, which)
+    want0, want1 = _want(task0), _want(task0.changed(change, which))
+    start = _Start(k, members, cfg)
     out = []
     for g in run_generators(seed, members, k, runs):
-        kr = KernelRun(k, members, cfg, g)
-        r0 = kr.converge(task0)
-        r1 = kr.converge(task1) if r0.converged else None
+        kr = KernelRun(start, g)
+        r0 = kr.converge(want0)
+        r1 = kr.converge(want1) if r0.converged else None
         d0 = r0.dialect
         d1 = None if r1 is None else r1.dialect
         out.append({"first": r0.iterations, "relearn": None if r1 is None else r1.iterations,
@@ -294,7 +316,7 @@ def adapt_kernel(k: int, members: int, runs: int, seed: int, cfg: Config, change
 
 
 def warm_up() -> None:
-    """Compile (or load from the cache) the kernel for every flag combination, outside timings."""
-    if numba is None:
-        return
-    run_kernel(2, 2, 1, 0, Config(cap=50))
+    """Compile the kernel (or load it from numba's cache) outside any timing; the variant flags
+    are run-time arguments, so one compilation serves every variant and size."""
+    if numba is not None:
+        run_kernel(2, 2, 1, 0, Config(cap=50))
