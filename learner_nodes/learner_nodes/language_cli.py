@@ -101,12 +101,44 @@ def _sizes(s: str) -> list[int]:
     return out
 
 
+IMPLS = ("auto", "numba", "batched", "plain")
+IMPL_HELP = ("implementation: numba (the compiled kernel), batched (numpy), plain (the reference loop); "
+             "all give the same results. auto (default) = numba if it is installed, else batched")
+
+
+def resolve_impl(impl: str, fallback: str = "batched") -> str:
+    """The implementation that will run: ``auto``/``numba`` become ``fallback`` (saying so on
+    stderr when numba was asked for) if the kernel cannot run here."""
+    if impl not in ("auto", "numba"):
+        return impl
+    from learner_nodes.language_kernel import unavailable
+    why = unavailable()
+    if why is None:
+        return "numba"
+    if impl == "numba":
+        print(f"socbots language: numba kernel unavailable ({why}); using {fallback}", file=sys.stderr)
+    return fallback
+
+
+def runner(impl: str):
+    """run_plain-shaped function of a resolved implementation name."""
+    if impl == "numba":
+        from learner_nodes.language_kernel import run_kernel
+        return run_kernel
+    if impl == "batched":
+        from learner_nodes.language_batched import run_batched
+        return run_batched
+    from learner_nodes.language import run_plain
+    return run_plain
+
+
 def register_bench(sub, name: str) -> None:
     """The benchmark subcommand; also registered as ``socbots bench language``."""
-    b = sub.add_parser(name, help="iterations/second of the plain loop vs the batched implementation",
-                       description="Times run_plain on the first --plain-runs runs and run_batched on --runs runs "
-                                   "of each size; reports iterations per wall second and per CPU second, and "
-                                   "whether the shared runs gave identical results.")
+    b = sub.add_parser(name, help="iterations/second of the plain loop vs the batched and compiled implementations",
+                       description="Times run_plain on the first --plain-runs runs, and run_batched and the numba "
+                                   "kernel (compiled before timing) on --runs runs of each size; reports "
+                                   "iterations per wall second and per CPU second, the speedups over the plain "
+                                   "loop (per CPU second), and whether the shared runs gave identical results.")
     b.add_argument("--sizes", type=_sizes, default=[3, 5, 10], help="sizes to time (default 3,5,10)")
     b.add_argument("--members", type=int, default=2, help="troupe size (default 2)")
     b.add_argument("--runs", type=int, default=100, help="runs per size for the batched timing (default 100)")
@@ -133,7 +165,7 @@ def register(subparsers) -> None:
     tb.add_argument("--members", type=int, default=2, help="troupe size (default 2)")
     tb.add_argument("--sizes", type=_sizes, default=[2, 3, 4, 5, 10, 20], help="comma-separated (default 2,3,4,5,10,20)")
     tb.add_argument("--runs", type=int, default=100, help="runs per size (default 100)")
-    tb.add_argument("--impl", choices=("batched", "plain"), default="batched", help="implementation (default batched)")
+    tb.add_argument("--impl", choices=IMPLS, default="auto", help=IMPL_HELP)
     tb.add_argument("--jobs", type=int, default=1, help="worker processes over sizes (default 1)")
     _common(tb)
     tb.set_defaults(func=cmd_table)
@@ -144,6 +176,9 @@ def register(subparsers) -> None:
     a.add_argument("--runs", type=int, default=100, help="runs (default 100)")
     a.add_argument("--change", choices=("leader", "follower", "all"), default="leader",
                    help="what changes on the last input (default leader: for k=2, leader spins, follower straight)")
+    a.add_argument("--impl", choices=("auto", "numba", "plain"), default="auto",
+                   help="numba (the compiled kernel) or plain (the reference loop), same results; "
+                        "auto (default) = numba if it is installed, else plain")
     _common(a)
     a.set_defaults(func=cmd_adapt)
 
@@ -152,12 +187,13 @@ def register(subparsers) -> None:
     sw = sub.add_parser("sweep", help="the variant comparison of the report: many variants x sizes",
                         description="Runs every variant of a fixed list (--list named: one change from the "
                                     "default per row; --list grid: leader x ties x prior x verification x "
-                                    "inputs) through the batched implementation; the variant flags are "
+                                    "inputs) through --impl (default: the numba kernel if installed); the variant flags are "
                                     "applied first, so e.g. --cap applies to every row.")
     sw.add_argument("--list", choices=("named", "grid"), default="named", dest="which")
     sw.add_argument("--sizes", type=_sizes, default=[2, 3, 4, 5], help="comma-separated (default 2,3,4,5)")
     sw.add_argument("--members", type=int, default=2, help="troupe size (default 2)")
     sw.add_argument("--runs", type=int, default=100, help="runs per size (default 100)")
+    sw.add_argument("--impl", choices=IMPLS, default="auto", help=IMPL_HELP)
     _common(sw)
     sw.set_defaults(func=cmd_sweep)
 
@@ -223,10 +259,9 @@ def cmd_trace(args) -> int:
 def _cell(job):
     k, members, runs, seed, cfg, impl = job
     import time
-    from learner_nodes.language import run_plain, summarize
-    from learner_nodes.language_batched import run_batched
+    from learner_nodes.language import summarize
     t0, c0 = time.perf_counter(), time.process_time()
-    res = (run_batched if impl == "batched" else run_plain)(k, members, runs, seed, cfg)
+    res = runner(impl)(k, members, runs, seed, cfg)
     dt = time.perf_counter() - t0
     s = summarize(res, k)
     s["wall_s"] = dt
@@ -242,7 +277,8 @@ def cmd_table(args) -> int:
     if args.members < 2 or args.runs < 1:
         print("error: --members must be >= 2 and --runs >= 1", file=sys.stderr)
         return 2
-    jobs = [(k, args.members, args.runs, args.seed, cfg, args.impl) for k in args.sizes]
+    impl = resolve_impl(args.impl)
+    jobs = [(k, args.members, args.runs, args.seed, cfg, impl) for k in args.sizes]
     # largest first so the parallel pool finishes sooner
     jobs.sort(key=lambda j: -j[0])
     t0 = time.perf_counter()
@@ -264,7 +300,7 @@ def cmd_table(args) -> int:
     wall = time.perf_counter() - t0
     sizes = {str(k): out[k] for k in sorted(out)}
     obj = {"command": "table", "seed": args.seed, "members": args.members, "runs": args.runs,
-           "impl": args.impl, "jobs": args.jobs, "config": cfg.as_dict(), "wall_s": wall,
+           "impl": impl, "jobs": args.jobs, "config": cfg.as_dict(), "wall_s": wall,
            "cpu_s_sum": sum(s["cpu_s"] for s in sizes.values()), "sizes": sizes}
     lines = [f"members={args.members} runs={args.runs} variant={cfg.as_dict()}",
              f"{'size':>4} {'mean':>12} {'min':>9} {'max':>9} {'not conv':>8} {'dialects':>8} {'wall s':>7}"]
@@ -285,6 +321,9 @@ def cmd_adapt(args) -> int:
     import numpy as np
     from learner_nodes.language import Task, adapt_runs
     cfg = config_from_args(args)
+    impl = resolve_impl(args.impl, fallback="plain")
+    if impl == "numba":
+        from learner_nodes.language_kernel import adapt_kernel as adapt_runs
     k, m = args.size, args.members
     if k < 2 or m < 2 or args.runs < 1:
         print("error: --size, --members must be >= 2, --runs >= 1", file=sys.stderr)
@@ -300,7 +339,7 @@ def cmd_adapt(args) -> int:
                                          "min": float(a.min()), "max": float(a.max())}
     task0 = Task.identity(k, m)
     obj = {"command": "adapt", "seed": args.seed, "size": k, "members": m, "runs": args.runs,
-           "change": args.change, "config": cfg.as_dict(),
+           "change": args.change, "impl": impl, "config": cfg.as_dict(),
            "task_before": [list(a) for a in task0.actions],
            "task_after": [list(a) for a in task0.changed(args.change).actions],
            "first_not_converged": sum(r["first"] is None for r in runs),
@@ -327,30 +366,40 @@ def cmd_bench(args) -> int:
     from learner_nodes.language import run_plain
     from learner_nodes.language_batched import run_batched
     cfg = config_from_args(args)
+    impls = [("batched", run_batched)]
+    if resolve_impl("numba", fallback="none") == "numba":
+        from learner_nodes.language_kernel import run_kernel, warm_up
+        warm_up()  # compile (or load the cache) before any timing
+        impls.append(("numba", run_kernel))
+
+    def timed(fn, runs, k):
+        t0, c0 = time.perf_counter(), time.process_time()
+        res = fn(k, args.members, runs, args.seed, cfg)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        it = sum(r.executed for r in res)
+        # iterations per wall second and per CPU second (the latter is fair on a shared machine)
+        return res, {"runs": runs, "iterations": it, "wall_s": wall, "cpu_s": cpu,
+                     "iterations_per_s": it / wall, "iterations_per_cpu_s": it / cpu}
+
     rows = {}
     for k in args.sizes:
-        t0, c0 = time.perf_counter(), time.process_time()
-        rp = run_plain(k, args.members, args.plain_runs, args.seed, cfg)
-        tp, cp = time.perf_counter() - t0, time.process_time() - c0
-        t0, c0 = time.perf_counter(), time.process_time()
-        rb = run_batched(k, args.members, args.runs, args.seed, cfg)
-        tb, cb = time.perf_counter() - t0, time.process_time() - c0
-        ip, ib = sum(r.executed for r in rp), sum(r.executed for r in rb)
-        same = [(r.iterations, r.dialect) for r in rp] == [(r.iterations, r.dialect) for r in rb[:args.plain_runs]]
-        # iterations per wall second and per CPU second (the latter is fair on a shared machine)
-        rows[str(k)] = {"plain": {"runs": args.plain_runs, "iterations": ip, "wall_s": tp, "cpu_s": cp,
-                                  "iterations_per_s": ip / tp, "iterations_per_cpu_s": ip / cp},
-                        "batched": {"runs": args.runs, "iterations": ib, "wall_s": tb, "cpu_s": cb,
-                                    "iterations_per_s": ib / tb, "iterations_per_cpu_s": ib / cb},
-                        "speedup": (ib / cb) / (ip / cp), "first_runs_identical": same}
-    obj = {"command": "bench", "seed": args.seed, "members": args.members, "config": cfg.as_dict(), "sizes": rows}
-    lines = [f"{'size':>4} {'plain it/s':>11} {'(per CPU s)':>11} {'batched it/s':>12} {'(per CPU s)':>11} "
-             f"{'speedup (CPU)':>13} identical"]
+        rp, row = timed(run_plain, args.plain_runs, k)
+        rows[str(k)] = r = {"plain": row}
+        first = [(x.iterations, x.dialect) for x in rp]
+        for name, fn in impls:
+            res, r[name] = timed(fn, args.runs, k)
+            key = "" if name == "batched" else f"_{name}"
+            r[f"speedup{key}"] = r[name]["iterations_per_cpu_s"] / row["iterations_per_cpu_s"]
+            r[f"first_runs_identical{key}"] = first == [(x.iterations, x.dialect) for x in res[:args.plain_runs]]
+    obj = {"command": "bench", "seed": args.seed, "members": args.members, "config": cfg.as_dict(),
+           "impls": ["plain"] + [n for n, _ in impls], "sizes": rows}
+    lines = [f"{'size':>4} {'impl':8} {'it/s':>11} {'it/CPU s':>11} {'speedup (CPU)':>13} identical"]
     for k, r in rows.items():
-        pl, ba = r["plain"], r["batched"]
-        lines.append(f"{k:>4} {pl['iterations_per_s']:>11.0f} {pl['iterations_per_cpu_s']:>11.0f} "
-                     f"{ba['iterations_per_s']:>12.0f} {ba['iterations_per_cpu_s']:>11.0f} "
-                     f"{r['speedup']:>13.2f} {r['first_runs_identical']}")
+        for name in obj["impls"]:
+            key = "" if name == "batched" else f"_{name}"
+            sp, same = ("", "") if name == "plain" else (f"{r[f'speedup{key}']:.1f}", r[f"first_runs_identical{key}"])
+            lines.append(f"{k:>4} {name:8} {r[name]['iterations_per_s']:>11.0f} {r[name]['iterations_per_cpu_s']:>11.0f} "
+                         f"{sp:>13} {same}")
     _emit(args, obj, "\n".join(lines))
     return 0
 
@@ -392,8 +441,9 @@ def cmd_sweep(args) -> int:
     import dataclasses
     from tqdm import tqdm
     from learner_nodes.language import summarize
-    from learner_nodes.language_batched import run_batched
     base = config_from_args(args)
+    impl = resolve_impl(args.impl)
+    run = runner(impl)
     rows = NAMED_SWEEP if args.which == "named" else list(_grid())
     out, lines = {}, []
     bar = tqdm(total=len(rows) * len(args.sizes), desc="language sweep", file=sys.stderr,
@@ -402,7 +452,7 @@ def cmd_sweep(args) -> int:
         cfg = dataclasses.replace(base, **kw)
         cells, txt = {}, []
         for k in args.sizes:
-            s = summarize(run_batched(k, args.members, args.runs, args.seed, cfg), k)
+            s = summarize(run(k, args.members, args.runs, args.seed, cfg), k)
             s.pop("iterations")
             cells[str(k)] = s
             txt.append(f"k{k}: {s['mean']:.2f} [{s['min']}-{s['max']}] nc={s['not_converged']}"
@@ -412,6 +462,6 @@ def cmd_sweep(args) -> int:
         lines.append(f"{name:28s} " + " | ".join(txt))
     bar.close()
     obj = {"command": "sweep", "list": args.which, "seed": args.seed, "members": args.members,
-           "runs": args.runs, "variants": out}
+           "runs": args.runs, "impl": impl, "variants": out}
     _emit(args, obj, "\n".join(lines))
     return 0

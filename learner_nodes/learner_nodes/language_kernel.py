@@ -44,8 +44,9 @@ def available() -> bool:
     return numba is not None
 
 
-def unsupported(cfg: Config) -> str | None:
-    """Why the kernel cannot run ``cfg`` (None: it can).  Every Config field is supported."""
+def unavailable() -> str | None:
+    """Why the kernel cannot run here (None: it can).  It supports every ``Config`` field, so
+    only a missing numba makes callers fall back."""
     return None if available() else "numba is not installed"
 
 
@@ -217,6 +218,13 @@ if numba is not None:
         return row
 
 
+    @numba.njit(cache=True)
+    def _advance_all(U, rows, want, st, tr, L, Fo, z, par):
+        """``_advance`` for every run r of a cell, each on its own buffer ``U[r]``."""
+        for r in range(U.shape[0]):
+            rows[r] = _advance(U[r], rows[r], want, st[r], tr[r], L[r], Fo[r], z, par)
+
+
 class _Start:
     """Initial state and parameters of every run of one (size, troupe, variant) cell."""
 
@@ -234,7 +242,9 @@ class _Start:
         self.st = np.zeros(7 + members - 1, np.int64)
         self.st[S_PREV] = -1
         self.st[S_BAGN] = k
+        self.st[S_VIDX] = -1  # a fresh tracker: learning
         self.tr = np.zeros((4, k), np.int64)
+        self.tr[T_DIALECT] = -1
         self.tr[T_BAG] = 1
         self.z = float(cfg.z)
         self.par = np.array([cfg.denominator == "wilson", TIES[cfg.ties], cfg.leader == "separate",
@@ -249,32 +259,48 @@ class KernelRun:
     source and stream), so ``adapt`` can continue a run on a changed task; ``want`` is
     ``np.array(task.actions)``."""
 
-    def __init__(self, start: _Start, gen: np.random.Generator):
+    def __init__(self, start: _Start, gen: np.random.Generator, state=None, U=None, row: int = 0):
+        """A fresh run, or (``state`` = (L, Fo, st, tr) arrays, ``U``, ``row``) one continued
+        from the batched first pass of ``run_kernel``."""
         self.s, self.gen = start, gen
-        self.L, self.Fo, self.st, self.tr = start.L.copy(), start.Fo.copy(), start.st.copy(), start.tr.copy()
-        self.U = np.zeros((0, start.D))
-        self.row = 0
-        self.rows = FIRST_ROWS
+        if state is None:
+            state = start.L.copy(), start.Fo.copy(), start.st.copy(), start.tr.copy()
+        self.L, self.Fo, self.st, self.tr = state
+        self.U = np.zeros((0, start.D)) if U is None else U
+        self.row = row
+        self.rows = FIRST_ROWS if U is None else min(2 * U.shape[0], MAX_ROWS)
 
     def converge(self, want: np.ndarray) -> RunResult:
-        s, st, tr = self.s, self.st, self.tr
-        k, cap = s.k, s.cfg.cap
+        """A fresh convergence tracker, then ``resume``."""
+        st, tr = self.st, self.tr
         st[S_TOTAL] = st[S_DONE] = st[S_CONV] = 0
         st[S_VIDX] = -1
         tr[T_SEEN] = tr[T_COUNTS] = 0
         tr[T_DIALECT] = -1
+        return self.resume(want)
+
+    def result(self) -> RunResult | None:
+        """The run's result if it converged or reached the cap, else None."""
+        total = int(self.st[S_TOTAL])
+        if self.st[S_CONV]:
+            its = total if self.s.cfg.count_verification else total - self.s.k
+            return RunResult(True, its, total, tuple(self.tr[T_DIALECT].tolist()))
+        if total >= self.s.cfg.cap:
+            return RunResult(False, None, total, None)
+        return None
+
+    def resume(self, want: np.ndarray) -> RunResult:
+        """Iterate (drawing more uniforms as needed) until converged or at the cap."""
+        s = self.s
         while True:
+            res = self.result()
+            if res is not None:
+                return res
             if self.row >= self.U.shape[0]:
                 self.U = self.gen.random((self.rows, s.D))
                 self.row = 0
                 self.rows = min(2 * self.rows, MAX_ROWS)
-            self.row = _advance(self.U, self.row, want, st, tr, self.L, self.Fo, s.z, s.par)
-            total = int(st[S_TOTAL])
-            if st[S_CONV]:
-                its = total if s.cfg.count_verification else total - k
-                return RunResult(True, its, total, tuple(tr[T_DIALECT].tolist()))
-            if total >= cap:
-                return RunResult(False, None, total, None)
+            self.row = _advance(self.U, self.row, want, self.st, self.tr, self.L, self.Fo, s.z, s.par)
 
 
 def _want(task: Task) -> np.ndarray:
@@ -286,9 +312,21 @@ def run_kernel(k: int, members: int, runs: int, seed: int, cfg: Config, progress
     if members < 2 or k < 2:
         raise ValueError(f"need members >= 2 and k >= 2, got members={members} k={k}")
     start, want = _Start(k, members, cfg), _want(Task.identity(k, members))
+    gens = run_generators(seed, members, k, runs)
+    # first pass: every run in one kernel call, FIRST_ROWS uniform rows each (most short runs end here)
+    L = np.repeat(start.L[None], runs, axis=0)
+    Fo = np.repeat(start.Fo[None], runs, axis=0)
+    st = np.repeat(start.st[None], runs, axis=0)
+    tr = np.repeat(start.tr[None], runs, axis=0)
+    U = np.empty((runs, FIRST_ROWS, start.D))
+    for g, u in zip(gens, U):
+        g.random(out=u)
+    rows = np.zeros(runs, np.int64)
+    _advance_all(U, rows, want, st, tr, L, Fo, start.z, start.par)
     out = []
-    for g in run_generators(seed, members, k, runs):
-        out.append(KernelRun(start, g).converge(want))
+    for r, g in enumerate(gens):
+        kr = KernelRun(start, g, (L[r], Fo[r], st[r], tr[r]), U[r], int(rows[r]))
+        out.append(kr.resume(want))
         if progress is not None:
             progress(1)
     return out
@@ -319,4 +357,5 @@ def warm_up() -> None:
     """Compile the kernel (or load it from numba's cache) outside any timing; the variant flags
     are run-time arguments, so one compilation serves every variant and size."""
     if numba is not None:
-        run_kernel(2, 2, 1, 0, Config(cap=50))
+        run_kernel(2, 2, 1, 0, Config(cap=50))  # the batched first pass
+        adapt_kernel(2, 2, 1, 0, Config(cap=50))  # the per-run kernel
