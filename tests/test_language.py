@@ -1,4 +1,4 @@
-"""Language experiment core: convergence criterion, input sources, plain == batched, CLI JSON."""
+"""Language experiment core: convergence criterion, input sources, plain == batched == numba kernel, CLI JSON."""
 import json
 import numpy as np
 import pytest
@@ -6,6 +6,8 @@ import pytest
 from learner_nodes.language import (Config, ConvergenceTracker, Follower, InputSource, Leader, Task,
                                     run_plain, summarize)
 from learner_nodes.language_batched import run_batched
+from learner_nodes import language_kernel
+from learner_nodes.language_kernel import adapt_kernel, run_kernel
 
 
 def feed(tr, seq):
@@ -110,6 +112,44 @@ def test_batched_equals_plain(cfg, k, members):
                 f"run {i} differs (handoff={handoff}): plain {x} batched {y}"
 
 
+# every Config field the kernel reads, each value at least once (VARIANTS plus the other priors and rounds)
+KERNEL_VARIANTS = VARIANTS + [
+    Config(prior="half", rounds=2, z=1.96, cap=3000),
+    Config(prior="success", leader="separate", criterion="counts", rounds=1, ties="first", cap=3000),
+]
+
+
+@pytest.mark.parametrize("cfg", KERNEL_VARIANTS, ids=["default", "separate-last-bag", "untried-fig3-counts", "unbiased",
+                                                      "half-rounds2-z1.96", "success-separate-counts1-first"])
+@pytest.mark.parametrize("k,members", [(2, 2), (3, 2), (3, 3), (6, 2)])
+def test_kernel_equals_plain(cfg, k, members):
+    # 8 runs: short ones end in the kernel's first pass over all runs, long ones (k=6) continue run by run
+    a = run_plain(k, members, 8, 7, cfg)
+    b = run_kernel(k, members, 8, 7, cfg)
+    for i, (x, y) in enumerate(zip(a, b)):
+        assert (x.converged, x.iterations, x.executed, x.dialect) == (y.converged, y.iterations, y.executed, y.dialect), \
+            f"run {i} differs: plain {x} numba kernel {y}"
+    assert len(a) == len(b) == 8
+
+
+@pytest.mark.parametrize("change", ["leader", "follower", "all"])
+@pytest.mark.parametrize("cfg", [Config(), Config(leader="separate", inputs="bag", cap=3000)], ids=["default", "separate-bag"])
+def test_kernel_adapt_equals_plain(cfg, change):
+    from learner_nodes.language import adapt_runs
+    a, b = adapt_runs(3, 2, 6, 5, cfg, change), adapt_kernel(3, 2, 6, 5, cfg, change)
+    assert a == b, f"adapt differs: plain {a} numba kernel {b}"
+
+
+def test_without_numba_the_cli_falls_back_and_says_so(monkeypatch, capsys):
+    from learner_nodes.language_cli import resolve_impl
+    monkeypatch.setattr(language_kernel, "numba", None)
+    assert language_kernel.unavailable() == "numba is not installed"
+    assert resolve_impl("auto") == "batched" and capsys.readouterr().err == "", "auto falls back silently"
+    assert resolve_impl("numba") == "batched"
+    assert "numba kernel unavailable" in capsys.readouterr().err, "an explicit --impl numba must say it fell back"
+    assert resolve_impl("auto", fallback="plain") == "plain"
+
+
 def test_seed_determinism_and_run_independence():
     a = run_batched(3, 2, 6, 11, Config())
     b = run_batched(3, 2, 10, 11, Config())
@@ -141,5 +181,8 @@ def test_cli_json_outputs_parse(capsys):
     assert ad["first"] is not None and len(ad["per_run"]) == 3
     bn = _cli("bench", "--sizes", "2", "--runs", "4", "--plain-runs", "2", "--json")
     assert bn["sizes"]["2"]["first_runs_identical"] is True
+    assert bn["sizes"]["2"]["first_runs_identical_numba"] is True and bn["sizes"]["2"]["speedup_numba"] > 0
+    assert bn["impls"] == ["plain", "batched", "numba"]
     sw = _cli("sweep", "--sizes", "2", "--runs", "3", "--cap", "300", "--json", "--quiet")
     assert sw["variants"]["untried"]["config"]["prior"] == "untried" and sw["variants"]["default"]["sizes"]["2"]["runs"] == 3
+    assert tb["impl"] == "numba" and ad["impl"] == "numba" and sw["impl"] == "numba", "numba is the default when installed"
