@@ -132,6 +132,22 @@ def test_kernel_equals_plain(cfg, k, members):
     assert len(a) == len(b) == 8
 
 
+@pytest.mark.parametrize("seed,key", [(0, (2, 3)), (7, (3, 10)), (2 ** 40 + 3, (2, 2)), (2 ** 64 + 1, (5, 20))])
+def test_kernel_generators_are_numpys(seed, key):
+    from learner_nodes.language import run_generators
+    e = language_kernel._entropy(seed, *key)
+    for r, g in enumerate(run_generators(seed, *key, 3)):
+        e[-1] = r
+        rng = language_kernel.pcg_seed(language_kernel.state4(language_kernel.seed_pool(e)))
+        mine = [language_kernel.next_double(rng) for _ in range(500)]
+        assert mine == g.random(500).tolist(), f"seed {seed} key {key} run {r}: in-kernel uniforms differ from numpy's"
+
+
+def test_kernel_equals_plain_for_a_multiword_seed():
+    a, b = run_plain(3, 2, 4, 2 ** 40 + 3, Config()), run_kernel(3, 2, 4, 2 ** 40 + 3, Config())
+    assert [(x.iterations, x.dialect) for x in a] == [(y.iterations, y.dialect) for y in b]
+
+
 @pytest.mark.parametrize("change", ["leader", "follower", "all"])
 @pytest.mark.parametrize("cfg", [Config(), Config(leader="separate", inputs="bag", cap=3000)], ids=["default", "separate-bag"])
 def test_kernel_adapt_equals_plain(cfg, change):

@@ -1,25 +1,29 @@
-"""Compiled (numba ``njit``) implementation of the language experiment: one run per kernel call.
+"""Compiled (numba ``njit``) implementation of the language experiment.
 
 Same algorithm as ``language.run_plain`` (the reference), transcribed over plain arrays so the
-inner loop holds no Python objects.  Random numbers are not drawn inside the kernel: run i's
-Generator (``language.run_generators``) fills a buffer of rows of D = 3 + F uniforms in Python,
-in the order the plain loop consumes them (``Generator.random((rows, D))`` gives the same
-numbers whatever the row count), and the kernel consumes rows until the run converges, reaches
-the cap or the buffer is used up (then Python draws the next rows and calls it again).  The tie
-rule, input functions, bounds (same operation order as ``interval_estimation.upper_bound``) and
-convergence tracker are the plain loop's, so results are equal run for run (tests check this for
-every variant flag; the kernel supports all of them).
+inner loop (``_advance``) holds no Python objects; the tie rule, input functions, bounds (same
+operation order as ``interval_estimation.upper_bound``) and convergence tracker are the plain
+loop's.  Run i consumes the uniforms of its own Generator (``language.run_generators``) in the
+plain loop's order, D = 3 + F per iteration, so results are equal run for run (tests check this
+for every variant flag; the kernel supports all of them):
 
-``available()`` says whether numba imports; without it callers fall back to ``language_batched``.
-The kernel is compiled on first use and cached on disk (``cache=True``); ``warm_up()`` compiles
-it so that benchmarks do not count compile time.
+* ``run_kernel`` (table, sweep) runs a whole cell in one call, ``_cell``: it rebuilds each run's
+  generator inside the kernel, numpy's SeedSequence pool mixing and PCG64 (XSL-RR, 128-bit LCG)
+  with ``random()``'s double conversion, checked against numpy (tests, and at run time for each
+  cell's run 0's entropy pool);
+* ``adapt_kernel`` (adapt) keeps a run's state in ``KernelRun`` between the two tasks and feeds
+  ``_advance`` uniforms pre-drawn in Python from the numpy Generator itself.
+
+``available()`` says whether numba imports; without it callers fall back to ``language_batched``
+(or the plain loop for adapt) and say so.  The kernels are compiled on first use and cached on
+disk (``cache=True``); ``warm_up()`` compiles or loads them, so benchmarks do not time compiling.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from learner_nodes.interval_estimation import upper_bound
-from learner_nodes.language import (BLOCK, PRIORS, Config, RunResult, Task, dialect_name, run_generators,
+from learner_nodes.language import (PRIORS, Config, RunResult, Task, dialect_name, run_generators,
                                     uniforms_per_iteration)
 
 try:  # numba is a dependency, but the experiment must still run where it cannot be installed
@@ -29,9 +33,17 @@ except ImportError:  # pragma: no cover - exercised only without numba
 
 TIES = {"random": 0, "first": 1, "last": 2}
 INPUTS = {"biased": 0, "bag": 1, "unbiased": 2}
-MAX_ROWS = 1 << 16  # largest buffer of uniform rows per kernel call (the first is language.BLOCK)
+MAX_ROWS = 1 << 16  # largest buffer of pre-drawn uniform rows per KernelRun kernel call
 
-FIRST_ROWS = 256  # rows drawn for a run's first kernel call (doubling up to MAX_ROWS)
+# numpy's SeedSequence (pool size 4) and PCG64 constants, for the in-kernel generators (see _cell)
+U64 = np.uint64
+M32 = U64(0xFFFFFFFF)
+INIT_A, MULT_A, INIT_B, MULT_B = U64(0x43b0d7e5), U64(0x931e8875), U64(0x8b51f9dd), U64(0x58f38ded)
+MIX_MULT_L, MIX_MULT_R, XSHIFT = U64(0xca01f9dd), U64(0x4973f715), U64(16)
+PCG_MUL_HI, PCG_MUL_LO = U64(0x2360ED051FC65DA4), U64(0x4385DF649FCCF645)
+S32, S58, S63, S11, ONE = U64(32), U64(58), U64(63), U64(11), U64(1)
+CELL_ROWS = 64  # uniform rows generated per _advance call inside _cell
+FIRST_ROWS = 256  # KernelRun: rows drawn for its first kernel call (doubling up to MAX_ROWS)
 # per-run int64 state vector ``st`` (then the F follower choices of the current iteration)
 S_PREV, S_RUNLEN, S_TOTAL, S_DONE, S_VIDX, S_CONV, S_BAGN = range(7)
 # per-run int64 rows ``tr[row, input]``
@@ -219,10 +231,115 @@ if numba is not None:
 
 
     @numba.njit(cache=True)
-    def _advance_all(U, rows, want, st, tr, L, Fo, z, par):
-        """``_advance`` for every run r of a cell, each on its own buffer ``U[r]``."""
-        for r in range(U.shape[0]):
-            rows[r] = _advance(U[r], rows[r], want, st[r], tr[r], L[r], Fo[r], z, par)
+    def _hashmix(value, hc):
+        value = (value ^ hc[0]) & M32
+        hc[0] = (hc[0] * MULT_A) & M32
+        value = (value * hc[0]) & M32
+        value ^= value >> XSHIFT
+        return value
+
+    @numba.njit(cache=True)
+    def _mix(x, y):
+        r = (MIX_MULT_L * x - MIX_MULT_R * y) & M32
+        r ^= r >> XSHIFT
+        return r
+
+    @numba.njit(cache=True)
+    def seed_pool(entropy):
+        """numpy SeedSequence pool (pool_size 4) of an assembled entropy array (uint64 holding uint32 words)."""
+        pool = np.zeros(4, np.uint64)
+        hc = np.empty(1, np.uint64); hc[0] = INIT_A
+        n = entropy.shape[0]
+        for i in range(4):
+            pool[i] = _hashmix(entropy[i] if i < n else U64(0), hc)
+        for s in range(4):
+            for d in range(4):
+                if s != d:
+                    pool[d] = _mix(pool[d], _hashmix(pool[s], hc))
+        for s in range(4, n):
+            for d in range(4):
+                pool[d] = _mix(pool[d], _hashmix(entropy[s], hc))
+        return pool
+
+    @numba.njit(cache=True)
+    def state4(pool):
+        """SeedSequence.generate_state(4, uint64)."""
+        hc = INIT_B
+        w = np.zeros(8, np.uint64)
+        for i in range(8):
+            v = (pool[i % 4] ^ hc) & M32
+            hc = (hc * MULT_B) & M32
+            v = (v * hc) & M32
+            v ^= v >> XSHIFT
+            w[i] = v
+        out = np.zeros(4, np.uint64)
+        for j in range(4):
+            out[j] = w[2 * j] | (w[2 * j + 1] << S32)
+        return out
+
+    @numba.njit(cache=True)
+    def _mulhi(a, b):
+        a0 = a & M32; a1 = a >> S32; b0 = b & M32; b1 = b >> S32
+        p00 = a0 * b0; p01 = a0 * b1; p10 = a1 * b0; p11 = a1 * b1
+        mid = (p00 >> S32) + (p01 & M32) + (p10 & M32)
+        return p11 + (p01 >> S32) + (p10 >> S32) + (mid >> S32)
+
+    @numba.njit(cache=True)
+    def _step(rng):
+        # state = state * MUL + inc (mod 2^128); rng = [state_hi, state_lo, inc_hi, inc_lo]
+        shi, slo = rng[0], rng[1]
+        lo = slo * PCG_MUL_LO
+        hi = _mulhi(slo, PCG_MUL_LO) + shi * PCG_MUL_LO + slo * PCG_MUL_HI
+        nlo = lo + rng[3]
+        carry = U64(1) if nlo < lo else U64(0)
+        rng[0] = hi + rng[2] + carry
+        rng[1] = nlo
+
+    @numba.njit(cache=True)
+    def pcg_seed(s4):
+        rng = np.zeros(4, np.uint64)
+        # inc = (initseq << 1) | 1, initseq = (s4[2] hi, s4[3] lo)
+        rng[2] = (s4[2] << ONE) | (s4[3] >> S63)
+        rng[3] = (s4[3] << ONE) | ONE
+        _step(rng)
+        lo = rng[1] + s4[1]
+        carry = U64(1) if lo < rng[1] else U64(0)
+        rng[0] = rng[0] + s4[0] + carry
+        rng[1] = lo
+        _step(rng)
+        return rng
+
+    @numba.njit(cache=True)
+    def next_double(rng):
+        _step(rng)
+        hi, lo = rng[0], rng[1]
+        v = hi ^ lo
+        rot = hi >> S58
+        r = (v >> rot) | (v << ((U64(64) - rot) & S63))
+        return float(r >> S11) * (1.0 / 9007199254740992.0)
+
+    @numba.njit(cache=True)
+    def _cell(entropy, want, L0, Fo0, st0, tr0, z, par, D, conv, total, dialect):
+        """Every run of a cell in one call.  Run r's generator is rebuilt here exactly as
+        ``language.run_generators`` builds it (SeedSequence entropy = ``entropy`` with its last
+        word set to r, then PCG64), and fills rows of D uniforms in the plain loop's order."""
+        U = np.empty((CELL_ROWS, D))
+        e = entropy.copy()
+        for r in range(conv.shape[0]):
+            e[e.shape[0] - 1] = U64(r)
+            rng = pcg_seed(state4(seed_pool(e)))
+            L, Fo, st, tr = L0.copy(), Fo0.copy(), st0.copy(), tr0.copy()
+            row = CELL_ROWS
+            while st[S_CONV] == 0 and st[S_TOTAL] < par[P_CAP]:
+                if row >= CELL_ROWS:
+                    for i in range(CELL_ROWS):
+                        for j in range(D):
+                            U[i, j] = next_double(rng)
+                    row = 0
+                row = _advance(U, row, want, st, tr, L, Fo, z, par)
+            conv[r] = st[S_CONV]
+            total[r] = st[S_TOTAL]
+            dialect[r] = tr[T_DIALECT]
 
 
 class _Start:
@@ -259,16 +376,12 @@ class KernelRun:
     source and stream), so ``adapt`` can continue a run on a changed task; ``want`` is
     ``np.array(task.actions)``."""
 
-    def __init__(self, start: _Start, gen: np.random.Generator, state=None, U=None, row: int = 0):
-        """A fresh run, or (``state`` = (L, Fo, st, tr) arrays, ``U``, ``row``) one continued
-        from the batched first pass of ``run_kernel``."""
+    def __init__(self, start: _Start, gen: np.random.Generator):
         self.s, self.gen = start, gen
-        if state is None:
-            state = start.L.copy(), start.Fo.copy(), start.st.copy(), start.tr.copy()
-        self.L, self.Fo, self.st, self.tr = state
-        self.U = np.zeros((0, start.D)) if U is None else U
-        self.row = row
-        self.rows = FIRST_ROWS if U is None else min(2 * U.shape[0], MAX_ROWS)
+        self.L, self.Fo, self.st, self.tr = start.L.copy(), start.Fo.copy(), start.st.copy(), start.tr.copy()
+        self.U = np.zeros((0, start.D))
+        self.row = 0
+        self.rows = FIRST_ROWS
 
     def converge(self, want: np.ndarray) -> RunResult:
         """A fresh convergence tracker, then ``resume``."""
@@ -307,28 +420,46 @@ def _want(task: Task) -> np.ndarray:
     return np.array(task.actions, dtype=np.int64)
 
 
+def _words(n: int) -> list[int]:
+    """numpy's ``_int_to_uint32_array``: a non-negative int as little-endian 32-bit words."""
+    if n < 0:
+        raise ValueError(f"seed must be >= 0, got {n}")
+    out = [] if n else [0]
+    while n:
+        out.append(n & 0xFFFFFFFF)
+        n >>= 32
+    return out
+
+
+def _entropy(seed: int, members: int, k: int) -> np.ndarray:
+    """SeedSequence(seed, spawn_key=(members, k, r)) entropy as numpy assembles it (run entropy
+    padded to the pool size 4, then the spawn key's words); the last word is r, set per run.
+    Checked against numpy's own pool for run 0."""
+    run = _words(seed)
+    run += [0] * (4 - len(run))
+    e = np.array(run + _words(members) + _words(k) + [0], np.uint64)
+    if not np.array_equal(seed_pool(e), np.random.SeedSequence(seed, spawn_key=(members, k, 0)).pool):
+        raise AssertionError("in-kernel SeedSequence differs from numpy's")  # a numpy change; never seen
+    return e
+
+
 def run_kernel(k: int, members: int, runs: int, seed: int, cfg: Config, progress=None) -> list[RunResult]:
-    """The compiled loop: same arguments and results as ``language.run_plain``."""
+    """The compiled loop: same arguments and results as ``language.run_plain``; all runs in one
+    kernel call (``_cell``), generators included."""
     if members < 2 or k < 2:
         raise ValueError(f"need members >= 2 and k >= 2, got members={members} k={k}")
+    if not 0 < runs < 2 ** 32:
+        raise ValueError(f"runs must be in 1..2^32-1, got {runs}")
     start, want = _Start(k, members, cfg), _want(Task.identity(k, members))
-    gens = run_generators(seed, members, k, runs)
-    # first pass: every run in one kernel call, FIRST_ROWS uniform rows each (most short runs end here)
-    L = np.repeat(start.L[None], runs, axis=0)
-    Fo = np.repeat(start.Fo[None], runs, axis=0)
-    st = np.repeat(start.st[None], runs, axis=0)
-    tr = np.repeat(start.tr[None], runs, axis=0)
-    U = np.empty((runs, FIRST_ROWS, start.D))
-    for g, u in zip(gens, U):
-        g.random(out=u)
-    rows = np.zeros(runs, np.int64)
-    _advance_all(U, rows, want, st, tr, L, Fo, start.z, start.par)
-    out = []
-    for r, g in enumerate(gens):
-        kr = KernelRun(start, g, (L[r], Fo[r], st[r], tr[r]), U[r], int(rows[r]))
-        out.append(kr.resume(want))
-        if progress is not None:
-            progress(1)
+    conv, total = np.zeros(runs, np.int64), np.zeros(runs, np.int64)
+    dialect = np.zeros((runs, k), np.int64)
+    _cell(_entropy(seed, members, k), want, start.L, start.Fo, start.st, start.tr, start.z, start.par,
+          start.D, conv, total, dialect)
+    its = total if cfg.count_verification else total - k
+    out = [RunResult(True, i, t, tuple(d)) if c else RunResult(False, None, t, None)
+           for c, i, t, d in zip(conv.tolist(), its.tolist(), total.tolist(), dialect.tolist())]
+    if progress is not None:
+        progress(runs)
     return out
 
 
@@ -357,5 +488,5 @@ def warm_up() -> None:
     """Compile the kernel (or load it from numba's cache) outside any timing; the variant flags
     are run-time arguments, so one compilation serves every variant and size."""
     if numba is not None:
-        run_kernel(2, 2, 1, 0, Config(cap=50))  # the batched first pass
-        adapt_kernel(2, 2, 1, 0, Config(cap=50))  # the per-run kernel
+        run_kernel(2, 2, 1, 0, Config(cap=50))  # the whole-cell kernel
+        adapt_kernel(2, 2, 1, 0, Config(cap=50))  # the per-run kernel on pre-drawn uniforms
