@@ -19,6 +19,7 @@ IMPORT_KEYS = {
     "numpy": "python3-numpy", "matplotlib": "python3-matplotlib", "PIL": "python3-pil", "tqdm": "python3-tqdm",
     "rosbags": "python3-rosbags-pip", "jsonschema": "python3-jsonschema", "pymunk": "python3-pymunk-pip",
     "yaml": "python3-yaml", "imageio_ffmpeg": "python3-imageio-ffmpeg-pip", "foxglove": "python3-foxglove-sdk-pip",
+    "numba": "python3-numba",
 }
 # sim_bridge.graph_bench (socbots bench sim --ros) starts robot processes through robot_nodes.launcher; it is
 # reached only through the socbots command, which robot_nodes owns (an exec_depend would be a cycle)
