@@ -164,6 +164,11 @@ def test_without_numba_the_cli_falls_back_and_says_so(monkeypatch, capsys):
     assert resolve_impl("numba") == "batched"
     assert "numba kernel unavailable" in capsys.readouterr().err, "an explicit --impl numba must say it fell back"
     assert resolve_impl("auto", fallback="plain") == "plain"
+    from robot_nodes.cli import main
+    assert main(["language", "bench", "--sizes", "2", "--runs", "2", "--plain-runs", "1", "--json"]) == 0
+    cap = capsys.readouterr()
+    assert json.loads(cap.out)["impls"] == ["plain", "batched"] and "not timed" in cap.err, \
+        "bench without numba must time the others and say the kernel was not timed"
 
 
 def test_seed_determinism_and_run_independence():

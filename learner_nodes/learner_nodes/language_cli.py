@@ -366,8 +366,12 @@ def cmd_bench(args) -> int:
     from learner_nodes.language import run_plain
     from learner_nodes.language_batched import run_batched
     cfg = config_from_args(args)
+    from learner_nodes.language_kernel import unavailable
     impls = [("batched", run_batched)]
-    if resolve_impl("numba", fallback="none") == "numba":
+    why = unavailable()
+    if why is not None:
+        print(f"socbots language bench: numba kernel unavailable ({why}); not timed", file=sys.stderr)
+    else:
         from learner_nodes.language_kernel import run_kernel, warm_up
         warm_up()  # compile (or load the cache) before any timing
         impls.append(("numba", run_kernel))
