@@ -132,6 +132,35 @@ def test_kernel_equals_plain(cfg, k, members):
     assert len(a) == len(b) == 8
 
 
+@pytest.mark.parametrize("cfg", [Config(cap=1500), Config(leader="separate", ties="last", cap=1500),
+                                 Config(prior="untried", ties="first", inputs="bag", cap=1500)],
+                         ids=["joint-random", "separate-last", "untried-first-bag"])
+@pytest.mark.parametrize("members", [2, 3])
+def test_kernel_learns_the_same_tables_on_long_rows(cfg, members):
+    """k = 18: every table row is longer than language_kernel.TRACK (the kernel then keeps each row's
+    maximum instead of scanning it); after the same iterations every (x, n) entry must equal the plain loop's."""
+    from learner_nodes.language import (InputSource, Troupe, UniformStream, run_generators, run_to_convergence,
+                                        uniforms_per_iteration)
+    k = 18
+    assert k > language_kernel.TRACK
+    task = Task.identity(k, members)
+    g_plain, g_kernel = run_generators(3, members, k, 1) + run_generators(3, members, k, 1)
+    troupe = Troupe(k, members, cfg)
+    a = run_to_convergence(troupe, task, InputSource(k, cfg.inputs, cfg.max_run),
+                           UniformStream(g_plain, uniforms_per_iteration(members - 1)), cfg)
+    kr = language_kernel.KernelRun(language_kernel._Start(k, members, cfg), g_kernel)
+    b = kr.converge(language_kernel._want(task))
+    assert (a.converged, a.iterations, a.executed) == (b.converged, b.iterations, b.executed)
+    if cfg.leader == "joint":
+        lead = [(troupe.leader.tables[i], kr.L[:2, 0, i]) for i in range(k)]
+    else:
+        lead = [(troupe.leader.action_tables[i], kr.L[:2, 0, i]) for i in range(k)] + \
+               [(troupe.leader.signal_tables[i], kr.L[:2, 1, i]) for i in range(k)]
+    fol = [(f.tables[s], kr.Fo[:2, j, s]) for j, f in enumerate(troupe.followers) for s in range(k)]
+    for n, (est, xn) in enumerate(lead + fol):
+        assert est.x == xn[0].tolist() and est.n == xn[1].tolist(), f"table row {n} differs after {a.executed} iterations"
+
+
 @pytest.mark.parametrize("seed,key", [(0, (2, 3)), (7, (3, 10)), (2 ** 40 + 3, (2, 2)), (2 ** 64 + 1, (5, 20))])
 def test_kernel_generators_are_numpys(seed, key):
     from learner_nodes.language import run_generators

@@ -42,6 +42,7 @@ INIT_A, MULT_A, INIT_B, MULT_B = U64(0x43b0d7e5), U64(0x931e8875), U64(0x8b51f9d
 MIX_MULT_L, MIX_MULT_R, XSHIFT = U64(0xca01f9dd), U64(0x4973f715), U64(16)
 PCG_MUL_HI, PCG_MUL_LO = U64(0x2360ED051FC65DA4), U64(0x4385DF649FCCF645)
 S32, S58, S63, S11, ONE = U64(32), U64(58), U64(63), U64(11), U64(1)
+TRACK = 16  # rows with more options keep their maximum up to date instead of scanning for it
 CELL_ROWS = 64  # uniform rows generated per _advance call inside _cell
 FIRST_ROWS = 256  # KernelRun: rows drawn for its first kernel call (doubling up to MAX_ROWS)
 # per-run int64 state vector ``st`` (then the F follower choices of the current iteration)
@@ -64,27 +65,30 @@ def unavailable() -> str | None:
 
 if numba is not None:
     @numba.njit(cache=True, inline="always")
-    def _pick(b, u, ties):
-        """``interval_estimation.pick_max`` over one row of bounds."""
+    def _pick(b, u, ties, mx, m):
+        """``interval_estimation.pick_max`` over one row of bounds; for rows longer than TRACK
+        its maximum ``mx`` and number of maxima ``m`` are known (kept up to date by ``_upd``)."""
         n = b.shape[0]
-        mx = b[0]
-        m = 1
-        first = 0
-        for i in range(1, n):  # one pass: the maximum, where it first occurs, how often
-            v = b[i]
-            if v > mx:
-                mx = v
-                m = 1
-                first = i
-            elif v == mx:
-                m += 1
-        if m == 1:
-            return first
-        if ties == 1:
-            j = 0
-        elif ties == 2:
-            j = m - 1
-        else:
+        if n <= TRACK:  # short row: one pass finds the maximum, where it first occurs, how often
+            mx = b[0]
+            m = 1
+            first = 0
+            for i in range(1, n):
+                v = b[i]
+                if v > mx:
+                    mx = v
+                    m = 1
+                    first = i
+                elif v == mx:
+                    m += 1
+            if m == 1:
+                return first
+        if ties == 2 and m > 1:  # the last maximum
+            for i in range(n - 1, -1, -1):
+                if b[i] == mx:
+                    return i
+        j = 0
+        if ties == 0 and m > 1:
             j = int(u * m)
             if j > m - 1:
                 j = m - 1
@@ -108,16 +112,46 @@ if numba is not None:
         return num / den
 
     @numba.njit(cache=True, inline="always")
-    def _upd(X, N, B, i, j, rew, z, wilson):
+    def _upd(X, N, B, i, j, rew, z, wilson, M, t):
+        """Figure 3's update of option j of row i, its new bound, and (rows longer than TRACK)
+        the row's maximum ``M[0, t, i]`` and number of maxima ``M[1, t, i]`` (t: which table)."""
+        old = B[i, j]
         X[i, j] += rew
         N[i, j] += 1.0
-        B[i, j] = _bound(X[i, j], N[i, j], z, wilson)
+        v = _bound(X[i, j], N[i, j], z, wilson)
+        B[i, j] = v
+        if B.shape[1] <= TRACK:  # short rows are scanned by _pick instead
+            return
+        mx = M[0, t, i]
+        if v > mx:
+            M[0, t, i] = v
+            M[1, t, i] = 1.0
+        elif v == mx:
+            if old != mx:
+                M[1, t, i] += 1.0
+        elif old == mx:
+            if M[1, t, i] > 1.0:
+                M[1, t, i] -= 1.0
+            else:  # the only maximum went down: find the new one
+                b = B[i]
+                mx = b[0]
+                m = 1.0
+                for jj in range(1, b.shape[0]):
+                    w = b[jj]
+                    if w > mx:
+                        mx = w
+                        m = 1.0
+                    elif w == mx:
+                        m += 1.0
+                M[0, t, i] = mx
+                M[1, t, i] = m
 
     @numba.njit(cache=True)
-    def _advance(U, row, want, st, tr, L, Fo, z, par):
+    def _advance(U, row, want, st, tr, L, Fo, M, z, par):
         """Iterate one run from buffer row ``row`` until converged, at the cap or out of rows;
         returns the next unused row.  State (``st``, ``tr``, tables ``L``, ``Fo``: x, n, bound
-        stacked on the first axis) is updated in place."""
+        stacked on the first axis; ``M``: each row's maximum bound and number of maxima, for the
+        leader's tables 0, 1 and follower f's table 2 + f) is updated in place."""
         wilson, ties, separate, inputs = par[P_WILSON], par[P_TIES], par[P_SEPARATE], par[P_INPUTS]
         max_run, counts_criterion, rounds, cap = par[P_MAXRUN], par[P_COUNTS], par[P_ROUNDS], par[P_CAP]
         LX, LN, LB = L[0], L[1], L[2]
@@ -169,27 +203,27 @@ if numba is not None:
                 st[S_PREV] = inp
             # --- leader, followers, reward
             if separate:
-                a = _pick(LB[0, inp], u[1], ties)
-                s = _pick(LB[1, inp], u[2], ties)
+                a = _pick(LB[0, inp], u[1], ties, M[0, 0, inp], int(M[1, 0, inp]))
+                s = _pick(LB[1, inp], u[2], ties, M[0, 1, inp], int(M[1, 1, inp]))
                 jl = 0
             else:
-                jl = _pick(LB[0, inp], u[1], ties)
+                jl = _pick(LB[0, inp], u[1], ties, M[0, 0, inp], int(M[1, 0, inp]))
                 a = jl // k
                 s = jl % k
             ok = a == want[inp, 0]
             for f in range(F):  # every follower chooses before anyone is reinforced
-                fa = _pick(FB[f, s], u[3 + f], ties)
+                fa = _pick(FB[f, s], u[3 + f], ties, M[0, 2 + f, s], int(M[1, 2 + f, s]))
                 if fa != want[inp, 1 + f]:
                     ok = False
                 fas[f] = fa
             rew = 1.0 if ok else 0.0
             if separate:
-                _upd(LX[0], LN[0], LB[0], inp, a, rew, z, wilson)
-                _upd(LX[1], LN[1], LB[1], inp, s, rew, z, wilson)
+                _upd(LX[0], LN[0], LB[0], inp, a, rew, z, wilson, M, 0)
+                _upd(LX[1], LN[1], LB[1], inp, s, rew, z, wilson, M, 1)
             else:
-                _upd(LX[0], LN[0], LB[0], inp, jl, rew, z, wilson)
+                _upd(LX[0], LN[0], LB[0], inp, jl, rew, z, wilson, M, 0)
             for f in range(F):
-                _upd(FX[f], FN[f], FB[f], s, fas[f], rew, z, wilson)
+                _upd(FX[f], FN[f], FB[f], s, fas[f], rew, z, wilson, M, 2 + f)
             if vidx >= 0:
                 dialect[inp] = s
             # --- convergence tracker (ConvergenceTracker.record)
@@ -319,7 +353,7 @@ if numba is not None:
         return float(r >> S11) * (1.0 / 9007199254740992.0)
 
     @numba.njit(cache=True)
-    def _cell(entropy, want, L0, Fo0, st0, tr0, z, par, D, conv, total, dialect):
+    def _cell(entropy, want, L0, Fo0, M0, st0, tr0, z, par, D, conv, total, dialect):
         """Every run of a cell in one call.  Run r's generator is rebuilt here exactly as
         ``language.run_generators`` builds it (SeedSequence entropy = ``entropy`` with its last
         word set to r, then PCG64), and fills rows of D uniforms in the plain loop's order."""
@@ -328,7 +362,7 @@ if numba is not None:
         for r in range(conv.shape[0]):
             e[e.shape[0] - 1] = U64(r)
             rng = pcg_seed(state4(seed_pool(e)))
-            L, Fo, st, tr = L0.copy(), Fo0.copy(), st0.copy(), tr0.copy()
+            L, Fo, M, st, tr = L0.copy(), Fo0.copy(), M0.copy(), st0.copy(), tr0.copy()
             row = CELL_ROWS
             while st[S_CONV] == 0 and st[S_TOTAL] < par[P_CAP]:
                 if row >= CELL_ROWS:
@@ -336,7 +370,7 @@ if numba is not None:
                         for j in range(D):
                             U[i, j] = next_double(rng)
                     row = 0
-                row = _advance(U, row, want, st, tr, L, Fo, z, par)
+                row = _advance(U, row, want, st, tr, L, Fo, M, z, par)
             conv[r] = st[S_CONV]
             total[r] = st[S_TOTAL]
             dialect[r] = tr[T_DIALECT]
@@ -356,6 +390,9 @@ class _Start:
         self.Fo = np.empty((3, members - 1, k, k))
         for a in (self.L, self.Fo):
             a[0], a[1], a[2] = px, pn, b0
+        self.M = np.empty((2, 2 + members - 1, k))  # every row: maximum b0, all options tied
+        self.M[0] = b0
+        self.M[1, :2], self.M[1, 2:] = nl, k
         self.st = np.zeros(7 + members - 1, np.int64)
         self.st[S_PREV] = -1
         self.st[S_BAGN] = k
@@ -378,7 +415,8 @@ class KernelRun:
 
     def __init__(self, start: _Start, gen: np.random.Generator):
         self.s, self.gen = start, gen
-        self.L, self.Fo, self.st, self.tr = start.L.copy(), start.Fo.copy(), start.st.copy(), start.tr.copy()
+        self.L, self.Fo, self.M = start.L.copy(), start.Fo.copy(), start.M.copy()
+        self.st, self.tr = start.st.copy(), start.tr.copy()
         self.U = np.zeros((0, start.D))
         self.row = 0
         self.rows = FIRST_ROWS
@@ -413,7 +451,7 @@ class KernelRun:
                 self.U = self.gen.random((self.rows, s.D))
                 self.row = 0
                 self.rows = min(2 * self.rows, MAX_ROWS)
-            self.row = _advance(self.U, self.row, want, self.st, self.tr, self.L, self.Fo, s.z, s.par)
+            self.row = _advance(self.U, self.row, want, self.st, self.tr, self.L, self.Fo, self.M, s.z, s.par)
 
 
 def _want(task: Task) -> np.ndarray:
@@ -453,7 +491,7 @@ def run_kernel(k: int, members: int, runs: int, seed: int, cfg: Config, progress
     start, want = _Start(k, members, cfg), _want(Task.identity(k, members))
     conv, total = np.zeros(runs, np.int64), np.zeros(runs, np.int64)
     dialect = np.zeros((runs, k), np.int64)
-    _cell(_entropy(seed, members, k), want, start.L, start.Fo, start.st, start.tr, start.z, start.par,
+    _cell(_entropy(seed, members, k), want, start.L, start.Fo, start.M, start.st, start.tr, start.z, start.par,
           start.D, conv, total, dialect)
     its = total if cfg.count_verification else total - k
     out = [RunResult(True, i, t, tuple(d)) if c else RunResult(False, None, t, None)
