@@ -123,7 +123,7 @@ KERNEL_VARIANTS = VARIANTS + [
                                                       "half-rounds2-z1.96", "success-separate-counts1-first"])
 @pytest.mark.parametrize("k,members", [(2, 2), (3, 2), (3, 3), (6, 2)])
 def test_kernel_equals_plain(cfg, k, members):
-    # 8 runs: short ones end in the kernel's first pass over all runs, long ones (k=6) continue run by run
+    # 8 runs in one _cell call; at k=6 runs outlast many CELL_ROWS blocks of in-kernel uniforms, capped runs included
     a = run_plain(k, members, 8, 7, cfg)
     b = run_kernel(k, members, 8, 7, cfg)
     for i, (x, y) in enumerate(zip(a, b)):
