@@ -17,4 +17,7 @@ nice -n 10 socbots forage learn --preset stop7 --reinforcement all --trials 10 -
 nice -n 10 socbots forage control --preset stop7 --seeds 10 --minutes 30 --seed 0 --workers 2 --out $R/variant_preset_stop7 --json > $R/variant_preset_stop7/control_stdout.json
 # the sensitivity study: each open magnitude at half and double its default (A_dov, 2 trials each)
 nice -n 10 socbots forage sweep --grid region --functions A_dov --trials 2 --minutes 30 --seed 0 --workers 2 --cache runs/cache/forage-sweep --out $R/sweep --json > $R/sweep/sweep_stdout.json
+# the same learning experiment over the whole node graph (simulator + 4 robot processes, lockstep), 4 trials
+mkdir -p $R/ros
+nice -n 10 socbots forage learn --reinforcement A_dov --trials 4 --minutes 30 --seed 0 --ros --quiet --json --out $R/ros > $R/ros/learn_stdout.json
 socbots forage report --out $R
