@@ -1,5 +1,7 @@
 """ament_python packaging for colcon (ros2_ws/src links here); the venv uses the root pyproject.toml."""
 
+from glob import glob
+
 from setuptools import find_packages, setup
 
 package_name = "msgs_json"
@@ -11,6 +13,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", sorted(glob(package_name + "/config/*.json"))),
     ],
     package_data={package_name: ["schemas/*.json", "config/*.json"]},
     include_package_data=True,

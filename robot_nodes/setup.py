@@ -27,7 +27,6 @@ setup(
         "console_scripts": [
             "robot = robot_nodes.robot_process:main",
             "instructor = robot_nodes.instructor_node:main",
-            "socbots = robot_nodes.cli:main",
         ],
     },
 )

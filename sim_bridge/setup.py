@@ -13,10 +13,9 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/config", sorted(glob(package_name + "/config/*.json"))
-         + sorted(glob(package_name + "/config/*.yaml"))),
+        ("share/" + package_name + "/config", sorted(glob(package_name + "/config/*.yaml"))),
     ],
-    package_data={package_name: ["schemas/*.json", "config/*.json", "config/*.yaml"]},
+    package_data={package_name: ["config/*.yaml"]},
     include_package_data=True,
     install_requires=["setuptools"],
     zip_safe=True,

@@ -4,7 +4,7 @@ from __future__ import annotations
 import json
 import math
 
-from sim_bridge import bag as B
+from socbots_tools import bag as B
 
 ARENA = {"width": 4.5, "height": 3.6, "home": [0.0, 0.0, 1.2, 1.2], "obstacles": []}
 RELIABLE = {"history": "keep_last", "depth": 10, "reliability": "reliable", "durability": "volatile"}

@@ -60,8 +60,44 @@ def ros():
     h.close()
 
 
+# --------------------------------------------------------------------------- tiers
+#
+# A test that starts processes asks for the `spawns` fixture (directly, or through `procs` or a fixture that
+# builds on it) and is then marked `graph` at collection; `scripts/test -m "not graph"` is the fast loop. A test
+# that starts a process without asking fails, naming the fixture, so the tiers cannot drift.
+PROCESS_FIXTURES = {"spawns"}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if PROCESS_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.graph)
+
+
+@pytest.fixture(scope="session")
+def spawns():
+    """Declares that a test (or a fixture) starts processes: the test is marked `graph`."""
+    return True
+
+
+@pytest.fixture(autouse=True)
+def _processes_only_where_declared(request, monkeypatch):
+    if PROCESS_FIXTURES & set(request.fixturenames):
+        yield
+        return
+    import subprocess
+    real_init = subprocess.Popen.__init__
+
+    def refuse(self, args, *a, **kw):
+        raise AssertionError(f"{request.node.nodeid} starts a process ({args!r}) but does not ask for the `spawns` "
+                             "(or `procs`) fixture, so it would run in the fast tier (`-m \"not graph\"`)")
+    monkeypatch.setattr(subprocess.Popen, "__init__", refuse)
+    yield
+    monkeypatch.setattr(subprocess.Popen, "__init__", real_init)
+
+
 @pytest.fixture
-def procs():
+def procs(spawns):
     """Start child processes with procs.start(argv); all are stopped after the test."""
     from graph import Proc
     started: list[Proc] = []

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from bag_helpers import RELIABLE, clock_cdr, moving_robots, snapshot, string_cdr, write_world_bag
 from graph import REPO, SOCBOTS, wait_until
 from msgs_json.rosenv import child_env
-from sim_bridge import bag as B
+from socbots_tools import bag as B
 
 FAKE_WORLD = [sys.executable, str(REPO / "tests" / "nodes" / "fake_world.py")]
 
@@ -67,7 +67,7 @@ def test_record_all_counts_types_and_sim_time_read_back_by_two_readers(tmp_path,
     summary = json.loads(log.strip().splitlines()[-1])
     assert summary["time_source"] == "sim", summary
 
-    # reader 1: rosbags, through sim_bridge.bag
+    # reader 1: rosbags, through socbots_tools.bag
     with B.Bag(out_dir) as bag:
         assert bag.time_source == "sim"
         for topic, n in published.items():
@@ -135,7 +135,7 @@ def test_record_interrupted_before_any_message_leaves_a_bag_that_opens(tmp_path,
         assert bag.message_count == 0
 
 
-def test_record_unknown_topic_says_so_and_still_closes_the_bag(tmp_path):
+def test_record_unknown_topic_says_so_and_still_closes_the_bag(spawns, tmp_path):
     out_dir = tmp_path / "unknown"
     out = run("record", "--topics", "/no_such_topic", "--output", str(out_dir), "--clock", "wall",
               "--duration", "1")
@@ -144,7 +144,7 @@ def test_record_unknown_topic_says_so_and_still_closes_the_bag(tmp_path):
         assert bag.message_count == 0 and bag.time_source == "wall"
 
 
-def test_record_refuses_an_existing_output(tmp_path):
+def test_record_refuses_an_existing_output(spawns, tmp_path):
     out = run("record", "--all", "--output", str(tmp_path), "--duration", "1")
     assert_clean_failure(out, "exists already")
 
@@ -210,20 +210,20 @@ def small_bag(tmp_path):
 
 
 @pytest.mark.parametrize("cmd", ["replay", "render"])
-def test_missing_bag_folder(tmp_path, cmd):
+def test_missing_bag_folder(spawns, tmp_path, cmd):
     extra = ["--output", str(tmp_path / "x.png")] if cmd == "render" else []
     assert_clean_failure(run(cmd, str(tmp_path / "nope"), *extra), "no bag at", "nope")
 
 
 @pytest.mark.parametrize("cmd", ["replay", "render"])
-def test_folder_without_metadata(tmp_path, small_bag, cmd):
+def test_folder_without_metadata(spawns, tmp_path, small_bag, cmd):
     (small_bag / "metadata.yaml").unlink()
     extra = ["--output", str(tmp_path / "x.png")] if cmd == "render" else []
     assert_clean_failure(run(cmd, str(small_bag), *extra), "no metadata.yaml", "killed before")
 
 
 @pytest.mark.parametrize("cmd", ["replay", "render"])
-def test_truncated_mcap(tmp_path, small_bag, cmd):
+def test_truncated_mcap(spawns, tmp_path, small_bag, cmd):
     mcap = next(small_bag.glob("*.mcap"))
     data = mcap.read_bytes()
     mcap.write_bytes(data[: len(data) // 2])
@@ -231,20 +231,20 @@ def test_truncated_mcap(tmp_path, small_bag, cmd):
     assert_clean_failure(run(cmd, str(small_bag), *extra), "cannot read", str(small_bag))
 
 
-def test_replay_unknown_topic(small_bag):
+def test_replay_unknown_topic(spawns, small_bag):
     assert_clean_failure(run("replay", str(small_bag), "--topics", "/no/such"), "/no/such", "not in", "/sim/world")
 
 
-def test_replay_empty_window(small_bag):
+def test_replay_empty_window(spawns, small_bag):
     assert_clean_failure(run("replay", str(small_bag), "--from", "1000"), "empty time window")
 
 
-def test_render_empty_window(tmp_path, small_bag):
+def test_render_empty_window(spawns, tmp_path, small_bag):
     assert_clean_failure(run("render", str(small_bag), "--output", str(tmp_path / "x.gif"), "--from", "100",
                              "--to", "200"), "empty time window", "0 to 19.5 s")
 
 
-def test_render_bag_without_world(tmp_path):
+def test_render_bag_without_world(spawns, tmp_path):
     path = tmp_path / "chat"
     _chatter_bag(path, n=3)
     assert_clean_failure(run("render", str(path), "--output", str(tmp_path / "x.png")), "no /sim/world")

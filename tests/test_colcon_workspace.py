@@ -11,12 +11,13 @@ from msgs_json.rosenv import child_env
 
 EXECUTABLES = {
     "sim_bridge": ["sim"],
-    "robot_nodes": ["robot", "instructor", "socbots"],
+    "robot_nodes": ["robot", "instructor"],
+    "socbots_tools": ["socbots"],
 }
 
 
 @pytest.fixture(scope="module")
-def workspace(tmp_path_factory):
+def workspace(spawns, tmp_path_factory):
     colcon = Path(sys.executable).parent / "colcon"
     if not colcon.exists():
         pytest.fail("colcon is not installed in the venv (colcon-common-extensions is a test dependency)")
@@ -25,7 +26,7 @@ def workspace(tmp_path_factory):
                           "--build-base", str(d / "build"), "--install-base", str(d / "install")],
                          capture_output=True, text=True, timeout=300, cwd=str(d), env=child_env())
     assert out.returncode == 0, f"colcon build failed:\n{out.stdout[-3000:]}\n{out.stderr[-3000:]}"
-    assert "4 packages finished" in out.stdout, out.stdout
+    assert "5 packages finished" in out.stdout, out.stdout
     return d / "install"
 
 
@@ -47,7 +48,7 @@ def test_every_executable_is_where_ros2_run_looks(workspace):
         "the JSON Schemas were not installed with msgs_json"
 
 
-def test_the_installed_simulator_runs_as_ros2_run_would_start_it(workspace, tmp_path, ros):
+def test_the_installed_simulator_runs_as_ros2_run_would_start_it(spawns, workspace, tmp_path, ros):
     from rosgraph_msgs.msg import Clock
     from msgs_json import qos
     exe = workspace / "sim_bridge" / "lib" / "sim_bridge" / "sim"
@@ -61,8 +62,8 @@ def test_the_installed_simulator_runs_as_ros2_run_would_start_it(workspace, tmp_
     assert p.popen.returncode == 0, p.describe()
 
 
-def test_an_installed_executable_starts_from_the_install_tree(workspace, tmp_path):
-    exe = workspace / "robot_nodes" / "lib" / "robot_nodes" / "socbots"
+def test_an_installed_executable_starts_from_the_install_tree(spawns, workspace, tmp_path):
+    exe = workspace / "socbots_tools" / "lib" / "socbots_tools" / "socbots"
     out = subprocess.run([str(exe), "echo", "/no_such_topic", "--timeout", "2"], capture_output=True, text=True,
                          timeout=60, cwd=str(tmp_path), env=_installed_env(workspace))
     assert out.returncode == 1 and "did not appear" in out.stderr, out.stderr
@@ -71,8 +72,8 @@ def test_an_installed_executable_starts_from_the_install_tree(workspace, tmp_pat
     assert str(workspace) in where.stdout, f"imported from {where.stdout!r}, not the install tree"
 
 
-def test_config_files_are_installed_under_share_and_found_through_the_ament_index(workspace, tmp_path):
-    for pkg, name in (("sim_bridge", "sim.yaml"), ("sim_bridge", "arena_troupe.json"),
+def test_config_files_are_installed_under_share_and_found_through_the_ament_index(spawns, workspace, tmp_path):
+    for pkg, name in (("sim_bridge", "sim.yaml"), ("msgs_json", "arena_troupe.json"),
                       ("robot_nodes", "forager.yaml"), ("robot_nodes", "troupe.yaml")):
         assert (workspace / pkg / "share" / pkg / "config" / name).is_file(), f"share/{pkg}/config/{name} missing"
     env = _installed_env(workspace)

@@ -9,7 +9,7 @@ from std_msgs.msg import String, UInt32
 from msgs_json import codec
 from msgs_json.epoch import JumpDetector
 from robot_nodes.forage_node import make_forage_nodes
-from sim_bridge import conversions as conv
+from msgs_json import conversions as conv
 from sim_bridge.world import World
 
 

@@ -9,7 +9,7 @@ from msgs_json import codec, qos
 from msgs_json.rosenv import child_env
 
 
-def test_four_learning_robots_forage_in_lockstep(ros, tmp_path):
+def test_four_learning_robots_forage_in_lockstep(spawns, ros, tmp_path):
     for rid in range(1, 5):
         ros.subscribe(f"/robot_{rid}/radio/tx", UInt8MultiArray)
         ros.subscribe(f"/robot_{rid}/learner/state", String, qos.LATCHED)
@@ -77,7 +77,7 @@ def _check_learn_json(res, trials):
         assert len(curve["t"]) == len(curve["fraction"]) >= 2, curve
 
 
-def test_forage_learn_headless_and_over_the_graph_report_the_same_measures(tmp_path):
+def test_forage_learn_headless_and_over_the_graph_report_the_same_measures(spawns, tmp_path):
     headless = _cli_json(["forage", "learn", "--reinforcement", "A_do", "--trials", "2", "--minutes", "1",
                           "--seed", "5", "--out", "", "--json", "--quiet"])
     _check_learn_json(headless, 2)
@@ -85,3 +85,35 @@ def test_forage_learn_headless_and_over_the_graph_report_the_same_measures(tmp_p
                      "--seed", "5", "--out", str(tmp_path), "--json", "--quiet"])
     _check_learn_json(ros, 1)
     assert ros["ros"] and (tmp_path / "learn_ros_A_do.json").exists()
+    # the same measures: every key of the headless result and of its trials is in the graph's, and vice versa
+    # (beyond what only one of them can know: the headless run's parameters, the graph's "ros" flag)
+    assert set(headless) - {"params"} == set(ros) - {"ros"}, (sorted(headless), sorted(ros))
+    assert set(headless["summary"]) == set(ros["summary"]), (sorted(headless["summary"]), sorted(ros["summary"]))
+    assert set(headless["trials"][0]) == set(ros["trials"][0]), (sorted(headless["trials"][0]), sorted(ros["trials"][0]))
+
+
+FIRST = 8  # decisions per robot
+
+
+def test_a_headless_run_and_a_lockstep_graph_run_with_one_seed_take_the_same_first_social_decisions(
+        spawns, ros, tmp_path):
+    """The README's central claim: the graph runs the headless code. With one seed, each robot's first
+    social decisions (the time, the condition, the peer and the behaviour chosen) are the same in both.
+    Later they may drift apart: DDS does not order messages across topics, so now and then a radio packet
+    lands one tick late in the graph (README, Architecture)."""
+    from socbots_tools.forage_run import decision, run_trial
+    from socbots_tools.trial import TrialConfig
+    headless = run_trial(TrialConfig(mode="A_dov", seed=3, minutes=0.5, first_decisions=FIRST))["first_decisions"]
+    argv = [SOCBOTS, "run", "--robots", "4", "--learner", "A_dov", "--minutes", "0.5", "--seed", "3",
+            "--output", str(tmp_path), "--json", "--quiet"]
+    for rid in range(1, 5):
+        ros.subscribe(f"/robot_{rid}/behaviour/events", String, qos.EVENT)
+        argv += ["--wait-for-subscriber", f"/robot_{rid}/behaviour/events"]  # no event is published unheard
+    out = subprocess.run(argv, capture_output=True, text=True, timeout=600, env=child_env())
+    assert out.returncode == 0, f"socbots run failed:\n{out.stderr[-3000:]}"
+    for rid in range(1, 5):
+        events = [codec.decode("experiment_event", m.data) for m in ros.got(f"/robot_{rid}/behaviour/events")]
+        graph = [decision(e) for e in events if e["event"] == "social_condition"][:FIRST]
+        assert len(headless[str(rid)]) == FIRST, f"robot_{rid} took only {len(headless[str(rid)])} decisions headless"
+        assert graph == headless[str(rid)], (f"robot_{rid}'s first social decisions differ:\n headless "
+                                             f"{headless[str(rid)]}\n graph    {graph}")

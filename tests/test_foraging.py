@@ -9,7 +9,7 @@ from learner_nodes.social import (BEHAVIOURS, CONDITIONS, SocialLearner, SocialL
                                   social_policy)
 from msgs_json import codec
 from msgs_json.radio import RadioPacketError, layouts_table
-from robot_nodes import social_radio as sr
+from msgs_json import forage_radio as sr
 from robot_nodes.foraging import Action, ForagingController, ForagingParams
 
 DT = 0.1
@@ -306,9 +306,10 @@ def test_vicarious_own_variant_credits_my_behaviour_with_that_peer():
 
 
 def test_headless_trial_is_deterministic_and_reports_what_the_cli_needs():
-    from robot_nodes.forage_run import TrialSpec, run_trial, summarize_learning
+    from socbots_tools.forage_run import run_trial, summarize_learning
+    from socbots_tools.trial import TrialConfig
     spec = dict(mode="A_dov", seed=3, minutes=0.5, record_every_s=5.0)
-    a, b = run_trial(TrialSpec(**spec)), run_trial(TrialSpec(**spec))
+    a, b = run_trial(TrialConfig(**spec)), run_trial(TrialConfig(**spec))
     for k in ("curve", "rule_learned_s", "policy_fraction", "events", "episode_direct"):
         assert a[k] == b[k], f"{k} differs between two runs with the same seed"
     assert [a["robots"][r]["matrix"] for r in a["robots"]] == [b["robots"][r]["matrix"] for r in b["robots"]]
@@ -319,7 +320,7 @@ def test_headless_trial_is_deterministic_and_reports_what_the_cli_needs():
     assert 0.0 <= s["converged_fraction"] <= 1.0
 
 
-def test_forage_control_cli_reports_time_to_80_percent_per_seed_censored():
+def test_forage_control_cli_reports_time_to_80_percent_per_seed_censored(spawns):
     """`socbots forage control --json`: per policy and seed the time to 80 % (or None), censored means, paired wins."""
     import json
     import subprocess
@@ -342,7 +343,7 @@ def test_forage_control_cli_reports_time_to_80_percent_per_seed_censored():
         assert s[label]["paired_seeds"] == 2 and s[label]["social_faster_in"].endswith("/2 seeds")
 
 
-def test_forage_ablate_cli_reports_each_alternative_paired_by_seed(tmp_path):
+def test_forage_ablate_cli_reports_each_alternative_paired_by_seed(spawns, tmp_path):
     """`socbots forage ablate --json`: per swapped rule, every alternative with its paired difference and SE."""
     import json
     import subprocess

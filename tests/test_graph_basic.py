@@ -32,7 +32,7 @@ def test_two_processes_exchange_and_echo_prints_it(ros, procs):
     assert out.stdout.count("---") == 2 and '"count"' in out.stdout, out.stdout
 
 
-def test_echo_on_missing_topic_fails_with_a_message():
+def test_echo_on_missing_topic_fails_with_a_message(spawns):
     out = subprocess.run([SOCBOTS, "echo", "/no_such_topic", "--timeout", "3"], capture_output=True, text=True,
                          timeout=60, env=child_env())
     assert out.returncode != 0

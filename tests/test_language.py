@@ -186,14 +186,14 @@ def test_kernel_adapt_equals_plain(cfg, change):
 
 
 def test_without_numba_the_cli_falls_back_and_says_so(monkeypatch, capsys):
-    from learner_nodes.language_cli import resolve_impl
+    from socbots_tools.language_cli import resolve_impl
     monkeypatch.setattr(language_kernel, "numba", None)
     assert language_kernel.unavailable() == "numba is not installed"
     assert resolve_impl("auto") == "batched" and capsys.readouterr().err == "", "auto falls back silently"
     assert resolve_impl("numba") == "batched"
     assert "numba kernel unavailable" in capsys.readouterr().err, "an explicit --impl numba must say it fell back"
     assert resolve_impl("auto", fallback="plain") == "plain"
-    from robot_nodes.cli import main
+    from socbots_tools.cli import main
     assert main(["language", "bench", "--sizes", "2", "--runs", "2", "--plain-runs", "1", "--json"]) == 0
     cap = capsys.readouterr()
     assert json.loads(cap.out)["impls"] == ["plain", "batched"] and "not timed" in cap.err, \
@@ -215,7 +215,7 @@ def test_cap_reports_not_converged():
 
 
 def test_cli_json_outputs_parse(capsys):
-    from robot_nodes.cli import main
+    from socbots_tools.cli import main
 
     def _cli(*args):
         rc = main(["language", *args])

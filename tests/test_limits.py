@@ -9,7 +9,7 @@ import textwrap
 
 from graph import SOCBOTS, wait_until
 from msgs_json.rosenv import clean_stale_fastdds_shm
-from sim_bridge.world import MAX_ROBOTS, graph_robot_count_problem
+from msgs_json.arena import MAX_ROBOTS, graph_robot_count_problem
 
 
 def _run(*argv):
@@ -17,7 +17,7 @@ def _run(*argv):
     return p.returncode, (p.stdout + p.stderr).strip()
 
 
-def test_too_many_robots_is_one_line_from_sim_and_robot_alike():
+def test_too_many_robots_is_one_line_from_sim_and_robot_alike(spawns):
     assert MAX_ROBOTS == 15
     rc, out = _run("sim", "--robots", "16")
     assert rc == 2 and len(out.splitlines()) == 1 and "1..15" in out and "4 bits" in out, out
@@ -25,21 +25,21 @@ def test_too_many_robots_is_one_line_from_sim_and_robot_alike():
     assert rc == 2 and len(out.splitlines()) == 1 and "1..15" in out, out
 
 
-def test_an_arena_that_cannot_park_the_robots_is_refused_in_one_line_naming_the_config():
+def test_an_arena_that_cannot_park_the_robots_is_refused_in_one_line_naming_the_config(spawns):
     rc, out = _run("sim", "--robots", "12")
     assert rc == 2 and len(out.splitlines()) == 1, out
     assert "arena.home" in out and "--config" in out, out
     assert graph_robot_count_problem(9) is None
 
 
-def test_sim_without_robots_option_takes_the_count_from_parameters_and_checks_it_in_one_line():
+def test_sim_without_robots_option_takes_the_count_from_parameters_and_checks_it_in_one_line(spawns):
     rc, out = _run("sim", "--duration", "0.2", "--rtf", "max", "--ros-args", "-p", "startup_timeout_s:=0.0")
     assert rc == 0 and "simulating 4 robots" in out, out
     rc, out = _run("sim", "--duration", "0.2", "--ros-args", "-p", "robots:=12")
     assert rc == 2 and len(out.splitlines()) == 1 and "arena.home" in out, out
 
 
-def test_children_die_with_a_killed_launcher():
+def test_children_die_with_a_killed_launcher(spawns):
     parent = subprocess.Popen([sys.executable, "-c", textwrap.dedent("""
         import subprocess, sys, time
         from msgs_json.rosenv import die_with_parent

@@ -1,7 +1,6 @@
 """One voice per robot: the simulator takes a robot's commands from one process at a time, and the publisher's
 GID that rclpy 7.1.6 does not hand to callbacks is recovered by GidExecutor."""
 import threading
-import time
 
 import pytest
 import rclpy

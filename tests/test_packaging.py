@@ -21,7 +21,7 @@ IMPORT_KEYS = {
     "yaml": "python3-yaml", "imageio_ffmpeg": "python3-imageio-ffmpeg-pip", "foxglove": "python3-foxglove-sdk-pip",
     "numba": "python3-numba",
 }
-# sim_bridge.graph_bench (socbots bench sim --ros) starts robot processes through robot_nodes.launcher; it is
+# socbots_tools.graph_bench (socbots bench sim --ros) starts robot processes through socbots_tools.launcher; it is
 # reached only through the socbots command, which robot_nodes owns (an exec_depend would be a cycle)
 ALLOWED_UNDECLARED = {("sim_bridge", "robot_nodes")}
 

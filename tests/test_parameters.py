@@ -52,7 +52,7 @@ def test_sim_describes_every_parameter_and_takes_an_integer_rtf_live(ros, procs)
     assert sim.alive(), sim.describe()
 
 
-def test_a_wrong_value_is_one_line_naming_the_parameter_and_range():
+def test_a_wrong_value_is_one_line_naming_the_parameter_and_range(spawns):
     cases = [
         ([SOCBOTS, "sim", "--ros-args", "-p", "rtf:=-1"], "rtf", "[0, 1000]"),
         ([SOCBOTS, "sim", "--ros-args", "-p", "robots:=abc"], "robots", "[1, 15]"),

@@ -7,7 +7,7 @@ from graph import REPO
 from msgs_json import topics
 
 
-def test_generated_tables_are_up_to_date():
+def test_generated_tables_are_up_to_date(spawns):
     out = subprocess.run([sys.executable, str(REPO / "scripts" / "readme_tables"), "--check"], capture_output=True,
                          text=True)
     assert out.returncode == 0, out.stderr

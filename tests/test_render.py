@@ -14,7 +14,7 @@ from PIL import Image
 from bag_helpers import moving_robots, snapshot, write_world_bag
 from graph import SOCBOTS, VENV_BIN
 from msgs_json.rosenv import child_env
-from sim_bridge import render as R
+from socbots_tools import render as R
 
 ROBOT_R = 0.15
 
@@ -97,7 +97,7 @@ def test_night_floor_and_carried_puck(tmp_path):
     assert np.abs(pixel(img, 2.0 + ROBOT_R + 0.05, 2.0, snap) - rgb(R.PUCK_COLOR)).max() <= 30, "carried puck"
 
 
-def test_cli_png_shows_the_last_snapshot_and_its_radio_ring(tmp_path, run_bag):
+def test_cli_png_shows_the_last_snapshot_and_its_radio_ring(spawns, tmp_path, run_bag):
     bag, snaps = run_bag
     out = tmp_path / "last.png"
     res = run("render", str(bag), "--output", str(out), "--width", "800", "--height", "660")
@@ -122,7 +122,7 @@ def test_cli_png_shows_the_last_snapshot_and_its_radio_ring(tmp_path, run_bag):
     assert all(np.abs(p - rgb(R.FLOOR_DAY)).max() <= 5 for p in quiet), "robot 1 did not transmit"
 
 
-def test_cli_png_at_a_time_picks_the_snapshot_before_it(tmp_path, run_bag):
+def test_cli_png_at_a_time_picks_the_snapshot_before_it(spawns, tmp_path, run_bag):
     bag, snaps = run_bag
     out = tmp_path / "at.png"
     res = run("render", str(bag), "--output", str(out), "--at", "0.7", "--json")
@@ -134,7 +134,7 @@ def test_cli_png_at_a_time_picks_the_snapshot_before_it(tmp_path, run_bag):
 
 
 # ---------------------------------------------------------------- animations -----------------------------------------
-def test_cli_gif_frame_count_size_and_content(tmp_path, run_bag):
+def test_cli_gif_frame_count_size_and_content(spawns, tmp_path, run_bag):
     bag, snaps = run_bag
     out = tmp_path / "run.gif"
     res = run("render", str(bag), "--output", str(out), "--speedup", "1", "--fps", "10", "--width", "400",
@@ -149,7 +149,7 @@ def test_cli_gif_frame_count_size_and_content(tmp_path, run_bag):
         assert_robots_drawn(img, snap, [(r["id"], r["x"], r["y"], r["theta"]) for r in snap["robots"]], tol=45)
 
 
-def test_cli_gif_window_and_speedup(tmp_path, run_bag):
+def test_cli_gif_window_and_speedup(spawns, tmp_path, run_bag):
     bag, _ = run_bag
     out = tmp_path / "part.gif"
     res = run("render", str(bag), "--output", str(out), "--from", "0.5", "--to", "1.5", "--speedup", "5",
@@ -158,7 +158,7 @@ def test_cli_gif_window_and_speedup(tmp_path, run_bag):
     assert Image.open(out).n_frames == 3  # 0.5, 1.0, 1.5
 
 
-def test_cli_mp4_works_without_a_system_ffmpeg(tmp_path, run_bag):
+def test_cli_mp4_works_without_a_system_ffmpeg(spawns, tmp_path, run_bag):
     bag, _ = run_bag
     out = tmp_path / "run.mp4"
     env = child_env({"PATH": str(VENV_BIN)})  # no system ffmpeg on this PATH: the imageio-ffmpeg wheel's is used
@@ -174,7 +174,7 @@ def test_cli_mp4_works_without_a_system_ffmpeg(tmp_path, run_bag):
     assert frames and int(frames[-1].split("=")[1].split()[0]) == 21, frames[-1:]
 
 
-def test_cli_rejects_other_formats(tmp_path, run_bag):
+def test_cli_rejects_other_formats(spawns, tmp_path, run_bag):
     bag, _ = run_bag
     res = run("render", str(bag), "--output", str(tmp_path / "x.bmp"))
     assert res.returncode != 0 and ".png, .gif or .mp4" in res.stderr

@@ -13,7 +13,7 @@ def digest(folder):
     return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(folder.iterdir()) if p.is_file()}
 
 
-def test_language_plot_without_outdir_writes_under_runs_and_leaves_results_alone(tmp_path):
+def test_language_plot_without_outdir_writes_under_runs_and_leaves_results_alone(spawns, tmp_path):
     before = digest(LANG)
     out = subprocess.run([SOCBOTS, "language", "plot", "--tables", f"m2={LANG / 'table_m2.json'}",
                           "--trace", str(LANG / "trace_k2.json"), "--json"], capture_output=True, text=True,
@@ -26,7 +26,7 @@ def test_language_plot_without_outdir_writes_under_runs_and_leaves_results_alone
     assert digest(LANG) == before, "socbots language plot changed results/language"
 
 
-def test_language_trace_without_out_writes_nothing(tmp_path):
+def test_language_trace_without_out_writes_nothing(spawns, tmp_path):
     out = subprocess.run([SOCBOTS, "language", "trace", "--size", "2", "--seed", "0", "--max-lines", "3"],
                          capture_output=True, text=True, timeout=120, cwd=str(tmp_path))
     assert out.returncode == 0, out.stderr

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 from msgs_json.radio import MAX_SENDER
-from robot_nodes.security_policy import policy_xml
+from socbots_tools.security_policy import policy_xml
 
 etree = pytest.importorskip("lxml.etree")  # in the test extra; never skipped after scripts/setup
 HERE = Path(__file__).resolve().parents[1] / "robot_nodes" / "config" / "security"
@@ -43,7 +43,7 @@ def test_schema_rejects_what_sros2_rejects():
 
 def test_shipped_policy_is_the_generated_one():
     assert POLICY.read_text() == policy_xml(), \
-        "config/security/policy.xml is stale: python -m robot_nodes.security_policy > robot_nodes/config/security/policy.xml"
+        "config/security/policy.xml is stale: python -m socbots_tools.security_policy > robot_nodes/config/security/policy.xml"
 
 
 def test_only_the_simulator_publishes_clock_sensors_and_deliveries_and_robots_stay_in_their_namespace():

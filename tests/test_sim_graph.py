@@ -10,7 +10,6 @@ from std_msgs.msg import String, UInt8MultiArray
 
 from graph import SOCBOTS, wait_until
 from msgs_json import codec, qos, radio
-import robot_nodes.pattern_node  # noqa: F401  (registers the beacon layout)
 
 
 def sim_cmd(robots, *extra):

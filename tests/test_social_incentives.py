@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 from learner_nodes.social import BEHAVIOURS, CONDITIONS, DESIRED_POLICY
-from robot_nodes import social_radio as sr
-from robot_nodes.forage_ablate import summarize, variants
-from robot_nodes.forage_run import PRESETS, TrialSpec, preset, run_many, spec_key, summarize_control
+from msgs_json import forage_radio as sr
+from socbots_tools.forage_ablate import summarize, variants
+from socbots_tools.forage_run import PRESETS, preset, run_many, summarize_control
+from socbots_tools.trial import TrialConfig
 from tests.test_foraging import Recorder, beacon, fix, mk, run, sensors
 from tests.test_world import R, clear_pucks, quiet_world
 
@@ -261,10 +262,10 @@ def test_control_censors_runs_that_never_reach_80_percent_instead_of_dropping_th
 
 
 def test_trial_cache_resumes_with_only_the_missing_trials(tmp_path):
-    specs = [TrialSpec(mode="greedy", seed=k, minutes=0.05) for k in range(3)]
+    specs = [TrialConfig(mode="greedy", seed=k, minutes=0.05) for k in range(3)]
     first = run_many(specs[:2], workers=1, progress=False, cache_dir=str(tmp_path))
     files = sorted(p.name for p in tmp_path.iterdir())
-    assert files == sorted(spec_key(s) + ".json" for s in specs[:2])
+    assert files == sorted(s.key() + ".json" for s in specs[:2])
     mtimes = {p.name: p.stat().st_mtime_ns for p in tmp_path.iterdir()}
     again = run_many(specs, workers=1, progress=False, cache_dir=str(tmp_path))
     assert [a["drops"] for a in again[:2]] == [f["drops"] for f in first]
@@ -284,7 +285,7 @@ def test_store_any_keeps_the_stopped_peers_position_as_the_next_trip_goal():
 
 
 def test_signals_summary_flags_where_the_desired_choice_earns_most_and_the_rest_earn_nothing():
-    from robot_nodes.forage_signals import summarize as sig
+    from socbots_tools.forage_signals import summarize as sig
     trials = []
     for k in range(3):
         counts = [[10] * 4 for _ in CONDITIONS]
@@ -312,7 +313,7 @@ def test_new_epoch_restarts_the_timers_and_keeps_the_learning():
 
 
 def test_sweep_reports_a_variant_the_parameters_refuse_instead_of_crashing(tmp_path):
-    from robot_nodes.forage_sweep import region_grid, run_sweep
+    from socbots_tools.forage_sweep import region_grid, run_sweep
     grid = region_grid()
     names = [v["name"] for v in grid["variants"]]
     assert names[0] == "default" and any(n.startswith("sigma_interfere double") for n in names)

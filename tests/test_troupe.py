@@ -53,7 +53,7 @@ def test_motion_plan_acts_then_undoes():
         p.begin(len(MOTIONS), 0.0)
 
 
-def test_two_member_troupe_converges_in_the_graph_and_reports_its_dialect(ros, tmp_path):
+def test_two_member_troupe_converges_in_the_graph_and_reports_its_dialect(spawns, ros, tmp_path):
     for rid in (1, 2):
         ros.subscribe(f"/robot_{rid}/behaviour/events", String)
     # at rtf max a quiet machine runs the whole troupe in a second or two, faster than this test's subscriptions

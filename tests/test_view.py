@@ -78,7 +78,7 @@ def test_foxglove_view_advertises_the_graph_and_streams_decodable_cdr(ros, procs
 
 
 def test_the_shipped_foxglove_layout_names_topics_the_view_serves():
-    layout = json.loads((REPO / "sim_bridge" / "sim_bridge" / "config" / "foxglove_layout.json").read_text())
+    layout = json.loads((REPO / "scripts" / "socbots_tools" / "socbots_tools" / "foxglove_layout.json").read_text())
     text = json.dumps(layout["configById"])
     for topic in ("/sim/markers", "/robot_1/battery", "/robot_1/ir/scan", "/robot_1/sensors", "/diagnostics"):
         assert topic in text, f"the layout shows no {topic}"

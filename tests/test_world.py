@@ -10,7 +10,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from msgs_json import codec
-from sim_bridge.world import ConfigError, World, load_config
+from sim_bridge.world import World
+from msgs_json.arena import ConfigError, load_config
 
 QUIET = {"ir": {"noise_sd": 0.0}, "gripper": {"force_noise": 0.0}, "robot": {"wheel_speed_noise": 0.0}}
 
@@ -452,7 +453,7 @@ def test_a_long_idle_robot_still_obeys_commands():
 
 def test_many_robot_sensing_path_agrees_with_the_single_cast_path():
     """With >= 8 robots the top IR ring is cast separately against robots only; same readings."""
-    from sim_bridge.world import scaled_config
+    from msgs_json.arena import scaled_config
 
     cfg = scaled_config(9)
     for k, v in QUIET.items():

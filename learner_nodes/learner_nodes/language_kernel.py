@@ -282,7 +282,8 @@ if numba is not None:
     def seed_pool(entropy):
         """numpy SeedSequence pool (pool_size 4) of an assembled entropy array (uint64 holding uint32 words)."""
         pool = np.zeros(4, np.uint64)
-        hc = np.empty(1, np.uint64); hc[0] = INIT_A
+        hc = np.empty(1, np.uint64)
+        hc[0] = INIT_A
         n = entropy.shape[0]
         for i in range(4):
             pool[i] = _hashmix(entropy[i] if i < n else U64(0), hc)
@@ -313,8 +314,8 @@ if numba is not None:
 
     @numba.njit(cache=True)
     def _mulhi(a, b):
-        a0 = a & M32; a1 = a >> S32; b0 = b & M32; b1 = b >> S32
-        p00 = a0 * b0; p01 = a0 * b1; p10 = a1 * b0; p11 = a1 * b1
+        a0, a1, b0, b1 = a & M32, a >> S32, b & M32, b >> S32
+        p00, p01, p10, p11 = a0 * b0, a0 * b1, a1 * b0, a1 * b1
         mid = (p00 >> S32) + (p01 & M32) + (p10 & M32)
         return p11 + (p01 >> S32) + (p10 >> S32) + (mid >> S32)
 

@@ -37,9 +37,10 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-CONDITIONS: tuple[str, ...] = ("finding_food", "receiving_message", "near_stopped", "near_moving",
-                               "too_near_stopped", "too_near_moving")
-BEHAVIOURS: tuple[str, ...] = ("yield", "proceed", "broadcast", "store")
+# the condition and behaviour orders travel in packets: one source, the contract
+from msgs_json.forage_radio import CONDITIONS
+from msgs_json.forage_radio import SOCIAL_BEHAVIOURS as BEHAVIOURS
+
 #: Fig. 3, the desired social policy
 DESIRED_POLICY: dict[str, str] = {
     "finding_food": "broadcast",

@@ -25,7 +25,6 @@ from msgs_json.clock_guard import ClockGuard
 from msgs_json.params import Param, declare_params
 from msgs_json.radio import RadioPacketError
 
-TROUPE_ACTION = "troupe/action"  # std_msgs/UInt8: the action the behaviour node performs
 
 _DEFAULTS = Config()
 PARAMETERS = {
@@ -75,7 +74,7 @@ class TroupeLearnerNode(Node):
         self.writer = checkpoint.Writer(p["checkpoint"], self.get_logger())
         self.clock_guard = ClockGuard(self)  # refuses /clock stamps rclpy cannot hold
         self._restore()
-        self.action_pub = self.create_publisher(UInt8, TROUPE_ACTION, qos.COMMAND)
+        self.action_pub = self.create_publisher(UInt8, topics.TROUPE_ACTION, qos.COMMAND)
         self.state_pub = self.create_publisher(String, topics.LEARNER_STATE, qos.LATCHED)
         self.event_pub = self.create_publisher(String, topics.LEARNER_EVENTS, qos.EVENT)
         self.create_subscription(Int8, topics.REINFORCEMENT, self.on_reinforcement, qos.EVENT)

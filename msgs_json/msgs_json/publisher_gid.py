@@ -18,13 +18,10 @@ import os
 import sys
 from ctypes import POINTER, Structure, byref, c_bool, c_char_p, c_int, c_int64, c_size_t, c_uint8, c_uint64, c_void_p
 
-from msgs_json.rosenv import ensure_local_dds
 
-ensure_local_dds()
-
-from rclpy.exceptions import InvalidHandle  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor, await_or_execute  # noqa: E402
-from rclpy.serialization import deserialize_message  # noqa: E402
+from rclpy.exceptions import InvalidHandle
+from rclpy.executors import SingleThreadedExecutor, await_or_execute
+from rclpy.serialization import deserialize_message
 
 GID_BYTES = 16      # RMW_GID_STORAGE_SIZE in Jazzy
 PARTICIPANT_BYTES = 12  # Fast DDS: the GUID prefix, shared by every endpoint of one process (context)

@@ -6,7 +6,8 @@ id (1..15). Bytes 1..5 are the layout's fields, big-endian, packed with
 :mod:`struct`. Each layout is documented byte by byte in its ``doc`` and in
 the README; :func:`layouts_table` renders that table.
 
-No ROS in this module.
+Every layout of the project is defined and registered in this module, so decoding never depends on what
+else was imported. No ROS in this module.
 """
 from __future__ import annotations
 
@@ -133,7 +134,7 @@ def check_packet(data: Any) -> bytes:
 def layouts_table() -> str:
     """A Markdown table of every layout, byte by byte."""
     rows = ["| layout | byte | field | type | meaning |", "|---|---|---|---|---|"]
-    for lay in sorted(LAYOUTS.values(), key=lambda l: l.type_code):
+    for lay in sorted(LAYOUTS.values(), key=lambda lay: lay.type_code):
         rows.append(f"| {lay.name} (type {lay.type_code}) | 0 | header | u8 | type {lay.type_code} << 4 \\| sender id |")
         pos = 1
         for f in lay.fields:
@@ -149,10 +150,68 @@ def layouts_table() -> str:
     return "\n".join(rows)
 
 
+# --------------------------------------------------------------------------- every layout, registered here
+
 # The troupe's signal (Yanco & Stein): the leader tells its followers which signal it chose.
 register(Layout(
     "signal", 1,
     (Field("signal", "B", "signal index 0..k-1 chosen by the leader"),
      Field("iteration", "B", "the leader's iteration counter, mod 256")),
     "Leader to followers: the signal for this iteration.",
+))
+
+# The test-pattern driver's heartbeat (robot_nodes.pattern_node): the graph benchmark and the integration tests.
+register(Layout(
+    "beacon", 15,
+    (Field("seq", "H", "beacon counter, mod 65536"),
+     Field("stamp_ds", "H", "sender's simulated time, tenths of a second, mod 65536")),
+    "Test-pattern heartbeat (pattern driver only).",
+))
+
+# The foraging society (Mataric 1997), type codes 2..5. Every foraging packet folds the sender's position and
+# state into bytes 1..3 (see msgs_json.forage_radio for the state byte and the episode byte).
+FORAGE_POS_SCALE = 20.0  # wire units per metre (0.05 m resolution)
+FORAGE_BEACON = "forage_beacon"
+FORAGE_PUCK = "forage_puck"
+FORAGE_SOCIAL = "forage_social"
+FORAGE_CREDIT = "forage_credit"
+
+_X = Field("x", "B", "sender's estimated x, m, 0.05 m steps (0..12.75 m)", FORAGE_POS_SCALE)
+_Y = Field("y", "B", "sender's estimated y, m, 0.05 m steps (0..12.75 m)", FORAGE_POS_SCALE)
+_STATE = Field("state", "B", "bits 0-2 social behaviour (0 none,1 yield,2 proceed,3 broadcast,4 store); "
+               "bit 3 moving; bit 4 carrying; bit 5 at home; bit 6 asleep")
+
+register(Layout(
+    FORAGE_BEACON, 2,
+    (_X, _Y, _STATE,
+     Field("seq", "B", "beacon counter of the sender, mod 256"),
+     Field("reinforcement", "b", "net direct reinforcement the sender received since its previous beacon "
+           "(progress signals minus regress signals, clamped to -128..127)")),
+    "Periodic position+state beacon; sent only in a 1 s slot with no event packet to send. Its reinforcement "
+    "byte is what peers in a social interaction with the sender share as vicarious reinforcement.",
+))
+register(Layout(
+    FORAGE_PUCK, 3,
+    (_X, _Y, _STATE,
+     Field("puck_x", "B", "x of the food the sender found, m, 0.05 m steps", FORAGE_POS_SCALE),
+     Field("puck_y", "B", "y of the food the sender found, m, 0.05 m steps", FORAGE_POS_SCALE)),
+    "Social behaviour 'broadcast': the location of food the sender found (condition 'receiving_message' at peers).",
+))
+register(Layout(
+    FORAGE_SOCIAL, 4,
+    (_X, _Y, _STATE,
+     Field("episode", "B", "high nibble: condition index 0..5 (CONDITIONS order of msgs_json.forage_radio); low nibble: "
+           "social behaviour index 0..3 (SOCIAL_BEHAVIOURS order of msgs_json.forage_radio), of the episode just ended"),
+     Field("reinforcement", "b", "sum of the direct reinforcement the sender received for that episode, "
+           "clamped to -128..127 (weighted integer units)")),
+    "End of a social episode: what the sender did under which condition (observational reinforcement at peers) "
+    "and the reinforcement it got for it (vicarious reinforcement at peers).",
+))
+register(Layout(
+    FORAGE_CREDIT, 5,
+    (_X, _Y, _STATE,
+     Field("to", "B", "id of the robot whose broadcast puck location the sender used"),
+     Field("outcome", "b", "+1: a puck was found at that location; -1: none was found there")),
+    "Information credit: a robot that went to a stored puck location tells the robot that broadcast it how it "
+    "went (the broadcaster's vicarious reinforcement).",
 ))

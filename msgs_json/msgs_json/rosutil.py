@@ -1,6 +1,7 @@
 """Small rclpy helpers shared by every node and tool (the only ROS code in msgs_json besides qos).
 
-- :func:`spin_node`: the ``main()`` shape of ros2/demos (init, build, spin, clean shutdown).
+- :class:`RosSession` and :func:`spin_node`: the ``main()`` shape of ros2/demos (init, build, spin, clean shutdown),
+  the one lifecycle of every executable and tool.
 - :func:`message_class`: a message class from its type name, e.g. ``std_msgs/msg/String``.
 - :func:`message_to_dict`: a message as plain Python data (rosidl_runtime_py is not installable here).
 - :func:`qos_for_subscribing`: a QoS compatible with a topic's current publishers, as ``ros2 topic echo`` picks it.
@@ -13,13 +14,10 @@ import sys
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from msgs_json.rosenv import ensure_local_dds
 
-ensure_local_dds()
-
-import rclpy  # noqa: E402
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor  # noqa: E402
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 
 def message_class(type_name: str):
@@ -101,40 +99,93 @@ def stopped_by_signal(context=None) -> bool:
     return not rclpy.ok(context=context)
 
 
-def spin_node(factory: Callable[..., Any], args: Sequence[str] | None = None, multithreaded: bool = False,
-              defaults: dict | None = None, prog: str | None = None) -> int:
-    """init; build the node(s); spin; stop on Ctrl-C or external shutdown; destroy; try_shutdown.
+class RosSession:
+    """The one lifecycle of everything here that talks ROS (the ros2/demos ``main()`` shape, as an object).
+
+    ``open()``: ``rclpy.init`` on the default context, or on a context of its own (``own_context``: a
+    process that holds ROS beside other work, such as ``socbots run``'s monitor); ``add()`` nodes to its
+    executor; ``close()``: shut the executor down, destroy the nodes, ``try_shutdown`` the context. Used as a
+    ``with`` block it closes on every exit and swallows what only means "stopped": Ctrl-C, an external
+    shutdown, and the RuntimeError a signal can raise inside the executor (see :func:`stopped_by_signal`).
+    ``signals=False`` installs no rclpy signal handler (Ctrl-C stays the caller's KeyboardInterrupt).
+    """
+
+    def __init__(self, args: Sequence[str] | None = None, defaults: dict | None = None, own_context: bool = False,
+                 signals: bool = True, executor: Callable[..., Any] | None = None):
+        self.args = [sys.argv[0], *ros_args_with_defaults(args, defaults)]
+        self.own_context = own_context
+        self.signals = signals
+        self._make_executor = executor or SingleThreadedExecutor
+        self.context = None
+        self.executor = None
+        self.nodes: list = []
+
+    def open(self) -> "RosSession":
+        from rclpy.context import Context
+        from rclpy.signals import SignalHandlerOptions
+        ctx = Context() if self.own_context else None
+        kw = {} if self.signals else {"signal_handler_options": SignalHandlerOptions.NO}
+        rclpy.init(args=self.args, context=ctx, **kw)
+        self.context = ctx or rclpy.get_default_context()
+        self.executor = self._make_executor(context=self.context)
+        return self
+
+    def add(self, built):
+        """Add a node or a list of nodes; returns what it was given."""
+        for n in (list(built) if isinstance(built, (list, tuple)) else [built]):
+            self.nodes.append(n)
+            self.executor.add_node(n)
+        return built
+
+    def ok(self) -> bool:
+        return self.context is not None and self.context.ok()
+
+    def close(self) -> None:
+        if self.executor is not None:
+            self.executor.shutdown()
+        for n in reversed(self.nodes):
+            n.destroy_node()
+        self.nodes = []
+        if self.context is not None:
+            rclpy.try_shutdown(context=self.context)
+
+    def __enter__(self) -> "RosSession":
+        return self.open()
+
+    def __exit__(self, kind, exc, tb) -> bool:
+        # decided before close(): afterwards the context is never ok
+        stopped = kind is not None and (issubclass(kind, (KeyboardInterrupt, ExternalShutdownException)) or (
+            issubclass(kind, RuntimeError) and not self.ok()))
+        self.close()
+        return stopped
+
+
+def spin_node(factory: Callable[..., Any], args: Sequence[str] | None = None, defaults: dict | None = None,
+              prog: str | None = None, executor: Callable[..., Any] | None = None,
+              spin: Callable[[RosSession], None] | None = None, errors: tuple = ()) -> int:
+    """A process's ``main()``: init; build the node(s); spin; stop on Ctrl-C or external shutdown; destroy;
+    try_shutdown (a :class:`RosSession`).
 
     ``factory`` returns one node or a list of nodes (a robot process holds several).
     ``args`` are the ``--ros-args ...`` arguments, passed to rclpy as ``ros2 run`` passes them;
     ``defaults`` are parameter defaults for every node of the process (e.g. use_sim_time) that the
-    command line and params files override. A bad parameter value ends the process with a one-line
-    message and exit status 2.
+    command line and params files override. ``spin`` replaces ``executor.spin()`` (the simulator's own
+    loop); a node that is done shuts its context down and the spin returns. A bad parameter value, or one of
+    ``errors``, ends the process with a one-line message and exit status 2.
     """
     from msgs_json.params import ParameterError
-    rclpy.init(args=[sys.argv[0], *ros_args_with_defaults(args, defaults)])
-    nodes: list = []
-    executor = MultiThreadedExecutor() if multithreaded else SingleThreadedExecutor()
-    try:
-        built = factory()
-        nodes = list(built) if isinstance(built, (list, tuple)) else [built]
-        for n in nodes:
-            executor.add_node(n)
-        if nodes:  # a wall-clock wake-up: see stopped_by_signal
-            from rclpy.clock import Clock, ClockType
-            nodes[0].create_timer(WAKE_PERIOD_S, lambda: None, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        executor.spin()
-    except ParameterError as exc:
-        print(f"{prog or sys.argv[0]}: {exc}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        if not stopped_by_signal():
-            raise
-    finally:
-        executor.shutdown()
-        for n in nodes:
-            n.destroy_node()
-        rclpy.try_shutdown()
+    with RosSession(args, defaults, executor=executor) as session:
+        try:
+            nodes = session.add(factory())
+        except (ParameterError, *errors) as exc:
+            print(f"{prog or sys.argv[0]}: {exc}", file=sys.stderr)
+            return 2
+        if spin is not None:
+            spin(session)
+        else:
+            first = nodes[0] if isinstance(nodes, (list, tuple)) else nodes
+            if first is not None:  # a wall-clock wake-up: see stopped_by_signal
+                from rclpy.clock import Clock, ClockType
+                first.create_timer(WAKE_PERIOD_S, lambda: None, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            session.executor.spin()
     return 0

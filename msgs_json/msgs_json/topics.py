@@ -23,6 +23,7 @@ GRIPPER_FORCE = "gripper/force"  # std_msgs/Float32MultiArray [left, right] N
 LEARNER_STATE = "learner/state"  # std_msgs/String JSON (learner_state), out, latched
 LEARNER_EVENTS = "learner/events"  # std_msgs/String JSON (experiment_event), out
 BEHAVIOUR_EVENTS = "behaviour/events"  # std_msgs/String JSON (experiment_event), out
+TROUPE_ACTION = "troupe/action"  # std_msgs/UInt8, troupe learner -> behaviour node: the action to perform
 
 # global
 CLOCK = "/clock"  # rosgraph_msgs/Clock
@@ -34,6 +35,7 @@ MARKERS = "/sim/markers"  # visualization_msgs/MarkerArray, the arena in map, la
 DAY_PHASE = "/sim/day_phase"  # std_msgs/Float32 in [0,1); day while < day_fraction
 INSTRUCTOR_IR = "/instructor/ir"  # std_msgs/UInt8, in to the simulator
 INSTRUCTOR_REINFORCEMENT = "/instructor/reinforcement"  # std_msgs/Int8, in to the simulator
+INSTRUCTOR_EVENTS = "/instructor/events"  # std_msgs/String JSON (experiment_event), one per troupe iteration
 
 
 def robot_ns(robot_id: int) -> str:

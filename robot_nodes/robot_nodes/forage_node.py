@@ -32,8 +32,8 @@ from msgs_json.drops import GapCounter
 from msgs_json.epoch import JumpDetector
 from msgs_json.params import declare_dataclass
 from robot_nodes.foraging import ForagingController, ForagingParams
-from robot_nodes.seeding import robot_seed_sequences
-from sim_bridge.conversions import diagnostics, pose_to_fix
+from msgs_json.seeding import robot_seed_sequences
+from msgs_json.conversions import diagnostics, pose_to_fix
 
 
 def robot_streams(seed: int, robot_id: int) -> tuple[np.random.Generator, np.random.Generator]:
@@ -195,7 +195,7 @@ class ForageBehaviourNode(Node):
 
 
 def make_forage_nodes(args, **kw):
-    from sim_bridge.world import load_config
+    from msgs_json.arena import load_config
     arena = load_config(getattr(args, "config", None) or None)
     _, learner_rng = robot_streams(args.seed, args.id)
     learner = ForageLearnerNode(args.id, args.learner, rng=learner_rng, checkpoint=args.checkpoint,

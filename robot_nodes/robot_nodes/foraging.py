@@ -20,7 +20,7 @@ Foraging finite-state controller (section 6)::
 
 Social layer: the six social conditions (``CONDITIONS``) are detected from
 the robot's own estimated position and the positions/states its peers put in
-every radio packet (``social_radio``). On a condition's onset the current social
+every radio packet (``msgs_json.forage_radio``). On a condition's onset the current social
 episode ends (its summed reinforcement is broadcast for the peers' vicarious
 reinforcement), the :class:`~learner_nodes.social.Policy` picks a social
 behaviour, and the controller performs it:
@@ -52,7 +52,7 @@ import numpy as np
 
 from learner_nodes.social import CONDITIONS, Policy
 from msgs_json.radio import RadioPacketError
-from robot_nodes import social_radio as sr
+from msgs_json import forage_radio as sr
 
 #: what the interference time (``stats["interference_s"]``) is made of: IR avoidance, dispersion from a peer,
 #: backing off after a bump or a stall, stopped to yield, and ticks with the bump strip pressed

@@ -20,9 +20,8 @@ from std_msgs.msg import Int8, String, UInt8, UInt8MultiArray
 from learner_nodes.language import Config, ConvergenceTracker, InputSource, Task
 from msgs_json import codec, qos, radio, topics
 from robot_nodes.troupe import InstructorCore, InstructorSchedule, motion_name
-from sim_bridge.conversions import yaw_of
+from msgs_json.conversions import yaw_of
 
-INSTRUCTOR_EVENTS = "/instructor/events"  # std_msgs/String JSON experiment_event, one per iteration
 
 
 class InstructorNode(Node):
@@ -38,7 +37,7 @@ class InstructorNode(Node):
                                    Task.identity(size, members), InstructorSchedule())
         self.ir_pub = self.create_publisher(UInt8, topics.INSTRUCTOR_IR, qos.COMMAND)
         self.reinf_pub = self.create_publisher(Int8, topics.INSTRUCTOR_REINFORCEMENT, qos.COMMAND)
-        self.event_pub = self.create_publisher(String, INSTRUCTOR_EVENTS, qos.EVENT)
+        self.event_pub = self.create_publisher(String, topics.INSTRUCTOR_EVENTS, qos.EVENT)
         for m in self.member_ids:
             self.create_subscription(Odometry, topics.robot_topic(m, topics.GROUND_TRUTH),
                                      lambda msg, m=m: self.on_truth(m, msg), qos.SENSOR)
@@ -99,7 +98,7 @@ class InstructorNode(Node):
                 json.dump(res, f, indent=1)
         self.get_logger().info(f"{'converged' if res['converged'] else 'stopped'} after {res['executed']} "
                                f"iterations (counted {res['iterations']}); dialect {res['dialect']}")
-        raise SystemExit(0)
+        self.context.try_shutdown()  # the run is over: the executor's spin returns, main() cleans up
 
 
 def run(args, ros_args) -> int:
@@ -107,11 +106,8 @@ def run(args, ros_args) -> int:
     if not 2 <= args.size <= 6:
         print("socbots instructor: the embodied troupe supports language sizes 2..6", file=sys.stderr)
         return 2
-    try:
-        return spin_node(lambda: InstructorNode(args.size, args.members, args.seed, args.max_iterations, args.summary),
-                         ros_args, defaults={"use_sim_time": True}, prog="socbots instructor")
-    except SystemExit as e:
-        return int(e.code or 0)
+    return spin_node(lambda: InstructorNode(args.size, args.members, args.seed, args.max_iterations, args.summary),
+                     ros_args, defaults={"use_sim_time": True}, prog="socbots instructor")
 
 
 def main(argv=None) -> int:

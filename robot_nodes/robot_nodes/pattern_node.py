@@ -15,13 +15,6 @@ from msgs_json.epoch import JumpDetector
 from msgs_json.codec import PayloadError
 from msgs_json.params import Param, declare_params
 
-radio.register(radio.Layout(
-    "beacon", 15,
-    (radio.Field("seq", "H", "beacon counter, mod 65536"),
-     radio.Field("stamp_ds", "H", "sender's simulated time, tenths of a second, mod 65536")),
-    "Test-pattern heartbeat (pattern driver only).",
-))
-
 PARAMETERS = {
     "v": Param(0.0, "forward speed to command, m/s", min=-1.0, max=1.0, live=True),
     "w": Param(0.0, "turn rate to command, rad/s", min=-10.0, max=10.0, live=True),

@@ -57,7 +57,7 @@ def make_nodes(args, **kw):
 
 def run(args, ros_args: list[str]) -> int:
     from msgs_json.rosutil import spin_node
-    from sim_bridge.world import MAX_ROBOTS
+    from msgs_json.arena import MAX_ROBOTS
     if args.id < 1 or args.id > MAX_ROBOTS:
         print(f"socbots robot: --id must be 1..{MAX_ROBOTS} (the radio header's sender field holds 4 bits; the "
               "simulator takes as many robots)", file=sys.stderr)

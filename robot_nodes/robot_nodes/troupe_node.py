@@ -10,7 +10,7 @@ from rclpy.node import Node
 from geometry_msgs.msg import Twist
 from std_msgs.msg import String, UInt8
 
-from learner_nodes.troupe_learner_node import TROUPE_ACTION, TroupeLearnerNode
+from learner_nodes.troupe_learner_node import TroupeLearnerNode
 from msgs_json import codec, qos, topics
 from msgs_json.clock_guard import ClockGuard
 from msgs_json.epoch import JumpDetector
@@ -35,7 +35,7 @@ class TroupeBehaviourNode(Node):
         self.cmd = self.create_publisher(Twist, topics.CMD_VEL, qos.COMMAND)
         self.events = self.create_publisher(String, topics.BEHAVIOUR_EVENTS, qos.EVENT)
         self.create_subscription(String, topics.SENSORS, self.on_sensors, qos.SENSOR)
-        self.create_subscription(UInt8, TROUPE_ACTION, self.on_action, qos.COMMAND)
+        self.create_subscription(UInt8, topics.TROUPE_ACTION, self.on_action, qos.COMMAND)
 
     def on_sensors(self, msg: String):
         try:

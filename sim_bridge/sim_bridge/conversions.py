@@ -1,29 +1,20 @@
-"""Conversions between the world core's plain data and ROS messages: the only place that knows both."""
+"""The simulator's conversions from the world core's plain data to ROS messages (sensors' mirrors, markers, /tf).
+
+What the robots read too (poses, packets, diagnostics) is in :mod:`msgs_json.conversions`."""
 from __future__ import annotations
 
 import math
 
-from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Point, PoseWithCovarianceStamped, Twist
+from geometry_msgs.msg import Point, Twist
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import BatteryState, LaserScan
-from std_msgs.msg import ColorRGBA, Float32MultiArray, MultiArrayDimension, UInt8MultiArray
+from std_msgs.msg import ColorRGBA, Float32MultiArray, MultiArrayDimension
 from visualization_msgs.msg import Marker, MarkerArray
 
-MAP_FRAME = "map"
+from msgs_json.conversions import MAP_FRAME, base_frame, stamp, yaw_quat
+
 IR_RING = 8  # the top IR ring: index 0 straight ahead, then counter-clockwise every 45 degrees
-
-
-def base_frame(robot_id: int) -> str:
-    """The robot's body frame (REP 105 base_link, prefixed per robot as tf2 multi-robot setups do)."""
-    return f"robot_{robot_id}/base_link"
-
-
-def stamp(t: float) -> Time:
-    sec = int(math.floor(t))
-    return Time(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
 
 
 def clock(t: float) -> Clock:
@@ -35,43 +26,6 @@ def twist_to_cmd(msg: Twist) -> tuple[float, float]:
     return float(msg.linear.x), float(msg.angular.z)
 
 
-def cmd_to_twist(v: float, w: float) -> Twist:
-    t = Twist()
-    t.linear.x = float(v)
-    t.angular.z = float(w)
-    return t
-
-
-def _yaw_quat(theta: float):
-    return 0.0, 0.0, math.sin(theta / 2.0), math.cos(theta / 2.0)
-
-
-def yaw_of(q) -> float:
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-
-
-def fix_to_pose(fix: dict, t: float, frame: str = MAP_FRAME) -> PoseWithCovarianceStamped:
-    """A triangulated fix {x, y, theta, cov: [var_x, var_y, var_theta]} as a PoseWithCovarianceStamped."""
-    m = PoseWithCovarianceStamped()
-    m.header.stamp = stamp(t)
-    m.header.frame_id = frame
-    p = m.pose.pose
-    p.position.x, p.position.y = float(fix["x"]), float(fix["y"])
-    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = _yaw_quat(float(fix["theta"]))
-    cov = [0.0] * 36
-    vx, vy, vt = (float(c) for c in fix.get("cov", (0.0, 0.0, 0.0)))
-    cov[0], cov[7], cov[35] = vx, vy, vt
-    cov[14] = cov[21] = cov[28] = 1e6  # z, roll, pitch: not measured
-    m.pose.covariance = cov
-    return m
-
-
-def pose_to_fix(m: PoseWithCovarianceStamped) -> dict:
-    p = m.pose.pose
-    c = m.pose.covariance
-    return {"x": p.position.x, "y": p.position.y, "theta": yaw_of(p.orientation), "cov": [c[0], c[7], c[35]]}
-
-
 def truth_to_odom(truth: dict, t: float, robot_id: int, frame: str = MAP_FRAME) -> Odometry:
     m = Odometry()
     m.header.stamp = stamp(t)
@@ -79,16 +33,10 @@ def truth_to_odom(truth: dict, t: float, robot_id: int, frame: str = MAP_FRAME) 
     m.child_frame_id = base_frame(robot_id)
     p = m.pose.pose
     p.position.x, p.position.y = float(truth["x"]), float(truth["y"])
-    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = _yaw_quat(float(truth["theta"]))
+    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = yaw_quat(float(truth["theta"]))
     m.twist.twist.linear.x = float(truth.get("v", 0.0))
     m.twist.twist.angular.z = float(truth.get("w", 0.0))
     return m
-
-
-def odom_to_truth(m: Odometry) -> dict:
-    p = m.pose.pose
-    return {"x": p.position.x, "y": p.position.y, "theta": yaw_of(p.orientation),
-            "v": m.twist.twist.linear.x, "w": m.twist.twist.angular.z}
 
 
 def tf_message(truths: dict, t: float):
@@ -104,36 +52,10 @@ def tf_message(truths: dict, t: float):
         tr.child_frame_id = base_frame(rid)
         tr.transform.translation.x, tr.transform.translation.y = float(g["x"]), float(g["y"])
         q = tr.transform.rotation
-        q.x, q.y, q.z, q.w = _yaw_quat(float(g["theta"]))
+        q.x, q.y, q.z, q.w = yaw_quat(float(g["theta"]))
         out.transforms.append(tr)
     return out
 
-
-def packet_msg(data: bytes) -> UInt8MultiArray:
-    m = UInt8MultiArray()
-    m.data = bytes(data)
-    return m
-
-
-def packet_bytes(msg: UInt8MultiArray) -> bytes:
-    d = msg.data
-    return bytes(d) if not isinstance(d, bytes) else d
-
-
-def diagnostics(t: float, statuses: list[tuple]) -> DiagnosticArray:
-    """statuses: (name, level, message, {key: value}[, hardware_id]); level a DiagnosticStatus
-    constant (OK, WARN, ERROR, STALE) as bytes or int; hardware_id defaults to ``socbots_sim``."""
-    arr = DiagnosticArray()
-    arr.header.stamp = stamp(t)
-    for name, level, message, values, *hw in statuses:
-        level = level if isinstance(level, bytes) else bytes([int(level)])
-        s = DiagnosticStatus(level=level, name=name, message=message, hardware_id=hw[0] if hw else "socbots_sim")
-        s.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
-        arr.status.append(s)
-    return arr
-
-
-# ---- standard mirrors of the JSON sensor bundle (for rqt_plot, PlotJuggler, Foxglove, RViz) ----------
 
 def ir_scan(bundle: dict, t: float, robot_id: int, max_range: float) -> LaserScan:
     """The top IR ring as one LaserScan in the robot's base_link: 8 rays from straight ahead,
@@ -198,7 +120,7 @@ def _marker(ns: str, mid: int, kind: int, t: float, x=0.0, y=0.0, z=0.0, theta=0
     m.header.frame_id = MAP_FRAME
     m.ns, m.id, m.type, m.action = ns, mid, kind, Marker.ADD
     m.pose.position.x, m.pose.position.y, m.pose.position.z = float(x), float(y), float(z)
-    q = _yaw_quat(theta)
+    q = yaw_quat(theta)
     m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w = q
     m.scale.x, m.scale.y, m.scale.z = (float(v) for v in scale)
     m.color = _color(*color)

@@ -19,31 +19,30 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 import time
 from collections import defaultdict
 
-from msgs_json.rosenv import ensure_local_dds
 
-ensure_local_dds()  # before rclpy is imported
+import rclpy
+from rclpy.node import Node
+from geometry_msgs.msg import PoseWithCovarianceStamped, Twist
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from sensor_msgs.msg import BatteryState, LaserScan
+from std_msgs.msg import Float32, Float32MultiArray, Int8, String, UInt8, UInt32, UInt8MultiArray
+from visualization_msgs.msg import MarkerArray
 
-import rclpy  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from geometry_msgs.msg import PoseWithCovarianceStamped, Twist  # noqa: E402
-from nav_msgs.msg import Odometry  # noqa: E402
-from rosgraph_msgs.msg import Clock  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
-from sensor_msgs.msg import BatteryState, LaserScan  # noqa: E402
-from std_msgs.msg import Float32, Float32MultiArray, Int8, String, UInt8, UInt32, UInt8MultiArray  # noqa: E402
-from visualization_msgs.msg import MarkerArray  # noqa: E402
-
-from msgs_json import codec, qos, topics  # noqa: E402
-from msgs_json.codec import PayloadError  # noqa: E402
-from msgs_json.drops import GapCounter  # noqa: E402
-from msgs_json.params import Param, ParameterError, declare_params  # noqa: E402
-from msgs_json.publisher_gid import participant, want_publisher_gid  # noqa: E402
-from msgs_json.rosutil import quiet_events, stopped_by_signal  # noqa: E402
-from sim_bridge import conversions as conv  # noqa: E402
-from sim_bridge.voice import OneVoice  # noqa: E402
+from msgs_json import codec, qos, topics
+from msgs_json.codec import PayloadError
+from msgs_json.drops import GapCounter
+from msgs_json.params import Param, declare_params
+from msgs_json.publisher_gid import participant, want_publisher_gid
+from msgs_json.rosutil import quiet_events
+from msgs_json import conversions as shared_conv
+from sim_bridge import conversions as conv
+from sim_bridge.voice import OneVoice
 
 PARAMETERS = {
     # the README's parameter table is generated from this; live ones may change while the simulator runs
@@ -108,17 +107,17 @@ LISTENERS_PERIOD_S = 0.5
 
 
 class SimNode(Node):
-    def __init__(self, world=None, **kwargs):
+    def __init__(self, **kwargs):
         super().__init__("sim", **kwargs)
         p = declare_params(self, PARAMETERS, on_change=self.on_parameter_change)
         self.p = p
         self._pace_anchor = None  # (wall, sim) that pacing at rtf counts from; reset when rtf changes
-        if world is None:
-            from sim_bridge.world import ConfigError, World, graph_robot_count_problem
-            problem = graph_robot_count_problem(int(p["robots"]), p["config"] or None)
-            if problem:
-                raise ConfigError(problem)
-            world = World(config=p["config"] or None, n_robots=int(p["robots"]), seed=int(p["seed"]))
+        from sim_bridge.world import World
+        from msgs_json.arena import ConfigError, graph_robot_count_problem
+        problem = graph_robot_count_problem(int(p["robots"]), p["config"] or None)
+        if problem:
+            raise ConfigError(problem)
+        world = World(config=p["config"] or None, n_robots=int(p["robots"]), seed=int(p["seed"]))
         self.world = world
         self.ids = list(world.robot_ids)
         self.counts: dict[int, dict[str, int]] = {r: defaultdict(int) for r in self.ids}
@@ -256,7 +255,7 @@ class SimNode(Node):
         self.handled += 1
         if not self._one_voice(r, "radio packet", info):
             return
-        data = conv.packet_bytes(msg)
+        data = shared_conv.packet_bytes(msg)
         if not self.world.radio_send(r, data):
             self._reject(r, "radio_dropped", f"{len(data)}-byte packet dropped (size, rate or range rules)")
 
@@ -390,10 +389,10 @@ class SimNode(Node):
     def publish_deliveries(self, tick) -> None:
         t = tick.time
         for r, fix in tick.positions.items():
-            self.pub[r, "position"].publish(conv.fix_to_pose(fix, t))
+            self.pub[r, "position"].publish(shared_conv.fix_to_pose(fix, t))
         for r, packets in tick.radio_rx.items():
             for _sender, data in packets:
-                self.pub[r, "radio"].publish(conv.packet_msg(data))
+                self.pub[r, "radio"].publish(shared_conv.packet_msg(data))
         for r, codes in tick.ir_rx.items():
             for c in codes:
                 self.pub[r, "ir"].publish(UInt8(data=int(c)))
@@ -523,41 +522,41 @@ class SimNode(Node):
             "ticks": self.ticks, "day_phase": f"{self.world.day_phase:.3f}", "epoch": self.epoch,
             **self.global_counts,
         }))
-        return conv.diagnostics(self.world.time, statuses)
+        return shared_conv.diagnostics(self.world.time, statuses)
 
 
 def run_sim(ros_args=None) -> int:
-    """Entry point shared by ``socbots sim`` and ``ros2 run sim_bridge sim``."""
-    import sys
-    from sim_bridge.world import ConfigError
-    rclpy.init(args=["sim", *(ros_args or [])])
-    from rclpy.executors import ExternalShutdownException
-    from msgs_json.publisher_gid import GidExecutor
-    node = None
-    executor = GidExecutor()  # hands the robots' command callbacks their sender (one voice per robot)
-    try:
-        node = SimNode()
-        executor.add_node(node)
-        node.run(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ParameterError, ConfigError) as exc:  # a bad parameter, more robots than the arena parks: one line
-        print(f"sim: {exc}", file=sys.stderr)
-        return 2
-    except RuntimeError:
-        if not stopped_by_signal():
-            raise
-    finally:
-        if node is not None:
+    """Entry point shared by ``socbots sim`` and ``ros2 run sim_bridge sim``: the one lifecycle
+    (:func:`msgs_json.rosutil.spin_node`) around the simulator's own loop (:meth:`SimNode.run`)."""
+    from msgs_json.arena import ConfigError
+    from msgs_json.publisher_gid import GidExecutor  # hands the robots' command callbacks their sender
+    from msgs_json.rosutil import spin_node
+
+    def spin(session) -> None:
+        node = session.nodes[0]
+        try:
+            node.run(session.executor)
+        finally:
             node.get_logger().info(f"stopped at t={node.world.time:.1f} s sim, rtf {node.real_time_factor():.2f}")
             if node.p["summary_file"]:
                 import json
                 with open(node.p["summary_file"], "w") as f:
                     json.dump(node.summary(), f, indent=1)
-            executor.shutdown()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+
+    # a bad parameter, more robots than the arena parks: one line, exit 2
+    return spin_node(SimNode, ros_args, prog="sim", executor=GidExecutor, spin=spin, errors=(ConfigError,))
+
+
+def cmd_sim(args) -> int:
+    """Run the simulator from parsed options (``socbots sim``, ``ros2 run sim_bridge sim``)."""
+    from msgs_json.arena import graph_robot_count_problem
+    # --robots left out: the count comes from a params file or the default, and the sim node checks it
+    problem = None if args.robots is None else graph_robot_count_problem(args.robots, args.config or None)
+    if problem:
+        print(f"socbots sim: {problem}", file=sys.stderr)
+        return 2
+    from sim_bridge.sim_args import sim_ros_args
+    return run_sim(sim_ros_args(args) + list(getattr(args, "ros_args", []) or []))
 
 
 def main(argv=None) -> int:
@@ -565,7 +564,7 @@ def main(argv=None) -> int:
     import argparse
     import sys
     from msgs_json.rosenv import split_ros_args
-    from sim_bridge.sim_cli import add_arguments, cmd_sim
+    from sim_bridge.sim_args import add_arguments
     argv, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
     p = argparse.ArgumentParser(prog="sim", description="The SocBots simulator node (the same as `socbots sim`).")
     add_arguments(p)

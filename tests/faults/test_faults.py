@@ -105,7 +105,7 @@ sys.exit(spin_node(Node))
 """
 
 
-def test_a_signal_racing_the_executor_still_ends_the_process_cleanly_and_other_errors_still_raise():
+def test_a_signal_racing_the_executor_still_ends_the_process_cleanly_and_other_errors_still_raise(spawns):
     import sys
     done = subprocess.run([sys.executable, "-c", _RACE, "signal"], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0 and "destroyed" in done.stdout, done.stdout + done.stderr
@@ -137,7 +137,7 @@ sys.exit(spin_node(Probe))
 """
 
 
-def test_a_context_shut_down_without_a_wake_up_still_ends_spin_node():
+def test_a_context_shut_down_without_a_wake_up_still_ends_spin_node(spawns):
     import sys
     try:
         done = subprocess.run([sys.executable, "-c", _SILENT_SHUTDOWN], capture_output=True, text=True, timeout=30)
@@ -211,7 +211,7 @@ def test_after_a_simulator_restart_every_robot_transmits_within_15_s_of_the_new_
 
 # ---- a full disk ------------------------------------------------------------------------------------
 @pytest.fixture
-def tiny_disk(tmp_path):
+def tiny_disk(spawns, tmp_path):
     folder = tmp_path / "tiny"
     folder.mkdir()
     if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4k", "tmpfs", str(folder)],
@@ -288,7 +288,7 @@ def _rss_mb(pid: int) -> float:
 def test_simulator_memory_stays_flat_over_ten_simulated_minutes_of_15_robots_and_junk(ros, procs, tmp_path):
     """The largest graph (15 robots) for 10 simulated minutes at full speed, while a foreign process floods robot
     commands with junk: the simulator's memory after the first simulated minute grows by less than 15 MB."""
-    from sim_bridge.world import scaled_config
+    from msgs_json.arena import scaled_config
     cfg = tmp_path / "arena15.json"
     cfg.write_text(json.dumps(scaled_config(15)))
     _watch(ros)

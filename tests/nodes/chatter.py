@@ -9,10 +9,10 @@ import sys
 
 from msgs_json.rosutil import spin_node
 
-from rclpy.node import Node  # noqa: E402
-from std_msgs.msg import String  # noqa: E402
+from rclpy.node import Node
+from std_msgs.msg import String
 
-from msgs_json import qos  # noqa: E402
+from msgs_json import qos
 
 
 class Talker(Node):

@@ -18,12 +18,12 @@ import time
 
 from msgs_json.rosutil import spin_node
 
-from rclpy.duration import Duration  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from rosgraph_msgs.msg import Clock  # noqa: E402
-from std_msgs.msg import String, UInt8MultiArray  # noqa: E402
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String, UInt8MultiArray
 
-from msgs_json import qos, topics  # noqa: E402
+from msgs_json import qos, topics
 
 ARENA = {"width": 4.5, "height": 3.6, "home": [0.0, 0.0, 1.2, 1.2], "obstacles": []}
 

@@ -1,0 +1,28 @@
+"""ament_python packaging for colcon (ros2_ws/src links here); the venv uses the root pyproject.toml."""
+
+from setuptools import find_packages, setup
+
+package_name = "socbots_tools"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ],
+    package_data={package_name: ["*.json"]},
+    include_package_data=True,
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="SocBots developers",
+    maintainer_email="socbots@example.org",
+    description=open("package.xml").read().split("<description>")[1].split("</description>")[0],
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "socbots = socbots_tools.cli:main",
+        ],
+    },
+)

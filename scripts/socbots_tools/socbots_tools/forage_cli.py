@@ -1,0 +1,338 @@
+"""``socbots forage control|learn|report``: the Mataric (1997) experiments.
+
+* ``control``: greedy foraging against the hand-written social policy (Fig. 3),
+  time to collect 80 % of the pucks per seed.
+* ``learn``: the learning experiment of Fig. 4 for one or all reinforcement
+  functions (A_d, A_do, A_dov): per trial the fraction of the desired policy
+  learned over time, when each rule was learned, and whether it converged.
+* ``report``: rebuild results/forage/report.md and the figures from the JSON files.
+
+Headless by default (World + controllers + learners stepped in process, trials
+in parallel over ``--workers`` processes). ``learn --ros`` runs the ROS graph
+instead (socbots_tools.forage_graph, written by the lead).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+DEFAULT_OUT = "results/forage"  # the committed reproduction: refreshed only by results/forage/run_all.sh (--out)
+
+
+def _out_dir(args, what: str) -> str:
+    """``--out`` if given ('' = write nothing), else a new folder under runs/ (never the committed results)."""
+    if args.out is not None:
+        return args.out
+    import time
+    base = os.path.join("runs", f"forage-{what}-{time.strftime('%Y%m%d-%H%M%S')}")
+    d, k = base, 1
+    while os.path.exists(d):
+        k += 1
+        d = f"{base}-{k}"
+    return d
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--seed", type=int, default=0, help="master seed; trial i uses seed + i (default 0)")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.add_argument("--workers", type=int, default=2, help="parallel trial processes (default 2)")
+    p.add_argument("--out", default=None, help="directory for JSON/Markdown/PNG results (default: a new folder "
+                   f"runs/forage-<command>-<time>/; the committed reproduction is --out {DEFAULT_OUT}); '' writes nothing")
+    p.add_argument("--config", default=None, help="arena config JSON file (default: the world's default)")
+    p.add_argument("--pucks", type=int, default=None, help="override the number of pucks")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a ForagingParams (forage.KEY), SocialLearnerParams (learner.KEY) or arena config "
+                        "(config.SECTION.KEY) value, e.g. --set forage.sigma_interfere=0.5 "
+                        "--set learner.stability_window_s=60 --set config.gripper.knock_loose_speed=0.1")
+    p.add_argument("--preset", default="default", help="a named reading of the paper's open choices "
+                   "(socbots_tools.forage_run.PRESETS: default, stop7); --set values apply on top")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("forage", help="Mataric 1997 social foraging experiments (control, learn, report)",
+                              description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="forage_cmd", metavar="SUBCOMMAND")
+
+    c = sub.add_parser("control", help="greedy vs hand-written social policy: time to collect 80%% of the pucks")
+    _common(c)
+    c.add_argument("--seeds", type=int, default=10, help="number of seeds (default 10)")
+    c.add_argument("--minutes", type=float, default=30.0, help="give up after this many simulated minutes (default 30)")
+    c.add_argument("--stop-fraction", type=float, default=0.8,
+                   help="stop a run once this fraction of the pucks is home (default 0.8); 0 runs the full --minutes "
+                        "(t80 is still measured)")
+    c.set_defaults(func=_control)
+
+    lr = sub.add_parser("learn", help="learn the social rules (Fig. 4) with A_d, A_do, A_dov or all")
+    _common(lr)
+    lr.add_argument("--reinforcement", default="A_dov", choices=["A_d", "A_do", "A_dov", "all"],
+                    help="reinforcement function (default A_dov); 'all' runs the three")
+    lr.add_argument("--trials", type=int, default=10, help="trials per reinforcement function (default 10)")
+    lr.add_argument("--minutes", type=float, default=30.0, help="simulated minutes per trial (default 30)")
+    lr.add_argument("--record-every", type=float, default=10.0, help="learning-curve sampling period, s (default 10)")
+    lr.add_argument("--checkpoints", default=None, help="write each learner's final learner_state JSON here")
+    lr.add_argument("--ros", action="store_true", help="run over the ROS graph (socbots_tools.forage_graph) "
+                    "instead of headless")
+    lr.set_defaults(func=_learn)
+
+    ab = _cached_parser(sub, "ablate", "the premise, rule by rule: the desired policy against each one-rule swap",
+                        "socbots_tools.forage_ablate")
+    ab.add_argument("--seeds", type=int, default=10, help="number of paired seeds (default 10)")
+    ab.add_argument("--minutes", type=float, default=10.0, help="simulated minutes per run (default 10)")
+    ab.add_argument("--conditions", default=None, help="comma-separated conditions whose rule is swapped (default: all six)")
+    ab.set_defaults(func=_ablate)
+
+    sg = _cached_parser(sub, "signals", "the learning premise: mean reinforcement per social choice, by source",
+                        "socbots_tools.forage_signals")
+    sg.add_argument("--trials", type=int, default=6, help="trials (default 6)")
+    sg.add_argument("--minutes", type=float, default=20.0, help="simulated minutes per trial (default 20)")
+    sg.add_argument("--reinforcement", default="A_dov", choices=["A_d", "A_do", "A_dov"],
+                    help="reinforcement function whose signals are summed (default A_dov)")
+    sg.set_defaults(func=_signals)
+
+    sw = _cached_parser(sub, "sweep", "the sensitivity study: every variant of a grid for A_d, A_do and A_dov",
+                        "socbots_tools.forage_sweep")
+    sw.add_argument("--grid", required=True, help="grid JSON file, or 'region' (each open magnitude at half and "
+                    "double its default)")
+    sw.add_argument("--trials", type=int, default=10, help="trials per variant and function (default 10)")
+    sw.add_argument("--minutes", type=float, default=None, help="simulated minutes per trial (default: the grid's, "
+                    "else 30)")
+    sw.add_argument("--functions", default=None, help="comma-separated reinforcement functions (default: the "
+                    "grid's, else A_d,A_do,A_dov)")
+    sw.set_defaults(func=_sweep)
+
+    r = sub.add_parser("report", help="rebuild report.md and figures from the JSON results")
+    r.add_argument("--out", default=DEFAULT_OUT, help=f"results directory (default {DEFAULT_OUT}); report only reads "
+                   "the JSON there and rewrites report.md and the figures")
+    r.add_argument("--json", action="store_true", help="print the summary JSON")
+    r.add_argument("--seed", type=int, default=0, help="unused (every command takes --seed)")
+    r.set_defaults(func=_report)
+    p.set_defaults(func=lambda a: (p.print_help(), 2)[1])
+
+
+def _cached_parser(sub, name: str, help_text: str, module: str) -> argparse.ArgumentParser:
+    """A subcommand whose trials are kept (``--cache``), described by its module's docstring."""
+    import importlib
+    p = sub.add_parser(name, help=help_text, description=importlib.import_module(module).__doc__,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    _common(p)
+    p.add_argument("--cache", default=None, help="keep each finished trial here as JSON; the same command run again "
+                   "computes only the missing ones (default: <out>/trials)")
+    return p
+
+
+def _out_and_cache(args, what: str) -> tuple[str, str | None]:
+    out_dir = _out_dir(args, what)
+    return out_dir, args.cache or (os.path.join(out_dir, "trials") if out_dir else None)
+
+
+def _overrides(args) -> tuple[dict, dict, dict]:
+    from socbots_tools.forage_run import preset
+    try:
+        pre = preset(getattr(args, "preset", "default"))
+    except ValueError as exc:
+        raise SystemExit(f"--preset: {exc}") from None
+    forage, learner, cfg = pre["forage"], pre["learner"], pre["config"]
+    for item in args.set:
+        if "=" not in item or "." not in item.split("=", 1)[0]:
+            raise SystemExit(f"--set wants forage.KEY=VALUE or learner.KEY=VALUE, got {item!r}")
+        key, val = item.split("=", 1)
+        scope, name = key.split(".", 1)
+        try:
+            v = json.loads(val)
+        except json.JSONDecodeError:
+            v = val
+        if scope == "forage":
+            forage[name] = v
+        elif scope == "learner":
+            learner[name] = v
+        elif scope == "config":
+            from socbots_tools.forage_run import deep_merge
+            from socbots_tools.forage_sweep import nest
+            cfg = deep_merge(cfg, nest(name, v))
+        else:
+            raise SystemExit(f"--set scope must be forage, learner or config, got {scope!r}")
+    from robot_nodes.foraging import ForagingParams
+    from learner_nodes.social import SocialLearnerParams
+    fk = set(ForagingParams.__dataclass_fields__)
+    lk = set(SocialLearnerParams.__dataclass_fields__)
+    bad = [k for k in forage if k not in fk] + [k for k in learner if k not in lk]
+    if bad:
+        raise SystemExit(f"unknown parameter(s): {bad}")
+    if args.pucks is not None:
+        cfg.setdefault("pucks", {})["count"] = int(args.pucks)
+    return forage, learner, cfg
+
+
+def _progress(args) -> bool:
+    return not args.quiet and sys.stderr.isatty()
+
+
+def _write(out: str, name: str, obj: dict) -> None:
+    if not out:
+        return
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(out, name), "w") as f:
+        json.dump(obj, f, indent=1)
+
+
+def _control(args) -> int:
+    import time
+    from socbots_tools.trial import TrialConfig
+    from socbots_tools.forage_run import run_many, summarize_control
+    forage, learner, cfg = _overrides(args)
+    specs = []
+    for i in range(args.seeds):
+        for mode in ("greedy", "social"):
+            specs.append(TrialConfig(mode=mode, seed=args.seed + i, minutes=args.minutes, config=args.config,
+                                   config_overrides=cfg, forage=forage, learner=learner,
+                                   stop_fraction=args.stop_fraction if args.stop_fraction > 0 else None,
+                                   snapshot_at_s=60.0 if i == 0 else None))
+    args.out = _out_dir(args, "control")
+    w0 = time.perf_counter()
+    trials = run_many(specs, workers=args.workers, progress=_progress(args), desc="control")
+    summary = summarize_control(trials)
+    summary["wall_s_total"] = round(time.perf_counter() - w0, 2)
+    out = {"experiment": "control", "command": " ".join(["socbots"] + sys.argv[1:]) if sys.argv else "",
+           "seed": args.seed, "seeds": args.seeds, "params": {"forage": forage, "learner": learner, "config": cfg},
+           "summary": summary, "trials": trials}
+    _write(args.out, "control.json", out)
+    if args.out:
+        _report_quiet(args.out)
+    if args.json:
+        slim = dict(out)
+        slim["trials"] = [{k: t[k] for k in ("mode", "seed", "t80_first_s", "t80_s", "pucks_delivered", "pucks_home",
+                                             "sim_s", "wall_s")} for t in trials]
+        print(json.dumps(slim))
+    else:
+        for label in ("first_delivery", "at_home"):
+            m = summary[label]
+            for mode in ("greedy", "social"):
+                g = m[mode]
+                print(f"{label:14s} {mode}: time to 80 % (censored at {args.minutes:g} min) mean "
+                      f"{g['t80_censored_mean_s']:.0f} s, median {g['t80_censored_median_s']:.0f} s, "
+                      f"reached {g['reached_80']}/{g['n']}")
+            print(f"{label:14s} social faster in {m['social_faster_in']} (paired, greedy - social "
+                  f"{m['paired_diff_mean_s']:+.0f} s)")
+    return 0
+
+
+def _ablate(args) -> int:
+    from socbots_tools.forage_ablate import format_table, run_ablation
+    forage, learner, cfg = _overrides(args)
+    out_dir, cache = _out_and_cache(args, "ablate")
+    from learner_nodes.social import CONDITIONS
+    conds = tuple(args.conditions.split(",")) if args.conditions else CONDITIONS
+    bad = [c for c in conds if c not in CONDITIONS]
+    if bad:
+        raise SystemExit(f"forage ablate: unknown condition(s) {bad}; known: {list(CONDITIONS)}")
+    res = run_ablation(args.seeds, seed0=args.seed, minutes=args.minutes, workers=args.workers,
+                       progress=_progress(args), cache_dir=cache, conditions=conds, config=args.config,
+                       config_overrides=cfg, forage=forage, learner=learner)
+    res.update(experiment="ablate", command=" ".join(["socbots"] + sys.argv[1:]),
+               params={"forage": forage, "learner": learner, "config": cfg})
+    _write(out_dir, "ablate.json", res)
+    if args.json:
+        print(json.dumps({k: v for k, v in res.items() if k != "per_seed"}))
+    else:
+        print(format_table(res))
+        print(f"rules whose desired behaviour beats every alternative by >= 2 SE: "
+              f"{res['rules_holding']}/{res['rules_measured']}")
+        if out_dir:
+            print(f"wrote {os.path.join(out_dir, 'ablate.json')}")
+    return 0
+
+
+def _signals(args) -> int:
+    from socbots_tools.forage_signals import format_table, run_signals
+    forage, learner, cfg = _overrides(args)
+    out_dir, cache = _out_and_cache(args, "signals")
+    res = run_signals(args.trials, seed0=args.seed, minutes=args.minutes, function=args.reinforcement,
+                      workers=args.workers, progress=_progress(args), cache_dir=cache, forage=forage,
+                      learner=learner, config_overrides=cfg)
+    res.update(experiment="signals", command=" ".join(["socbots"] + sys.argv[1:]),
+               params={"forage": forage, "learner": learner, "config": cfg})
+    _write(out_dir, "signals.json", res)
+    if args.json:
+        print(json.dumps(res))
+    else:
+        print(format_table(res))
+        print(f"desired behaviour earns the most in {res['desired_best_in']}/6 conditions; every alternative "
+              f"earns less than nothing in {res['alternatives_negative_in']}/6")
+    return 0
+
+
+def _sweep(args) -> int:
+    from socbots_tools.forage_sweep import format_table, load_grid, region, run_sweep
+    if args.set or args.preset != "default" or args.config or args.pucks is not None:
+        raise SystemExit("forage sweep: put presets and overrides in the grid's variants, not on the command line")
+    try:
+        grid = load_grid(args.grid)
+    except (OSError, ValueError) as exc:
+        raise SystemExit(f"forage sweep: {exc}") from None
+    out_dir, cache = _out_and_cache(args, "sweep")
+    fns = args.functions.split(",") if args.functions else None
+    try:
+        res = run_sweep(grid, args.trials, seed0=args.seed, workers=args.workers, progress=_progress(args),
+                        cache_dir=cache, functions=fns, minutes=args.minutes)
+    except ValueError as exc:
+        raise SystemExit(f"forage sweep: {exc}") from None
+    res.update(experiment="sweep", command=" ".join(["socbots"] + sys.argv[1:]), grid=grid,
+               region=region(res))
+    _write(out_dir, "sweep.json", res)
+    if args.json:
+        print(json.dumps(res))
+    else:
+        print(format_table(res))
+        if out_dir:
+            print(f"wrote {os.path.join(out_dir, 'sweep.json')}")
+    return 0
+
+
+def _learn(args) -> int:
+    args.out = _out_dir(args, "learn")
+    if args.ros:
+        from socbots_tools import forage_graph
+        return int(forage_graph.run(args) or 0)
+    import time
+    from socbots_tools.forage_results import emit_learn, learn_result
+    from socbots_tools.trial import TrialConfig
+    from socbots_tools.forage_run import run_many
+    forage, learner, cfg = _overrides(args)
+    fns = ["A_d", "A_do", "A_dov"] if args.reinforcement == "all" else [args.reinforcement]
+    specs = [TrialConfig(mode=fn, seed=args.seed + i, minutes=args.minutes, config=args.config, config_overrides=cfg,
+                       forage=forage, learner=learner, record_every_s=args.record_every,
+                       checkpoint_dir=args.checkpoints, snapshot_at_s=300.0 if i == 0 else None)
+             for fn in fns for i in range(args.trials)]
+    w0 = time.perf_counter()
+    trials = run_many(specs, workers=args.workers, progress=_progress(args), desc="learn")
+    wall = round(time.perf_counter() - w0, 2)
+    results = {}
+    for fn in fns:
+        res = learn_result(fn, [t for t in trials if t["mode"] == fn], args,
+                           params={"forage": forage, "learner": learner, "config": cfg}, wall=wall)
+        results[fn] = res
+        _write(args.out, f"learn_{fn}.json", res)
+    if args.out:
+        _report_quiet(args.out)
+    return emit_learn(results, fns, args.json, wall)
+
+
+def _report_quiet(out: str) -> None:
+    try:
+        from socbots_tools.forage_report import build_report
+        build_report(out)
+    except Exception as exc:  # the JSON results are already written; say why the report is missing
+        print(f"forage report: could not build the report: {exc!r}", file=sys.stderr)
+
+
+def _report(args) -> int:
+    from socbots_tools.forage_report import build_report
+    summary = build_report(args.out)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"wrote {os.path.join(args.out, 'report.md')}")
+    return 0

@@ -1,0 +1,65 @@
+"""``socbots forage learn --ros``: the learning experiment over the whole node graph.
+
+Each trial is a whole graph (the simulator and four robot processes, lockstep, as fast as the
+machine allows), run one after another. Per trial the learners' states, as the robots published
+them, give the same measures as a headless trial (``forage_run.group_learning``): whether the
+team converged, the policy fraction over time, and when each rule was learned.
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+
+def run(args) -> int:
+    from socbots_tools.forage_results import emit_learn, learn_result
+    from socbots_tools.forage_run import group_learning
+    from socbots_tools.run_cli import graph_trial
+    from socbots_tools.trial import GraphOptions, TrialConfig
+
+    if getattr(args, "set", None) or getattr(args, "config", None) or getattr(args, "pucks", None):
+        print("forage learn --ros: --set, --config and --pucks are headless-only; give a robot's parameters with "
+              "`socbots robot ... --ros-args -p name:=value` instead", file=sys.stderr)
+        return 2
+    fns = ["A_d", "A_do", "A_dov"] if args.reinforcement == "all" else [args.reinforcement]
+    out_dir = Path("runs") / f"forage-ros-{time.strftime('%Y%m%d-%H%M%S')}"  # per-trial logs and checkpoints
+    results = {}
+    w0 = time.perf_counter()
+    for fn in fns:
+        trials = []
+        for i in range(args.trials):
+            seed = args.seed + i
+            cfg = TrialConfig(mode=fn, seed=seed, minutes=args.minutes, n_robots=4,
+                              graph=GraphOptions(command="forage-learn", output=str(out_dir / f"{fn}_seed{seed}"),
+                                                 quiet=args.quiet, ros_args=tuple(getattr(args, "ros_args", None) or ())))
+            summ, _ = graph_trial(cfg, sample_every=args.record_every, quiet=args.quiet)
+            if not summ["ok"]:
+                print(f"forage learn --ros: trial {fn} seed {seed} failed ({summ['state']}); logs in "
+                      f"{summ['output']}/logs", file=sys.stderr)
+                return 1
+            states = summ["learner_states"]
+            learned = {rid: st["learned"] for rid, st in states.items()}
+            fractions = {rid: st["detail"]["policy_fraction"] for rid, st in states.items()}
+            curve = summ["curve"]
+            per_t = list(zip(*curve["policy_fraction_robot"].values())) if curve["policy_fraction_robot"] else []
+            trial = {"mode": fn, "seed": seed, "minutes": args.minutes, "sim_s": summ["sim_seconds"],
+                     "wall_s": summ["wall_seconds"], "real_time_factor": summ["real_time_factor"],
+                     "pucks_home": summ["pucks_at_home"], "n_pucks": summ["pucks"],
+                     "curve": {"t": curve["t"],
+                               "policy_fraction": [sum(x for x in row if x is not None) / len(row) for row in per_t],
+                               "policy_fraction_robot": curve["policy_fraction_robot"]},
+                     "robots": {rid: {"learned": learned[rid], "policy_fraction": fractions[rid],
+                                      "matrix": states[rid]["matrix"]} for rid in states},
+                     **group_learning(learned, fractions)}
+            trials.append(trial)
+            if not args.quiet:
+                print(f"{fn} seed {seed}: converged {trial['converged']}, policy fraction "
+                      f"{trial['policy_fraction']:.2f}, {trial['wall_s']:.0f} s wall", file=sys.stderr)
+        res = learn_result(fn, trials, args, ros=True)
+        results[fn] = res
+        if args.out:
+            Path(args.out).mkdir(parents=True, exist_ok=True)
+            (Path(args.out) / f"learn_ros_{fn}.json").write_text(json.dumps(res, indent=1))
+    return emit_learn(results, fns, args.json, round(time.perf_counter() - w0, 1), ros=True)

@@ -1,0 +1,374 @@
+"""Headless foraging trials: one World, four ForagingControllers, four policies, stepped in process. No ROS.
+
+The same controller and learner code the ROS nodes wrap; the loop below is
+exactly what the nodes do over topics: sensors/positions/radio in, cmd_vel,
+gripper and radio out, once per control tick.
+
+Seeding: :mod:`msgs_json.seeding`, as in the node graph: the world seed, then per robot a controller stream
+and a learner stream, all from the master seed.
+"""
+from __future__ import annotations
+
+import copy
+import json
+import logging
+import time
+
+import numpy as np
+
+from msgs_json.seeding import robot_seed_sequences, world_seed
+from learner_nodes.social import (CONDITIONS, REINFORCEMENT_FUNCTIONS, FixedPolicy, SocialLearner,
+                                  SocialLearnerParams, greedy_policy, social_policy)
+from robot_nodes.foraging import INTERFERENCE, ForagingController, ForagingParams
+from socbots_tools.trial import TrialConfig
+
+MODES = ("greedy", "social", "fixed") + REINFORCEMENT_FUNCTIONS
+
+#: Named readings of the paper's open choices: ForagingParams ("forage"), SocialLearnerParams ("learner") and
+#: arena config ("config") overrides. "default" is the code's defaults. "stop7" is the reading committed before the
+#: social-incentive work (results/forage up to that point): yield ends as soon as no peer is in range, broadcast sends the food
+#: last found, every social report heard is recorded for imitation, vicarious reinforcement goes to the peer's
+#: (condition, behaviour) from its episode report, no information credit, the local search of the stop-7
+#: controller, pucks press the bump strip, and collisions never knock a puck loose.
+PRESETS: dict[str, dict[str, dict]] = {
+    "default": {"forage": {}, "learner": {}, "config": {}},
+    "stop7": {"forage": {"yield_min_s": 0.0, "yield_until": "interfere", "broadcast_location": "food",
+                         "store_records": "heard", "store_without_peer": False, "message_memory_s": 1e9,
+                         "store_dedup": False,
+                         "vicarious_target": "peer", "info_credit": False, "imitation_credit": False,
+                         "local_search_turn_gain": 1.0, "local_search_speed": 1.0,
+                         "local_search_on_goto_approach": False},
+              "learner": {},
+              "config": {"robot": {"bump_senses_pucks": True}, "gripper": {"knock_loose_speed": 1e9}}},
+}
+
+
+def preset(name: str) -> dict[str, dict]:
+    """A copy of a named preset; ValueError names the known ones."""
+    if name not in PRESETS:
+        raise ValueError(f"unknown preset {name!r}; known: {sorted(PRESETS)}")
+    return copy.deepcopy(PRESETS[name])
+
+
+def deep_merge(a: dict, b: dict) -> dict:
+    """``a`` with ``b`` merged in, recursively for dicts (copies; neither input changes)."""
+    out = copy.deepcopy(a)
+    for k, v in b.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = deep_merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def build_config(spec: TrialConfig) -> dict:
+    from msgs_json.arena import load_config
+    cfg = load_config(spec.config)
+    return deep_merge(cfg, spec.config_overrides) if spec.config_overrides else cfg
+
+
+def run_trial(spec: TrialConfig | dict) -> dict:
+    """Run one trial; returns a JSON-able result dict."""
+    if isinstance(spec, dict):
+        spec = TrialConfig.from_dict(spec)
+    if spec.mode not in MODES:
+        raise ValueError(f"mode must be one of {MODES}, got {spec.mode!r}")
+    from sim_bridge.world import World
+    # the world's throttled warnings (a puck knocked loose, a packet dropped) are counted in the result; on a
+    # headless run's terminal they would only bury the progress bar
+    logging.getLogger("sim_bridge.world").setLevel(logging.ERROR)
+
+    wall0 = time.perf_counter()
+    cfg = build_config(spec)
+    world = World(config=cfg, n_robots=spec.n_robots, seed=world_seed(spec.seed))
+    fparams = ForagingParams.from_arena_config(cfg, **spec.forage)
+    learning = spec.mode in REINFORCEMENT_FUNCTIONS
+    ctrls, learners = {}, {}
+    for rid in world.robot_ids:
+        ctrl_seq, learner_seq = robot_seed_sequences(spec.seed, rid)  # the same streams as a robot process's
+        if learning:
+            pol = SocialLearner(rid, SocialLearnerParams(reinforcement=spec.mode, **spec.learner),
+                                np.random.default_rng(learner_seq))
+            learners[rid] = pol
+        elif spec.mode == "fixed":
+            pol = FixedPolicy(spec.policy or {}, "fixed")
+        else:
+            pol = social_policy() if spec.mode == "social" else greedy_policy()
+        ctrls[rid] = ForagingController(rid, fparams, np.random.default_rng(ctrl_seq), pol)
+
+    n_pucks = world.n_pucks
+    t_end = spec.minutes * 60.0
+    curve_t, curve_pucks, curve_frac = [], [], []
+    curve_frac_robot = {rid: [] for rid in learners}
+    t80 = t80_first = None
+    snapshot = None
+    next_rec = 0.0
+    event_counts: dict[str, int] = {}
+    decisions: dict[int, list] = {}      # robot -> its first social decisions (spec.first_decisions)
+    episode_stats: dict[str, list] = {}   # "c:b" -> [n, sum, sum of squares] of the direct sum per episode
+    by_source: dict[str, dict] = {}       # source -> "c:b" -> summed matrix contribution (all robots)
+    ctrl_s = 0.0
+    tick = world.step()
+    while True:
+        t = tick.time
+        c0 = time.perf_counter()
+        for rid in world.robot_ids:
+            act = ctrls[rid].step(t, tick.sensors[rid], tick.positions.get(rid), tick.radio_rx.get(rid, ()))
+            world.set_cmd_vel(rid, act.v, act.w)
+            if act.gripper:
+                world.set_gripper(rid, act.gripper)
+            if act.radio_tx is not None:
+                world.radio_send(rid, act.radio_tx)
+            for ev in act.events:
+                event_counts[ev["event"]] = event_counts.get(ev["event"], 0) + 1
+                if ev["event"] == "social_condition" and len(decisions.get(rid, ())) < spec.first_decisions:
+                    decisions.setdefault(rid, []).append(decision(ev))
+                if ev["event"] == "social_episode_end":
+                    _acc(episode_stats, f"{ev['condition']}:{ev['behaviour']}", ev["reinforcement"])
+        for lrn in learners.values():
+            for ev in lrn.drain_events():
+                if ev["event"] == "reinforcement":
+                    k = f"{ev['condition']}:{ev['behaviour']}"
+                    src = by_source.setdefault(ev["source"], {})
+                    src[k] = src.get(k, 0) + ev["reinforcement"]
+        ctrl_s += time.perf_counter() - c0
+        home = world.pucks_at_home()
+        if t80 is None and home >= 0.8 * n_pucks:
+            t80 = t
+        if t80_first is None and world.pucks_delivered() >= 0.8 * n_pucks:
+            t80_first = t
+        if t >= next_rec - 1e-9:
+            next_rec += spec.record_every_s
+            curve_t.append(round(t, 3))
+            curve_pucks.append(home)
+            if learners:
+                fr = [lrn.policy_fraction(t) for lrn in learners.values()]
+                curve_frac.append(float(np.mean(fr)))
+                for rid, lrn in learners.items():
+                    curve_frac_robot[rid].append(lrn.policy_fraction(t))
+        if snapshot is None and spec.snapshot_at_s is not None and t >= spec.snapshot_at_s:
+            snapshot = world.snapshot()
+            for r in snapshot["robots"]:
+                r["behaviour"] = ctrls[r["id"]].state
+        if t >= t_end - 1e-9:
+            break
+        if (spec.stop_fraction is not None and home >= spec.stop_fraction * n_pucks
+                and world.pucks_delivered() >= spec.stop_fraction * n_pucks):
+            break
+        tick = world.step()
+
+    t = tick.time
+    res = {
+        "mode": spec.mode, "seed": spec.seed, "minutes": spec.minutes, "sim_s": round(t, 3),
+        "n_pucks": n_pucks, "pucks_home": world.pucks_at_home(),
+        "t80_s": t80, "t80_first_s": t80_first, "pucks_delivered": world.pucks_delivered(),
+        "drops": sum(c.delivered for c in ctrls.values()),
+        "interference_s": {k: round(sum(c.stats["interference_s"][k] for c in ctrls.values()), 2)
+                           for k in INTERFERENCE},
+        "wall_s": round(time.perf_counter() - wall0, 3), "controller_wall_s": round(ctrl_s, 3),
+        "curve": {"t": curve_t, "pucks_home": curve_pucks},
+        "events": event_counts,
+        "episode_direct": {k: {"n": v[0], "mean": v[1] / v[0],
+                               "sd": float(np.sqrt(max(0.0, v[2] / v[0] - (v[1] / v[0]) ** 2)))}
+                           for k, v in sorted(episode_stats.items())},
+        "matrix_by_source": by_source,
+        "robots": {},
+        "world_stats": _sum_stats(world.stats),
+    }
+    for rid, c in ctrls.items():
+        res["robots"][str(rid)] = {"stats": c.stats, "delivered": c.delivered}
+    if learners:
+        res["curve"]["policy_fraction"] = curve_frac
+        res["curve"]["policy_fraction_robot"] = {str(k): v for k, v in curve_frac_robot.items()}
+        per_robot_learned = {}
+        for rid, lrn in learners.items():
+            st = lrn.state_dict(t)
+            per_robot_learned[rid] = st["learned"]
+            res["robots"][str(rid)].update({
+                "matrix": st["matrix"], "learned": st["learned"], "policy_fraction": lrn.policy_fraction(t),
+                "greedy": {c: lrn.greedy(c) for c in CONDITIONS},
+                "counts": st["detail"]["counts"], "totals": lrn.totals, "n_signals": lrn.n_signals,
+                "selection_counts": lrn.selection_counts,
+                "converged": lrn.policy_fraction(t) == 1.0})
+            if spec.checkpoint_dir:
+                import os
+                os.makedirs(spec.checkpoint_dir, exist_ok=True)
+                with open(os.path.join(spec.checkpoint_dir, f"{spec.mode}_seed{spec.seed}_robot{rid}.json"), "w") as f:
+                    json.dump(st, f)
+        res.update(group_learning(per_robot_learned, {rid: lrn.policy_fraction(t) for rid, lrn in learners.items()}))
+    if snapshot is not None:
+        res["snapshot"] = snapshot
+    if spec.first_decisions:
+        res["first_decisions"] = {str(rid): decisions.get(rid, []) for rid in world.robot_ids}
+    return res
+
+
+def decision(ev: dict) -> dict:
+    """A social decision as both runners report it: a ``social_condition`` event of the controller."""
+    return {"t": round(float(ev["stamp"]), 3), "condition": ev["condition"], "behaviour": ev["behaviour"],
+            "peer": (ev.get("detail") or {}).get("peer")}
+
+
+def group_learning(learned: dict, fractions: dict) -> dict:
+    """A team's learning from each robot's learned times (condition -> s or None) and policy fraction.
+
+    The group has learned a rule when every robot has; the group time is the latest robot's. The
+    trial converged when every robot holds the whole desired policy. Used by the headless runner
+    and by ``forage learn --ros`` alike.
+    """
+    rids = list(learned)
+    rule = {}
+    for c in CONDITIONS:
+        ts = [learned[r][c] for r in rids]
+        rule[c] = None if any(x is None for x in ts) else max(ts)
+    return {
+        "rule_learned_s": rule,
+        "rule_learned_any_s": {c: min((learned[r][c] for r in rids if learned[r][c] is not None), default=None)
+                               for c in CONDITIONS},
+        "policy_fraction": float(np.mean([fractions[r] for r in rids])),
+        "robots_converged_fraction": float(np.mean([fractions[r] == 1.0 for r in rids])),
+        "converged": all(fractions[r] == 1.0 for r in rids),
+        "rule_fraction_by_condition": {c: float(np.mean([learned[r][c] is not None for r in rids]))
+                                       for c in CONDITIONS},
+    }
+
+
+def _acc(d: dict, key: str, x: float) -> None:
+    a = d.setdefault(key, [0, 0.0, 0.0])
+    a[0] += 1
+    a[1] += x
+    a[2] += x * x
+
+
+def _sum_stats(stats: dict) -> dict:
+    out: dict[str, int] = {}
+    for d in stats.values():
+        for k, v in d.items():
+            if isinstance(v, (int, float)):
+                out[k] = out.get(k, 0) + v
+    return out
+
+
+def run_many(specs: list[TrialConfig], workers: int = 2, progress: bool = True, desc: str = "trials",
+             cache_dir: str | None = None) -> list[dict]:
+    """Run trials in parallel (multiprocessing, ``workers`` processes) with a tqdm bar on stderr.
+
+    With ``cache_dir`` every finished trial is kept there as one JSON file named by :meth:`TrialConfig.key`, and a
+    rerun computes only the trials that have no file yet (an interrupted sweep resumes where it stopped).
+    """
+    import os
+    import sys
+    from tqdm import tqdm
+    out: list[dict | None] = [None] * len(specs)
+    todo = list(range(len(specs)))
+    if cache_dir:
+        os.makedirs(cache_dir, exist_ok=True)
+        todo = []
+        for i, s in enumerate(specs):
+            f = os.path.join(cache_dir, s.key() + ".json")
+            if os.path.exists(f):
+                with open(f) as fh:
+                    out[i] = json.load(fh)
+            else:
+                todo.append(i)
+    bar = tqdm(total=len(specs), initial=len(specs) - len(todo), desc=desc, disable=not progress,
+               file=sys.stderr, unit="trial")
+
+    def keep(i: int, r: dict) -> None:
+        out[i] = r
+        if cache_dir:
+            f = os.path.join(cache_dir, specs[i].key() + ".json")
+            with open(f + ".tmp", "w") as fh:
+                json.dump(r, fh)
+            os.replace(f + ".tmp", f)
+        bar.update(1)
+
+    if workers <= 1 or len(todo) <= 1:
+        for i in todo:
+            keep(i, run_trial(specs[i]))
+    else:
+        import multiprocessing as mp
+        ctx = mp.get_context("fork")
+        with ctx.Pool(workers) as pool:
+            for i, r in pool.imap_unordered(_indexed, [(i, specs[i]) for i in todo]):
+                keep(i, r)
+    bar.close()
+    return out  # type: ignore[return-value]
+
+
+def _indexed(arg):
+    i, s = arg
+    return i, run_trial(s)
+
+
+def summarize_learning(trials: list[dict]) -> dict:
+    """Across trials of one reinforcement function."""
+    conv = [t["converged"] for t in trials]
+    pf = [t["policy_fraction"] for t in trials]
+    rule_frac = {c: float(np.mean([t["rule_learned_s"][c] is not None for t in trials])) for c in CONDITIONS}
+    rule_time = {}
+    for c in CONDITIONS:
+        ts = [t["rule_learned_s"][c] for t in trials if t["rule_learned_s"][c] is not None]
+        rule_time[c] = {"n": len(ts), "mean_s": float(np.mean(ts)) if ts else None,
+                        "min_s": float(np.min(ts)) if ts else None, "max_s": float(np.max(ts)) if ts else None}
+    conv_t = [max(t["rule_learned_s"].values()) for t in trials if t["converged"]]
+    # fraction learned at 10 min (first curve sample at or after 600 s)
+    def at(tr, ts):
+        tt = tr["curve"]["t"]
+        for i, x in enumerate(tt):
+            if x >= ts:
+                return tr["curve"]["policy_fraction"][i]
+        return tr["curve"]["policy_fraction"][-1]
+    return {
+        "n_trials": len(trials),
+        "converged_fraction": float(np.mean(conv)) if conv else 0.0,
+        "robots_converged_fraction": float(np.mean([t["robots_converged_fraction"] for t in trials])),
+        "policy_fraction_mean": float(np.mean(pf)), "policy_fraction_sd": float(np.std(pf)),
+        "policy_fraction_at_10min_mean": float(np.mean([at(t, 600.0) for t in trials])),
+        "policy_fraction_at_20min_mean": float(np.mean([at(t, 1200.0) for t in trials])),
+        "rule_learned_fraction": rule_frac,
+        "rule_learned_time": rule_time,
+        "convergence_time_s": {"n": len(conv_t), "mean": float(np.mean(conv_t)) if conv_t else None},
+        "wall_s_mean": float(np.mean([t["wall_s"] for t in trials])),
+        "wall_s_max": float(np.max([t["wall_s"] for t in trials])),
+    }
+
+
+def summarize_control(trials: list[dict]) -> dict:
+    """Greedy against the hand-written social policy, paired by seed, on the paper's measure.
+
+    "Time required to pick up 80 % of the pucks": the first time 80 % of the pucks have each been delivered
+    home at least once (``t80_first_s``); the time 80 % are at home together (``t80_s``) is the second measure.
+    A run that never gets there is *censored* at its length (counted as the trial length, flagged), never
+    dropped. A seed is a social win when the social run's censored time is strictly shorter.
+    """
+    out: dict = {}
+    for key, label in (("t80_first_s", "first_delivery"), ("t80_s", "at_home")):
+        m = {}
+        for mode in ("greedy", "social"):
+            ts = sorted((t for t in trials if t["mode"] == mode), key=lambda t: t["seed"])
+            cens = [t[key] if t.get(key) is not None else t["minutes"] * 60.0 for t in ts]
+            m[mode] = {"n": len(ts), "reached_80": sum(t.get(key) is not None for t in ts),
+                       "t80_censored_mean_s": float(np.mean(cens)) if cens else None,
+                       "t80_censored_median_s": float(np.median(cens)) if cens else None,
+                       "t80_s": [t.get(key) for t in ts], "seeds": [t["seed"] for t in ts]}
+        g = {t["seed"]: t for t in trials if t["mode"] == "greedy"}
+        sc = {t["seed"]: t for t in trials if t["mode"] == "social"}
+        seeds = sorted(set(g) & set(sc))
+        cen = lambda t: t[key] if t.get(key) is not None else t["minutes"] * 60.0  # noqa: E731
+        diffs = [cen(g[k]) - cen(sc[k]) for k in seeds]
+        wins = sum(d > 0 for d in diffs)
+        m["paired_seeds"] = len(seeds)
+        m["social_faster_seeds"] = wins
+        m["social_faster_in"] = f"{wins}/{len(seeds)} seeds"
+        m["paired_diff_mean_s"] = float(np.mean(diffs)) if diffs else None  # greedy minus social
+        m["paired_diff_se_s"] = float(np.std(diffs, ddof=1) / np.sqrt(len(diffs))) if len(diffs) > 1 else None
+        m["social_beats_greedy"] = bool(diffs and wins > len(seeds) / 2 and np.mean(diffs) > 0)
+        out[label] = m
+    first = out["first_delivery"]
+    out["greedy"], out["social"] = first["greedy"], first["social"]  # the paper's measure at the top level
+    out["social_faster_in"], out["social_beats_greedy"] = first["social_faster_in"], first["social_beats_greedy"]
+    dpm = {mode: [sum(r["delivered"] for r in t["robots"].values()) / (t["sim_s"] / 60.0)
+                  for t in trials if t["mode"] == mode] for mode in ("greedy", "social")}
+    out["deliveries_per_min"] = {k: float(np.mean(v)) if v else None for k, v in dpm.items()}
+    return out

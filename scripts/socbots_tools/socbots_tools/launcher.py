@@ -1,0 +1,160 @@
+"""Start the simulator and N robot processes (no ROS launch here), watch them, stop them all cleanly.
+
+Used by ``socbots run``, ``socbots demo``, ``socbots forage learn --ros`` and ``socbots bench sim --ros``.
+Every child gets the same ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (unless set).
+Ctrl-C, a child that dies, or the simulator reaching its duration stops every process:
+SIGINT first, SIGKILL after a grace period. The children die with the launcher even if it is killed
+(PR_SET_PDEATHSIG: they get SIGTERM, which ends a robot with its final checkpoint), and Fast DDS
+shared-memory files left by killed graphs are removed at start.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from msgs_json.rosenv import child_env, clean_stale_fastdds_shm, die_with_parent
+
+
+def socbots_argv(*args: str) -> list[str]:
+    """The argv of a socbots subcommand run with this interpreter (works from a venv or an install tree)."""
+    return [sys.executable, "-m", "socbots_tools.cli", *args]
+
+
+@dataclass
+class Child:
+    name: str
+    argv: list[str]
+    log_path: Path
+    popen: subprocess.Popen | None = None
+    log: object = None
+
+    def start(self, env: dict):
+        self.log = open(self.log_path, "w")
+        self.popen = subprocess.Popen(self.argv, stdout=self.log, stderr=subprocess.STDOUT, env=env,
+                                      start_new_session=True, preexec_fn=die_with_parent())
+        return self
+
+    def alive(self) -> bool:
+        return self.popen is not None and self.popen.poll() is None
+
+    def signal(self, sig) -> None:
+        if self.alive():
+            try:
+                os.killpg(self.popen.pid, sig)
+            except ProcessLookupError:
+                pass
+
+    def tail(self, n: int = 20) -> str:
+        try:
+            return "".join(Path(self.log_path).read_text(errors="replace").splitlines(keepends=True)[-n:])
+        except OSError:
+            return ""
+
+
+@dataclass
+class Graph:
+    """A running set of processes: the simulator first, then the robots.
+
+    ``ros_args`` (the user's ``--ros-args ...``) go on to every process, after its own arguments,
+    so that ``-p`` and ``--params-file`` win over what the command set.
+    """
+    log_dir: Path
+    children: list[Child] = field(default_factory=list)
+    env: dict = field(default_factory=dict)
+    ros_args: list[str] = field(default_factory=list)
+
+    def add(self, name: str, argv: list[str]) -> Child:
+        if self.ros_args:
+            argv = [*argv, *self.ros_args]
+        c = Child(name, argv, self.log_dir / f"{name}.log")
+        self.children.append(c)
+        return c
+
+    def start(self, extra_env: dict | None = None) -> "Graph":
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        clean_stale_fastdds_shm()  # what killed graphs left in /dev/shm
+        self.env = child_env(extra_env)
+        for c in self.children:
+            c.start(self.env)
+        return self
+
+    def failed(self) -> list[Child]:
+        return [c for c in self.children if c.popen is not None and c.popen.poll() not in (None, 0)]
+
+    def stop(self, grace: float = 8.0) -> dict[str, int | None]:
+        for c in reversed(self.children):
+            c.signal(signal.SIGINT)
+        deadline = time.monotonic() + grace
+        for c in self.children:
+            if c.popen is None:
+                continue
+            try:
+                c.popen.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                c.signal(signal.SIGKILL)
+                c.popen.wait(timeout=5)
+        for c in self.children:
+            if c.log:
+                c.log.close()
+        return {c.name: (c.popen.returncode if c.popen else None) for c in self.children}
+
+
+def add_graph_options(p, timeout_help: str, timeout_default: float) -> None:
+    """The options every command that starts a whole graph shares."""
+    p.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
+    p.add_argument("--rtf", default="max", help="real-time factor, or 'max' (default max)")
+    p.add_argument("--free-running", action="store_true", help="do not run in lockstep (default: lockstep)")
+    p.add_argument("--output", default="", help="output folder (default runs/<command>-<time>)")
+    p.add_argument("--record", default="", help="also record the run to this rosbag2 (MCAP) folder (must not exist)")
+    p.add_argument("--timeout", type=float, default=timeout_default, help=f"wall-clock limit, s ({timeout_help})")
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    p.add_argument("--wait-for-subscriber", action="append", default=[], metavar="TOPIC",
+                   help="the simulator's first tick waits until TOPIC has a subscriber (e.g. your `socbots echo`); "
+                        "repeatable")
+
+
+def startup_subscribers(*topics: str) -> dict:
+    """The sim parameter that holds its first tick until these topics have subscribers."""
+    return {"startup_subscribers": ",".join(topics)} if topics else {}
+
+
+def sim_argv(robots: int, seed: int, rtf: str, lockstep: bool, duration: float, summary_file: Path,
+             config: str = "", extra_params: dict | None = None) -> list[str]:
+    from msgs_json.arena import graph_robot_count_problem
+    problem = graph_robot_count_problem(robots, config or None)
+    if problem:  # said up front, in one line, before any process starts
+        raise SystemExit(f"socbots: {problem}")
+    argv = socbots_argv("sim", "--robots", str(robots), "--seed", str(seed), "--rtf", str(rtf),
+                        "--duration", str(duration))
+    if lockstep:
+        argv.append("--lockstep")
+    if config:
+        argv += ["--config", config]
+    argv += ["--ros-args", "-p", f"summary_file:={summary_file}"]
+    for k, v in (extra_params or {}).items():
+        argv += ["-p", f"{k}:={v}"]
+    return argv
+
+
+def wait_graph(graph: Graph, until: Child, timeout_wall: float, on_poll=None, poll_s: float = 0.2) -> str:
+    """Wait until ``until`` exits (the simulator reaching its duration, the instructor done), a child
+    fails, or the wall timeout.
+
+    Returns 'done', 'failed:<name>' or 'timeout'. ``on_poll()`` is called every ``poll_s``.
+    """
+    deadline = time.monotonic() + timeout_wall
+    while time.monotonic() < deadline:
+        if until.popen.poll() is not None:
+            return "done" if until.popen.returncode == 0 else f"failed:{until.name}"
+        bad = graph.failed()
+        if bad:
+            return f"failed:{bad[0].name}"
+        if on_poll:
+            on_poll()
+        time.sleep(poll_s)  # poll: the children run on their own
+    return "timeout"

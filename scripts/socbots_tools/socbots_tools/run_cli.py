@@ -1,0 +1,157 @@
+"""``socbots run`` / ``socbots demo``: a whole graph for one trial, watched from this process.
+
+The simulator and each robot run as separate processes (see :mod:`socbots_tools.launcher`);
+this process holds a monitor node that follows /clock (the progress bar), /sim/world and
+every robot's learner/state, then writes ``summary.json`` and ``arena.png`` to the output folder.
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from robot_nodes.robot_process import LEARNERS
+from socbots_tools.trial import GraphOptions, TrialConfig
+
+
+def add_run_arguments(p, minutes: float) -> None:
+    from socbots_tools.launcher import add_graph_options
+    p.add_argument("--robots", type=int, default=4, help="number of robots (default 4)")
+    p.add_argument("--learner", choices=LEARNERS, default="A_dov", help="reinforcement function or policy (default A_dov)")
+    p.add_argument("--minutes", type=float, default=minutes, help=f"simulated minutes (default {minutes:g})")
+    add_graph_options(p, "default: 20 x simulated time + 120", 0.0)
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--view", nargs="?", const=8765, type=int, default=None, metavar="PORT",
+                   help="also run `socbots view`: a Foxglove WebSocket server on 127.0.0.1:PORT (default 8765)")
+
+
+def graph_trial(cfg: TrialConfig, sample_every: float = 0.0, quiet: bool = False) -> tuple[dict, object]:
+    """Run one whole-graph trial (``cfg.graph`` holds the graph's options); return (summary, graph).
+
+    With ``sample_every`` (simulated s), the summary holds ``curve``: the simulated times and, per
+    robot, the learner's policy fraction, sampled from the learners' latched states.
+    """
+    from socbots_tools.launcher import Graph, sim_argv, socbots_argv, startup_subscribers, wait_graph
+    from msgs_json.seeding import world_seed
+
+    g = cfg.graph or GraphOptions()
+    duration = float(cfg.minutes) * 60.0
+    out = Path(g.output or f"runs/{g.command}-{time.strftime('%Y%m%d-%H%M%S')}")
+    out.mkdir(parents=True, exist_ok=True)
+    summary_file = out / "sim_summary.json"
+    graph = Graph(out / "logs", ros_args=list(g.ros_args))
+    # the world gets the same derived seed as in a headless trial with this master seed
+    # the simulator starts once this process's monitor listens too (it follows /sim/world)
+    sim = graph.add("sim", sim_argv(cfg.n_robots, world_seed(cfg.seed), g.rtf, g.lockstep, duration, summary_file,
+                                    extra_params=startup_subscribers("/sim/world", *g.wait_for_subscriber)))
+    for rid in range(1, cfg.n_robots + 1):
+        argv = socbots_argv("robot", "--id", str(rid), "--learner", cfg.mode, "--seed", str(cfg.seed),
+                            "--checkpoint", str(out / f"learner_{rid}.json"))
+        graph.add(f"robot_{rid}", argv)
+    if g.record:
+        graph.add("record", socbots_argv("record", "--all", "--output", g.record))
+    if g.view:
+        graph.add("view", socbots_argv("view", "--port", str(g.view)))
+        if not quiet:
+            print(f"socbots {g.command}: live view for Foxglove on ws://127.0.0.1:{g.view}", file=sys.stderr)
+    if not quiet:
+        print(f"socbots {g.command}: simulator + {cfg.n_robots} robot processes ({cfg.mode}), "
+              f"{cfg.minutes:g} simulated minutes, {'lockstep' if g.lockstep else 'free-running'}, "
+              f"rtf {g.rtf}; logs in {out / 'logs'}", file=sys.stderr)
+
+    from socbots_tools.monitor import Monitor
+    mon = Monitor(cfg.n_robots)
+    bar = None
+    if not quiet and not g.quiet:
+        from tqdm import tqdm
+        bar = tqdm(total=round(duration), unit="sim s", desc="trial", file=sys.stderr, dynamic_ncols=True,
+                   mininterval=0.5)
+    curve = {"t": [], "policy_fraction_robot": {}}
+    next_sample = [0.0]
+
+    def poll():
+        mon.spin(0.05)
+        if sample_every and mon.sim_time >= next_sample[0] and len(mon.learners) == cfg.n_robots:
+            next_sample[0] = (mon.sim_time // sample_every + 1) * sample_every
+            curve["t"].append(round(mon.sim_time, 2))
+            for rid, st in sorted(mon.learners.items()):
+                curve["policy_fraction_robot"].setdefault(rid, []).append(
+                    (st.get("detail") or {}).get("policy_fraction"))
+        if bar is not None:
+            bar.n = min(round(mon.sim_time), round(duration))
+            bar.set_postfix_str(f"pucks home {mon.pucks_home()}", refresh=False)
+            bar.refresh()
+
+    timeout = g.timeout_s or (20 * duration + 120)
+    wall0 = time.monotonic()
+    graph.start()
+    try:
+        state = wait_graph(graph, sim, timeout, on_poll=poll, poll_s=0.05)
+    except KeyboardInterrupt:
+        state = "interrupted"
+    finally:
+        mon.spin(0.5)  # last latched states
+        codes = graph.stop()  # always: an interrupted run must not leave its processes behind
+        mon.spin(0.3)  # the learners' final states, published as they shut down
+        mon.close()
+        if bar is not None:
+            bar.close()
+    wall = time.monotonic() - wall0
+    sim_summary = json.loads(summary_file.read_text()) if summary_file.exists() else {}
+    summary = {
+        "command": g.command, "state": state, "robots": cfg.n_robots, "learner": cfg.mode, "seed": cfg.seed,
+        "sim_seconds": sim_summary.get("sim_seconds", mon.sim_time), "wall_seconds": round(wall, 2),
+        "real_time_factor": sim_summary.get("real_time_factor"),
+        "pucks_at_home": sim_summary.get("pucks_at_home", mon.pucks_home()), "pucks": mon.n_pucks(),
+        "learners": mon.learner_summary(), "learner_states": mon.learners, "exit_codes": codes, "output": str(out),
+    }
+    if sample_every:
+        summary["curve"] = curve
+    picture = None
+    if mon.world is not None:
+        from socbots_tools.render import render_png
+        picture = str(out / "arena.png")
+        render_png(mon.world, picture)
+    summary["picture"] = picture
+    (out / "summary.json").write_text(json.dumps(public_summary(summary), indent=1))
+    summary["ok"] = state == "done" and all(c in (0, None) for c in codes.values())
+    return summary, graph
+
+
+def public_summary(summary: dict) -> dict:
+    """The summary as written and printed: without the learners' full states (kept for forage_graph)."""
+    return {k: v for k, v in summary.items() if k != "learner_states"}
+
+
+def config_from_args(args) -> TrialConfig:
+    """``socbots run`` / ``demo``'s options as a :class:`TrialConfig`."""
+    return TrialConfig(mode=args.learner, seed=args.seed, minutes=args.minutes, n_robots=args.robots,
+                       graph=GraphOptions.from_args(args))
+
+
+def run_trial(args) -> int:
+    summary, graph = graph_trial(config_from_args(args), quiet=args.json)
+    state = summary["state"]
+    if args.json:
+        print(json.dumps(public_summary(summary)))
+    else:
+        print_summary(summary)
+        if state.startswith("failed"):
+            name = state.split(":", 1)[1]
+            child = next(c for c in graph.children if c.name == name)
+            print(f"\n{name} failed; the end of its log ({child.log_path}):\n{child.tail()}", file=sys.stderr)
+    return 0 if summary["ok"] else 1
+
+
+def print_summary(s: dict) -> None:
+    print(f"\n{s['command']} {s['state']}: {s['sim_seconds']:.0f} simulated s in {s['wall_seconds']:.0f} wall s"
+          f" (real-time factor {s['real_time_factor']})")
+    print(f"pucks at home: {s['pucks_at_home']} of {s['pucks']}")
+    for rid, info in sorted(s["learners"].items()):
+        learned = info.get("learned") or {}
+        got = [c for c, t in learned.items() if t is not None]
+        print(f"  {rid}: {info.get('algorithm', '?')}: rules learned {len(got)}/{len(learned)} {got}")
+    if s.get("picture"):
+        print(f"picture: {s['picture']}")
+    print(f"summary: {s['output']}/summary.json")

@@ -1,0 +1,91 @@
+"""``socbots troupe``: the embodied adaptive-communication troupe in the node graph.
+
+Processes: the simulator (troupe arena, lockstep by default), the leader (robot_1) and the
+followers (robot_2..M), each one process holding its behaviour and learner nodes, and the
+instructor, which ends the run when the troupe has converged (or at ``--max-iterations``).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from socbots_tools.trial import GraphOptions, TrialConfig, TroupeOptions
+
+
+def register_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--size", type=int, default=2, help="language size k, 2..6 (default 2)")
+    p.add_argument("--members", type=int, default=2, help="troupe size, leader included (default 2)")
+    p.add_argument("--max-iterations", type=int, default=150, help="iteration cap (default 150)")
+    from socbots_tools.launcher import add_graph_options
+    add_graph_options(p, "default 900", 900.0)
+
+
+def troupe_config() -> str:
+    from msgs_json.share import config_file
+    return str(config_file("msgs_json", "arena_troupe.json"))
+
+
+def run(args) -> int:
+    """``socbots troupe``: its options as a :class:`TrialConfig`, then :func:`run_troupe`."""
+    if not 2 <= args.size <= 6 or not 2 <= args.members <= 4:
+        print("socbots troupe: --size must be 2..6 and --members 2..4", file=sys.stderr)
+        return 2
+    cfg = TrialConfig(mode="troupe", seed=args.seed, minutes=0.0, n_robots=args.members,
+                      graph=GraphOptions.from_args(args, command="troupe"),
+                      troupe=TroupeOptions(size=args.size, max_iterations=args.max_iterations))
+    res = run_troupe(cfg, quiet=args.json)
+    if res is None:
+        return 1
+    if args.json:
+        print(json.dumps({k: v for k, v in res.items() if k != "history"}))
+    else:
+        print(f"{'converged' if res['converged'] else 'did not converge'} after {res['executed']} iterations "
+              f"(counted as the paper counts: {res['iterations']}); dialect (input -> signal) {res['dialect']}; "
+              f"{res['wall_seconds']} s wall")
+    return 0 if res["converged"] else 1
+
+
+def run_troupe(cfg: TrialConfig, quiet: bool = False) -> dict | None:
+    """One embodied troupe trial: the simulator (troupe arena), the leader and followers, and the instructor,
+    which ends the run at convergence or at ``troupe.max_iterations``. Returns the instructor's result with the
+    run's state, or None (said on stderr) when there is none."""
+    from socbots_tools.launcher import Graph, sim_argv, socbots_argv, startup_subscribers, wait_graph
+
+    g, tr = cfg.graph or GraphOptions(command="troupe"), cfg.troupe or TroupeOptions()
+    out = Path(g.output or f"runs/troupe-{time.strftime('%Y%m%d-%H%M%S')}")
+    out.mkdir(parents=True, exist_ok=True)
+    graph = Graph(out / "logs", ros_args=list(g.ros_args))
+    graph.add("sim", sim_argv(cfg.n_robots, cfg.seed, g.rtf, g.lockstep, 0.0, out / "sim_summary.json",
+                              config=troupe_config(), extra_params=startup_subscribers(*g.wait_for_subscriber)))
+    for rid in range(1, cfg.n_robots + 1):
+        role = "leader" if rid == 1 else "follower"
+        graph.add(f"robot_{rid}", socbots_argv("robot", "--id", str(rid), "--role", role, "--size", str(tr.size),
+                                               "--seed", str(cfg.seed)))
+    result_file = out / "troupe.json"
+    instructor = graph.add("instructor", socbots_argv("instructor", "--size", str(tr.size), "--members",
+                                                      str(cfg.n_robots), "--seed", str(cfg.seed),
+                                                      "--max-iterations", str(tr.max_iterations),
+                                                      "--summary", str(result_file)))
+    if g.record:
+        graph.add("record", socbots_argv("record", "--all", "--output", g.record))
+    if not quiet:
+        print(f"socbots troupe: k={tr.size}, {cfg.n_robots} members, seed {cfg.seed}; logs in {out / 'logs'}",
+              file=sys.stderr)
+    wall0 = time.monotonic()
+    graph.start()
+    try:
+        state = wait_graph(graph, instructor, g.timeout_s or 900.0)
+    except KeyboardInterrupt:
+        state = "interrupted"
+    finally:
+        graph.stop()
+    if not result_file.exists():
+        print(f"socbots troupe: no result ({state}); instructor log:\n{instructor.tail()}", file=sys.stderr)
+        return None
+    res = json.loads(result_file.read_text())
+    res.update(state=state, wall_seconds=round(time.monotonic() - wall0, 1), seed=cfg.seed, output=str(out))
+    result_file.write_text(json.dumps(res, indent=1))
+    return res
