@@ -11,8 +11,6 @@
   <exec_depend>msgs_json</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-numba</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -3,9 +3,15 @@
 <package format="3">
   <name>msgs_json</name>
   <version>0.1.0</version>
-  <description>SocBots message contract: JSON Schemas for std_msgs/String payloads, 6-byte radio layouts, topic names and QoS profiles</description>
+  <description>SocBots message contract: topic names, QoS profiles, JSON Schemas for std_msgs/String payloads, every 6-byte radio layout, the arena config and its loader, seeding</description>
   <maintainer email="socbots@example.org">SocBots developers</maintainer>
   <license>Apache-2.0</license>
+
+  <exec_depend>builtin_interfaces</exec_depend>
+
+  <exec_depend>diagnostic_msgs</exec_depend>
+
+  <exec_depend>geometry_msgs</exec_depend>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>

@@ -3,28 +3,22 @@
 <package format="3">
   <name>robot_nodes</name>
   <version>0.1.0</version>
-  <description>SocBots robots: per-robot behaviour nodes (foraging, troupe), the socbots command line and experiment drivers</description>
+  <description>SocBots robots: the behaviour nodes (foraging, troupe, test pattern), the instructor and the per-robot process</description>
   <maintainer email="socbots@example.org">SocBots developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>msgs_json</exec_depend>
-  <exec_depend>sim_bridge</exec_depend>
   <exec_depend>learner_nodes</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
-  <test_depend>python3-lxml</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-hypothesis</test_depend>
-  <test_depend>python3-colcon-common-extensions</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

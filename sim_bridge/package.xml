@@ -14,27 +14,16 @@
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-pymunk-pip</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-pil</exec_depend>
-  <exec_depend>python3-tqdm</exec_depend>
-  <exec_depend>python3-rosbags-pip</exec_depend>
-  <exec_depend>python3-imageio-ffmpeg-pip</exec_depend>
-  <exec_depend>python3-foxglove-sdk-pip</exec_depend>
-  <exec_depend>learner_nodes</exec_depend>
   <!-- learner_nodes: socbots bench language. The ROS graph bench also starts robot_nodes processes; robot_nodes owns the socbots command that runs it -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-hypothesis</test_depend>
-  <test_depend>python3-mcap-pip</test_depend>
-  <test_depend>python3-mcap-ros2-support-pip</test_depend>
-  <test_depend>python3-websockets</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -66,8 +66,6 @@ def ros():
 # builds on it) and is then marked `graph` at collection; `scripts/test -m "not graph"` is the fast loop. A test
 # that starts a process without asking fails, naming the fixture, so the tiers cannot drift.
 PROCESS_FIXTURES = {"spawns"}
-
-
 def pytest_collection_modifyitems(config, items):
     for item in items:
         if PROCESS_FIXTURES & set(getattr(item, "fixturenames", ())):

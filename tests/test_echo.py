@@ -37,7 +37,9 @@ def test_uint8_arrays_strings_and_fixed_arrays_follow_the_convert_rules():
 def test_echo_prints_diagnostics_bytes_a_field_and_json_keys_from_its_help(procs):
     procs.start([SOCBOTS, "sim", "--robots", "1", "--rtf", "2", "--ros-args", "-p", "startup_timeout_s:=0.0",
                  "-p", "answer_timeout_s:=0.1"], name="sim")
-    out = subprocess.run([SOCBOTS, "echo", "/diagnostics", "--once", "--timeout", "30"], capture_output=True,
+    # the first status may come before the simulator has waited answer_timeout_s for the robot (level OK);
+    # within three (1 Hz) the silent robot_1 is an ERROR, whose level byte prints as ros2 topic echo prints it
+    out = subprocess.run([SOCBOTS, "echo", "/diagnostics", "--count", "3", "--timeout", "30"], capture_output=True,
                          text=True, timeout=60, env=child_env())
     assert out.returncode == 0, out.stderr
     assert '- level: "\\x02"' in out.stdout and "hardware_id: robot_1" in out.stdout, out.stdout

@@ -11,7 +11,8 @@ import yaml
 
 from graph import REPO
 
-PACKAGES = ["msgs_json", "sim_bridge", "learner_nodes", "robot_nodes"]
+PACKAGES = ["msgs_json", "sim_bridge", "learner_nodes", "robot_nodes", "socbots_tools"]
+PACKAGE_ROOTS = {p: REPO / p for p in PACKAGES} | {"socbots_tools": REPO / "scripts" / "socbots_tools"}
 ROSDEP_YAML = REPO / "ros2_ws" / "rosdep" / "socbots.yaml"
 DEP_TAGS = ("depend", "exec_depend", "build_depend", "buildtool_depend", "test_depend", "build_export_depend")
 # the rosdep key that provides each third-party import (ROS message and library packages are their own key)
@@ -21,9 +22,6 @@ IMPORT_KEYS = {
     "yaml": "python3-yaml", "imageio_ffmpeg": "python3-imageio-ffmpeg-pip", "foxglove": "python3-foxglove-sdk-pip",
     "numba": "python3-numba",
 }
-# socbots_tools.graph_bench (socbots bench sim --ros) starts robot processes through socbots_tools.launcher; it is
-# reached only through the socbots command, which robot_nodes owns (an exec_depend would be a cycle)
-ALLOWED_UNDECLARED = {("sim_bridge", "robot_nodes")}
 
 
 def rosdistro_keys() -> set[str]:
@@ -32,13 +30,13 @@ def rosdistro_keys() -> set[str]:
 
 
 def package_deps(pkg: str) -> dict[str, set[str]]:
-    root = ET.parse(REPO / pkg / "package.xml").getroot()
+    root = ET.parse(PACKAGE_ROOTS[pkg] / "package.xml").getroot()
     return {tag: {e.text.strip() for e in root.findall(tag)} for tag in DEP_TAGS}
 
 
 def imports_of(pkg: str) -> set[str]:
     mods = set()
-    for f in (REPO / pkg / pkg).rglob("*.py"):
+    for f in (PACKAGE_ROOTS[pkg] / pkg).rglob("*.py"):
         for n in ast.walk(ast.parse(f.read_text())):
             if isinstance(n, ast.Import):
                 mods |= {a.name.split(".")[0] for a in n.names}
@@ -75,8 +73,6 @@ def test_every_import_is_declared_in_the_package_xml():
         declared = package_deps(pkg)["exec_depend"] | package_deps(pkg)["depend"]
         for mod in sorted(imports_of(pkg) - {pkg}):
             key = IMPORT_KEYS.get(mod, mod)
-            if (pkg, mod) in ALLOWED_UNDECLARED:
-                continue
             assert key in declared, f"{pkg} imports {mod} but its package.xml has no <exec_depend>{key}</exec_depend>"
 
 
@@ -97,4 +93,4 @@ def test_license_file_is_apache_2_and_every_package_says_so():
     text = (REPO / "LICENSE").read_text()
     assert "Apache License" in text and "Version 2.0, January 2004" in text
     for pkg in PACKAGES:
-        assert ET.parse(REPO / pkg / "package.xml").getroot().findtext("license") == "Apache-2.0", pkg
+        assert ET.parse(PACKAGE_ROOTS[pkg] / "package.xml").getroot().findtext("license") == "Apache-2.0", pkg

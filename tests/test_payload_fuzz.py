@@ -18,12 +18,13 @@ from rclpy.context import Context
 
 from msgs_json import codec
 from msgs_json.codec import PayloadError
+from tiers import fuzz_examples
 from msgs_json.rosutil import message_class
 
 N_DECODE = 1000   # the codec alone
 N_SIM = 400       # per simulator subscription (2 robots: 3 each, plus 2 instructor topics -> 8)
 N_ROBOT = 350     # per robot-process subscription (forage 6, troupe leader 6, follower 6, pattern 2; /clock included)
-# 1000 + 8 * 400 + 20 * 350 = 11,200 examples
+# 1000 + 8 * 400 + 20 * 350 = 11,200 examples in the whole suite; a quarter in the fast loop (tiers.py)
 FUZZ = settings(max_examples=N_SIM, deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
@@ -114,13 +115,15 @@ def valid(kind: str, text: str) -> bool:
 
 
 # ---- codec -----------------------------------------------------------------------------------------
-@given(nasty_text)
-@settings(FUZZ, max_examples=N_DECODE)
-def test_decode_raises_only_payload_error(text):
-    try:
-        codec.decode("gripper_command", text)
-    except PayloadError:
-        pass
+def test_decode_raises_only_payload_error(request):
+    @given(nasty_text)
+    @settings(FUZZ, max_examples=fuzz_examples(request.config, N_DECODE))
+    def feed(text):
+        try:
+            codec.decode("gripper_command", text)
+        except PayloadError:
+            pass
+    feed()
 
 
 def test_deep_and_huge_payloads_are_refused_before_parsing():
@@ -181,13 +184,13 @@ SIM_TOPICS = ["/instructor/ir", "/instructor/reinforcement"] + [
 
 
 @pytest.mark.parametrize("topic", SIM_TOPICS)
-def test_simulator_survives_and_counts_arbitrary_messages(sim, topic):
+def test_simulator_survives_and_counts_arbitrary_messages(sim, topic, request):
     sub = next((s for s in sim.subscriptions if s.topic_name == topic), None)
     assert sub is not None, f"the simulator has no subscription on {topic}: {[s.topic_name for s in sim.subscriptions]}"
     r = int(topic.split("/")[1].split("_")[1]) if topic.startswith("/robot_") else None
 
     @given(message_strategy(sub.msg_type))
-    @FUZZ
+    @settings(FUZZ, max_examples=fuzz_examples(request.config, N_SIM))
     def feed(msg):
         before = _sim_rejects(sim, r) if r else sum(sim.global_counts.values())
         _call(sub, msg)
@@ -223,7 +226,7 @@ def _rejected(nodes):
 
 
 @pytest.mark.parametrize("kind", ROBOT_KINDS)
-def test_robot_process_survives_and_counts_arbitrary_messages(context, kind):
+def test_robot_process_survives_and_counts_arbitrary_messages(context, kind, request):
     from rclpy.parameter import Parameter
     kw = dict(ROBOT_KINDS[kind])
     nodes = _robot_nodes(context, **kw)
@@ -237,7 +240,7 @@ def test_robot_process_survives_and_counts_arbitrary_messages(context, kind):
         assert subs, f"{kind}: no subscriptions found"
         for node, sub in subs:
             @given(message_strategy(sub.msg_type))
-            @settings(FUZZ, max_examples=N_ROBOT)
+            @settings(FUZZ, max_examples=fuzz_examples(request.config, N_ROBOT))
             def feed(msg):
                 before = _rejected(nodes)
                 _call(sub, msg)

@@ -1,5 +1,4 @@
 """The simulator node with robot processes over real DDS: driving, radio, watchdog, lockstep, bad input."""
-import json
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -116,6 +115,8 @@ def test_bad_input_is_rejected_counted_and_never_stalls_the_world(ros, procs):
     ros.wait_for_subscribers("/robot_1/cmd_vel", 1, timeout=30)
     ros.wait_for_subscribers("/robot_1/radio/tx", 1, timeout=30)
     ros.wait_for("/clock", 1, timeout=30, procs=[sim])
+    ros.wait_for("/robot_1/ground_truth", 1, timeout=30, procs=[sim])
+    start = ros.got("/robot_1/ground_truth")[-1].pose.pose.position
     bad = Twist()
     bad.linear.x = float("nan")
     huge = Twist()
@@ -136,11 +137,14 @@ def test_bad_input_is_rejected_counted_and_never_stalls_the_world(ros, procs):
         v = diag_values(ros.got("/diagnostics"), "sim: robot_1")
         return v if v and int(v["rejected_cmd_vel"]) > 0 and int(v["rejected_gripper"]) > 0 \
             and int(v["radio_dropped"]) > 0 else None
-    v = wait_until(counted, 30, "/diagnostics counting rejected cmd_vel, gripper JSON and 7-byte radio packets")
+    wait_until(counted, 30, "/diagnostics counting rejected cmd_vel, gripper JSON and 7-byte radio packets")
     assert sim.alive(), sim.describe()
-    # the robot never moved on the garbage (NaN rejected, infinite rejected, 1e9 clamped then watchdog)
-    p = ros.got("/robot_1/ground_truth")[-1].twist.twist.linear
-    assert math.isfinite(p.x), "non-finite velocity reached the physics"
+    # the robot never moved on the garbage: every command had a NaN or an infinite component and was rejected
+    truth = ros.got("/robot_1/ground_truth")
+    end = truth[-1].pose.pose.position
+    assert math.hypot(end.x - start.x, end.y - start.y) < 1e-3, (
+        f"robot_1 moved from ({start.x:.3f}, {start.y:.3f}) to ({end.x:.3f}, {end.y:.3f}) on rejected commands")
+    assert all(math.isfinite(m.twist.twist.linear.x) and math.isfinite(m.twist.twist.angular.z) for m in truth), \
+        "a non-finite velocity reached the physics"
     out = sim.output()
     assert out.count("rejected_gripper") < 60, "rejections are not log-throttled"
-    assert json.loads(json.dumps(v))

@@ -70,15 +70,18 @@ def test_two_member_troupe_converges_in_the_graph_and_reports_its_dialect(spawns
     dialect = res["dialect"]
     assert sorted(dialect) == ["0", "1"] and sorted(dialect.values()) == [0, 1], f"not a one-to-one dialect: {dialect}"
     # the instructor judged, from the robots' motion alone, exactly the actions they performed
-    # (matched by simulated time: an action starts between the IR signal and the judging window)
+    # (matched by simulated time: an action starts between the IR signal and the judging window). The test's
+    # subscription may match a robot's publisher a little after the first iterations (the events are volatile),
+    # so each member is checked from the first event the test heard from it: every iteration after that.
     history = json.loads((tmp_path / "troupe.json").read_text())["history"]
-    checked = 0
     for j, rid in enumerate((1, 2)):
         events = [codec.decode("experiment_event", m.data) for m in ros.got(f"/robot_{rid}/behaviour/events")]
-        for rec in history:
+        assert events, f"the test heard no action event from robot_{rid}"
+        heard_from = events[0]["stamp"]
+        checked = [rec for rec in history if rec["t_ir"] >= heard_from]
+        assert len(checked) >= len(history) // 2, \
+            f"robot_{rid}'s events were heard only from t={heard_from} s: {len(checked)} of {len(history)} iterations"
+        for rec in checked:
             started = [e["behaviour"] for e in events if rec["t_ir"] <= e["stamp"] <= rec["t_ir"] + 0.7]
-            if started:
-                assert started == [rec["judged"][j]], \
-                    f"iteration {rec['iteration']}: robot_{rid} performed {started}, judged {rec['judged'][j]}"
-                checked += 1
-    assert checked >= len(history), f"only {checked} of {2 * len(history)} member-iterations could be checked"
+            assert started == [rec["judged"][j]], \
+                f"iteration {rec['iteration']}: robot_{rid} performed {started}, judged {rec['judged'][j]}"

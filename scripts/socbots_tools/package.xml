@@ -13,23 +13,23 @@
   <exec_depend>learner_nodes</exec_depend>
   <exec_depend>robot_nodes</exec_depend>
   <exec_depend>std_msgs</exec_depend>
-  <exec_depend>geometry_msgs</exec_depend>
-  <exec_depend>nav_msgs</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-pil</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-imageio-ffmpeg-pip</exec_depend>
   <exec_depend>python3-foxglove-sdk-pip</exec_depend>
-  <exec_depend>python3-numba</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-timeout</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
+  <test_depend>python3-lxml</test_depend>
+  <test_depend>python3-colcon-common-extensions</test_depend>
+  <test_depend>python3-mcap-pip</test_depend>
+  <test_depend>python3-mcap-ros2-support-pip</test_depend>
+  <test_depend>python3-websockets</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -619,7 +619,8 @@ class World:
             recv = [rid for rid in recv if rid in tset]
         if not recv:
             self.global_stats["instructor_unreachable"] += 1
-            self._throttle.warn("instructor_unreachable", "instructor IR code %d reaches no IR receiver (receivers %s, targets %s)",
+            self._throttle.warn("instructor_unreachable",
+                                "instructor IR code %d reaches no IR receiver (receivers %s, targets %s)",
                                 code, ic["ir_receivers"], targets)
             return False
         now = self.time
@@ -627,7 +628,8 @@ class World:
             self.global_stats["instructor_rate_limited"] += 1
             for rid in recv:
                 self._by_id[rid].stats["ir_rate_limited"] += 1
-            self._throttle.warn("instructor_rate_limited", "instructor IR code %d refused: over %g per s", code, ic["max_rate_hz"])
+            self._throttle.warn("instructor_rate_limited", "instructor IR code %d refused: over %g per s", code,
+                                ic["max_rate_hz"])
             return False
         self._last_ir_time = now
         for rid in recv:
