@@ -31,10 +31,11 @@ def default_config() -> dict:
     return json.loads(text)
 
 
-def merge(base: dict, over: dict, path: str = "") -> dict:
+def merge(base: dict, over: dict) -> dict:
+    """``over`` merged into ``base`` (in place, recursively for dicts; ``over``'s values copied); returns ``base``."""
     for k, v in over.items():
         if isinstance(v, dict) and isinstance(base.get(k), dict):
-            merge(base[k], v, f"{path}{k}.")
+            merge(base[k], v)
         else:
             base[k] = copy.deepcopy(v)
     return base

@@ -283,6 +283,7 @@ def record(output: str, topics: list[str] | None, all_topics: bool, exclude: str
             "messages": sum(writer.counts.values()), "topics": dict(sorted(writer.counts.items())),
             "types": dict(sorted(writer.types.items())), "missing_topics": missing,
             "wall_seconds": round(time.monotonic() - t0, 3),
+            "dropped_after_end": rec.dropped_after_end if rec is not None else 0,
             "stopped_by": signal.Signals(stop.signal).name if stop.signal else "duration"}
 
 

@@ -9,7 +9,7 @@
 
 Headless by default (World + controllers + learners stepped in process, trials
 in parallel over ``--workers`` processes). ``learn --ros`` runs the ROS graph
-instead (socbots_tools.forage_graph, written by the lead).
+instead (socbots_tools.forage_graph).
 """
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Figures of the foraging experiments (matplotlib, Agg). No ROS.
 
-``draw_snapshot`` draws one ``world.snapshot()`` (a shared renderer may replace it).
+The arena snapshot is drawn by the one renderer, :mod:`socbots_tools.render`.
 """
 from __future__ import annotations
 
@@ -12,37 +12,6 @@ def _plt():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     return plt
-
-
-def draw_snapshot(snap: dict, path: str, title: str | None = None) -> None:
-    """Arena, home, pucks and robots (heading, carried puck, current behaviour) of one snapshot."""
-    plt = _plt()
-    from matplotlib.patches import Circle, Rectangle
-    a = snap["arena"]
-    fig, ax = plt.subplots(figsize=(6, 6 * a["height"] / a["width"] + 0.4))
-    ax.add_patch(Rectangle((0, 0), a["width"], a["height"], fill=False, lw=2, ec="k"))
-    x0, y0, x1, y1 = a["home"]
-    ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fc="#dfe9f7", ec="#4a78b5", lw=1, label="home"))
-    for ob in a.get("obstacles", []):
-        ax.add_patch(Rectangle((ob[0], ob[1]), ob[2] - ob[0], ob[3] - ob[1], fc="0.6"))
-    for p in snap["pucks"]:
-        c = "#2a9d3a" if p.get("at_home") else ("#e07b00" if p.get("held_by") else "#b8860b")
-        ax.add_patch(Circle((p["x"], p["y"]), 0.03, fc=c, ec="none"))
-    for r in snap["robots"]:
-        ax.add_patch(Circle((r["x"], r["y"]), 0.15, fc="#cfcfcf", ec="k"))
-        ax.plot([r["x"], r["x"] + 0.2 * np.cos(r["theta"])], [r["y"], r["y"] + 0.2 * np.sin(r["theta"])], "k-")
-        ax.text(r["x"], r["y"], str(r["id"]), ha="center", va="center", fontsize=9, weight="bold")
-        if r.get("behaviour"):
-            ax.text(r["x"], r["y"] - 0.22, r["behaviour"], ha="center", va="top", fontsize=7)
-    ax.set_xlim(-0.1, a["width"] + 0.1)
-    ax.set_ylim(-0.1, a["height"] + 0.1)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_title(title or f"t = {snap['stamp']:.0f} s ({'day' if snap['day'] else 'night'})")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def learning_curves(results: dict[str, dict], path: str) -> None:

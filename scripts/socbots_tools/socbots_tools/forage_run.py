@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 
+from msgs_json.arena import merge
 from msgs_json.seeding import robot_seed_sequences, world_seed
 from learner_nodes.social import (CONDITIONS, REINFORCEMENT_FUNCTIONS, FixedPolicy, SocialLearner,
                                   SocialLearnerParams, greedy_policy, social_policy)
@@ -52,13 +53,7 @@ def preset(name: str) -> dict[str, dict]:
 
 def deep_merge(a: dict, b: dict) -> dict:
     """``a`` with ``b`` merged in, recursively for dicts (copies; neither input changes)."""
-    out = copy.deepcopy(a)
-    for k, v in b.items():
-        if isinstance(v, dict) and isinstance(out.get(k), dict):
-            out[k] = deep_merge(out[k], v)
-        else:
-            out[k] = copy.deepcopy(v)
-    return out
+    return merge(copy.deepcopy(a), b)
 
 
 def build_config(spec: TrialConfig) -> dict:

@@ -92,6 +92,9 @@ def draw_snapshot(ax, snap: dict, robot_radius: float = 0.15, puck_radius: float
             ax.add_patch(Circle((x + (robot_radius + 0.05) * math.cos(th), y + (robot_radius + 0.05) * math.sin(th)),
                                 puck_radius, color=PUCK_COLOR, ec="gold", lw=1.5, zorder=6))
         ax.text(x, y, str(r["id"]), color="black", ha="center", va="center", fontsize=8, zorder=7)
+        if r.get("behaviour"):  # a headless trial's snapshot carries each robot's behaviour
+            ax.text(x, y - robot_radius * 1.5, r["behaviour"], color="black", ha="center", va="top", fontsize=7,
+                    zorder=7)
     ax.set_xlim(-0.05, w + 0.05)
     ax.set_ylim(-0.05, h + 0.05)
     ax.set_aspect("equal")
