@@ -105,12 +105,13 @@ def summarize(results: dict[str, list[dict]], desired: dict[str, str] = DESIRED_
 
 
 def run_ablation(seeds: int, seed0: int = 0, minutes: float = 10.0, workers: int = 2, progress: bool = True,
-                 cache_dir: str | None = None, conditions: tuple[str, ...] = CONDITIONS, **spec_kw) -> dict:
+                 cache_dir: str | None = None, conditions: tuple[str, ...] = CONDITIONS, executor=None,
+                 **spec_kw) -> dict:
     """Every variant on seeds ``seed0 .. seed0 + seeds - 1``; returns :func:`summarize`'s dict plus the raw."""
     vs = variants(conditions=conditions)
     specs = [TrialConfig(mode="fixed", policy=pol, seed=seed0 + i, minutes=minutes, **spec_kw)
              for (_, _, _, pol) in vs for i in range(seeds)]
-    trials = run_many(specs, workers=workers, progress=progress, desc="ablate", cache_dir=cache_dir)
+    trials = run_many(specs, workers=workers, progress=progress, desc="ablate", cache_dir=cache_dir, executor=executor)
     per = {}
     for k, (name, _, _, _) in enumerate(vs):
         per[name] = [trial_metrics(t) for t in trials[k * seeds:(k + 1) * seeds]]

@@ -49,6 +49,10 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--preset", default="default", help="a named reading of the paper's open choices "
                    "(socbots_tools.forage_run.PRESETS: default, stop7); --set values apply on top")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--cache", default=None, help="keep each finished trial here as JSON; the same command run again "
+                   "computes only the missing ones (default: <out>/trials; headless trials only)")
+    from socbots_tools.executor import add_executor_args
+    add_executor_args(p)
 
 
 def register(subparsers) -> None:
@@ -118,8 +122,6 @@ def _cached_parser(sub, name: str, help_text: str, module: str) -> argparse.Argu
     p = sub.add_parser(name, help=help_text, description=importlib.import_module(module).__doc__,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     _common(p)
-    p.add_argument("--cache", default=None, help="keep each finished trial here as JSON; the same command run again "
-                   "computes only the missing ones (default: <out>/trials)")
     return p
 
 
@@ -181,6 +183,7 @@ def _write(out: str, name: str, obj: dict) -> None:
 def _control(args) -> int:
     import time
     from socbots_tools.trial import TrialConfig
+    from socbots_tools.executor import executor_from_args
     from socbots_tools.forage_run import run_many, summarize_control
     forage, learner, cfg = _overrides(args)
     specs = []
@@ -190,9 +193,11 @@ def _control(args) -> int:
                                    config_overrides=cfg, forage=forage, learner=learner,
                                    stop_fraction=args.stop_fraction if args.stop_fraction > 0 else None,
                                    snapshot_at_s=60.0 if i == 0 else None))
-    args.out = _out_dir(args, "control")
+    args.out, cache = _out_and_cache(args, "control")
     w0 = time.perf_counter()
-    trials = run_many(specs, workers=args.workers, progress=_progress(args), desc="control")
+    with executor_from_args(args, args.workers) as ex:
+        trials = run_many(specs, workers=args.workers, progress=_progress(args), desc="control", cache_dir=cache,
+                          executor=ex)
     summary = summarize_control(trials)
     summary["wall_s_total"] = round(time.perf_counter() - w0, 2)
     out = {"experiment": "control", "command": " ".join(["socbots"] + sys.argv[1:]) if sys.argv else "",
@@ -228,9 +233,11 @@ def _ablate(args) -> int:
     bad = [c for c in conds if c not in CONDITIONS]
     if bad:
         raise SystemExit(f"forage ablate: unknown condition(s) {bad}; known: {list(CONDITIONS)}")
-    res = run_ablation(args.seeds, seed0=args.seed, minutes=args.minutes, workers=args.workers,
-                       progress=_progress(args), cache_dir=cache, conditions=conds, config=args.config,
-                       config_overrides=cfg, forage=forage, learner=learner)
+    from socbots_tools.executor import executor_from_args
+    with executor_from_args(args, args.workers) as ex:
+        res = run_ablation(args.seeds, seed0=args.seed, minutes=args.minutes, workers=args.workers,
+                           progress=_progress(args), cache_dir=cache, conditions=conds, config=args.config,
+                           config_overrides=cfg, forage=forage, learner=learner, executor=ex)
     res.update(experiment="ablate", command=" ".join(["socbots"] + sys.argv[1:]),
                params={"forage": forage, "learner": learner, "config": cfg})
     _write(out_dir, "ablate.json", res)
@@ -249,9 +256,11 @@ def _signals(args) -> int:
     from socbots_tools.forage_signals import format_table, run_signals
     forage, learner, cfg = _overrides(args)
     out_dir, cache = _out_and_cache(args, "signals")
-    res = run_signals(args.trials, seed0=args.seed, minutes=args.minutes, function=args.reinforcement,
-                      workers=args.workers, progress=_progress(args), cache_dir=cache, forage=forage,
-                      learner=learner, config_overrides=cfg)
+    from socbots_tools.executor import executor_from_args
+    with executor_from_args(args, args.workers) as ex:
+        res = run_signals(args.trials, seed0=args.seed, minutes=args.minutes, function=args.reinforcement,
+                          workers=args.workers, progress=_progress(args), cache_dir=cache, forage=forage,
+                          learner=learner, config_overrides=cfg, executor=ex)
     res.update(experiment="signals", command=" ".join(["socbots"] + sys.argv[1:]),
                params={"forage": forage, "learner": learner, "config": cfg})
     _write(out_dir, "signals.json", res)
@@ -275,8 +284,10 @@ def _sweep(args) -> int:
     out_dir, cache = _out_and_cache(args, "sweep")
     fns = args.functions.split(",") if args.functions else None
     try:
-        res = run_sweep(grid, args.trials, seed0=args.seed, workers=args.workers, progress=_progress(args),
-                        cache_dir=cache, functions=fns, minutes=args.minutes)
+        from socbots_tools.executor import executor_from_args
+        with executor_from_args(args, args.workers) as ex:
+            res = run_sweep(grid, args.trials, seed0=args.seed, workers=args.workers, progress=_progress(args),
+                            cache_dir=cache, functions=fns, minutes=args.minutes, executor=ex)
     except ValueError as exc:
         raise SystemExit(f"forage sweep: {exc}") from None
     res.update(experiment="sweep", command=" ".join(["socbots"] + sys.argv[1:]), grid=grid,
@@ -292,13 +303,17 @@ def _sweep(args) -> int:
 
 
 def _learn(args) -> int:
-    args.out = _out_dir(args, "learn")
+    args.out, cache = _out_and_cache(args, "learn")
+    if args.ros and (args.executor != "local" or args.ray_address):
+        raise SystemExit("forage learn --ros runs one node graph at a time on this host; --executor and "
+                         "--ray-address apply to headless trials")
     if args.ros:
         from socbots_tools import forage_graph
         return int(forage_graph.run(args) or 0)
     import time
     from socbots_tools.forage_results import emit_learn, learn_result
     from socbots_tools.trial import TrialConfig
+    from socbots_tools.executor import executor_from_args
     from socbots_tools.forage_run import run_many
     forage, learner, cfg = _overrides(args)
     fns = ["A_d", "A_do", "A_dov"] if args.reinforcement == "all" else [args.reinforcement]
@@ -307,7 +322,9 @@ def _learn(args) -> int:
                        checkpoint_dir=args.checkpoints, snapshot_at_s=300.0 if i == 0 else None)
              for fn in fns for i in range(args.trials)]
     w0 = time.perf_counter()
-    trials = run_many(specs, workers=args.workers, progress=_progress(args), desc="learn")
+    with executor_from_args(args, args.workers) as ex:
+        trials = run_many(specs, workers=args.workers, progress=_progress(args), desc="learn", cache_dir=cache,
+                          executor=ex)
     wall = round(time.perf_counter() - w0, 2)
     results = {}
     for fn in fns:

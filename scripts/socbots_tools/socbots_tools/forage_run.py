@@ -245,55 +245,16 @@ def _sum_stats(stats: dict) -> dict:
 
 
 def run_many(specs: list[TrialConfig], workers: int = 2, progress: bool = True, desc: str = "trials",
-             cache_dir: str | None = None) -> list[dict]:
-    """Run trials in parallel (multiprocessing, ``workers`` processes) with a tqdm bar on stderr.
+             cache_dir: str | None = None, executor=None) -> list[dict]:
+    """Run trials through ``executor`` (default: ``workers`` local processes) with a tqdm bar on stderr.
 
     With ``cache_dir`` every finished trial is kept there as one JSON file named by :meth:`TrialConfig.key`, and a
     rerun computes only the trials that have no file yet (an interrupted sweep resumes where it stopped).
+    See :mod:`socbots_tools.executor` (local processes or a Ray cluster).
     """
-    import os
-    import sys
-    from tqdm import tqdm
-    out: list[dict | None] = [None] * len(specs)
-    todo = list(range(len(specs)))
-    if cache_dir:
-        os.makedirs(cache_dir, exist_ok=True)
-        todo = []
-        for i, s in enumerate(specs):
-            f = os.path.join(cache_dir, s.key() + ".json")
-            if os.path.exists(f):
-                with open(f) as fh:
-                    out[i] = json.load(fh)
-            else:
-                todo.append(i)
-    bar = tqdm(total=len(specs), initial=len(specs) - len(todo), desc=desc, disable=not progress,
-               file=sys.stderr, unit="trial")
-
-    def keep(i: int, r: dict) -> None:
-        out[i] = r
-        if cache_dir:
-            f = os.path.join(cache_dir, specs[i].key() + ".json")
-            with open(f + ".tmp", "w") as fh:
-                json.dump(r, fh)
-            os.replace(f + ".tmp", f)
-        bar.update(1)
-
-    if workers <= 1 or len(todo) <= 1:
-        for i in todo:
-            keep(i, run_trial(specs[i]))
-    else:
-        import multiprocessing as mp
-        ctx = mp.get_context("fork")
-        with ctx.Pool(workers) as pool:
-            for i, r in pool.imap_unordered(_indexed, [(i, specs[i]) for i in todo]):
-                keep(i, r)
-    bar.close()
-    return out  # type: ignore[return-value]
-
-
-def _indexed(arg):
-    i, s = arg
-    return i, run_trial(s)
+    from socbots_tools.executor import LocalExecutor, run_jobs
+    return run_jobs(run_trial, specs, [s.key() for s in specs], executor or LocalExecutor(workers, start="fork"),
+                    cache_dir=cache_dir, progress=progress, desc=desc)
 
 
 def summarize_learning(trials: list[dict]) -> dict:

@@ -106,7 +106,8 @@ def load_grid(path: str) -> dict:
 
 
 def run_sweep(grid: dict, trials: int, seed0: int = 0, workers: int = 2, progress: bool = True,
-              cache_dir: str | None = None, functions: list[str] | None = None, minutes: float | None = None) -> dict:
+              cache_dir: str | None = None, functions: list[str] | None = None, minutes: float | None = None,
+              executor=None) -> dict:
     fns = functions or grid.get("functions") or ["A_d", "A_do", "A_dov"]
     mins = float(minutes if minutes is not None else grid.get("minutes", 30.0))
     specs, index, invalid = [], [], {}
@@ -124,7 +125,7 @@ def run_sweep(grid: dict, trials: int, seed0: int = 0, workers: int = 2, progres
                 specs.append(TrialConfig(mode=fn, seed=seed0 + i, minutes=mins, config_overrides=cfg,
                                        forage=forage, learner=learner))
                 index.append((v["name"], fn))
-    res = run_many(specs, workers=workers, progress=progress, desc="sweep", cache_dir=cache_dir)
+    res = run_many(specs, workers=workers, progress=progress, desc="sweep", cache_dir=cache_dir, executor=executor)
     rows = []
     for v in grid["variants"]:
         if v["name"] in invalid:

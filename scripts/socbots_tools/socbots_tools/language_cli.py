@@ -168,6 +168,7 @@ def register(subparsers) -> None:
     tb.add_argument("--impl", choices=IMPLS, default="auto", help=IMPL_HELP)
     tb.add_argument("--jobs", type=int, default=1, help="worker processes over sizes (default 1)")
     _common(tb)
+    _executor_args(tb)
     tb.set_defaults(func=cmd_table)
 
     a = sub.add_parser("adapt", help="converge, change the task on one input, measure relearning")
@@ -194,7 +195,9 @@ def register(subparsers) -> None:
     sw.add_argument("--members", type=int, default=2, help="troupe size (default 2)")
     sw.add_argument("--runs", type=int, default=100, help="runs per size (default 100)")
     sw.add_argument("--impl", choices=IMPLS, default="auto", help=IMPL_HELP)
+    sw.add_argument("--jobs", type=int, default=1, help="worker processes over cells (default 1)")
     _common(sw)
+    _executor_args(sw)
     sw.set_defaults(func=cmd_sweep)
 
     pl = sub.add_parser("plot", help="pictures from the JSON written by table/trace (--out)")
@@ -256,6 +259,24 @@ def cmd_trace(args) -> int:
 
 
 # ---------------------------------------------------------------- table
+def _executor_args(p: argparse.ArgumentParser) -> None:
+    from socbots_tools.executor import add_executor_args
+    add_executor_args(p, "--jobs")
+
+
+def _run_cells(args, jobs: list, desc: str, unit: str) -> list:
+    """``_cell`` of every job through the chosen executor (``--jobs`` spawned processes, or Ray), kept in ``--cache``."""
+    import hashlib
+    from socbots_tools.executor import executor_from_args, run_jobs
+    keys = []
+    for k, members, runs, seed, cfg, impl in jobs:
+        blob = json.dumps(cfg.as_dict(), sort_keys=True, default=str)
+        keys.append(f"cell_k{k}_m{members}_r{runs}_s{seed}_{impl}_{hashlib.sha256(blob.encode()).hexdigest()[:16]}")
+    with executor_from_args(args, args.jobs, start="spawn") as ex:
+        return run_jobs(_cell, jobs, keys, ex, cache_dir=args.cache, desc=desc, unit=unit,
+                        progress=not args.quiet and sys.stderr.isatty())
+
+
 def _cell(job):
     k, members, runs, seed, cfg, impl = job
     import time
@@ -272,7 +293,6 @@ def _cell(job):
 
 def cmd_table(args) -> int:
     import time
-    from tqdm import tqdm
     cfg = config_from_args(args)
     if args.members < 2 or args.runs < 1:
         print("error: --members must be >= 2 and --runs >= 1", file=sys.stderr)
@@ -282,21 +302,7 @@ def cmd_table(args) -> int:
     # largest first so the parallel pool finishes sooner
     jobs.sort(key=lambda j: -j[0])
     t0 = time.perf_counter()
-    out: dict = {}
-    bar = tqdm(total=len(jobs), desc=f"language table M={args.members}", unit="size", file=sys.stderr,
-               disable=args.quiet or not sys.stderr.isatty())
-    if args.jobs > 1:
-        import multiprocessing as mp
-        with mp.get_context("spawn").Pool(min(args.jobs, len(jobs))) as pool:
-            for k, s in pool.imap_unordered(_cell, jobs):
-                out[k] = s
-                bar.update(1)
-    else:
-        for j in jobs:
-            k, s = _cell(j)
-            out[k] = s
-            bar.update(1)
-    bar.close()
+    out = {int(k): s for k, s in _run_cells(args, jobs, f"language table M={args.members}", "size")}
     wall = time.perf_counter() - t0
     sizes = {str(k): out[k] for k in sorted(out)}
     obj = {"command": "table", "seed": args.seed, "members": args.members, "runs": args.runs,
@@ -443,28 +449,25 @@ def _grid():
 
 def cmd_sweep(args) -> int:
     import dataclasses
-    from tqdm import tqdm
-    from learner_nodes.language import summarize
     base = config_from_args(args)
     impl = resolve_impl(args.impl)
-    run = runner(impl)
     rows = NAMED_SWEEP if args.which == "named" else list(_grid())
+    jobs = [(k, args.members, args.runs, args.seed, dataclasses.replace(base, **kw), impl)
+            for _, kw in rows for k in args.sizes]
+    done = iter(_run_cells(args, jobs, "language sweep", "cell"))
     out, lines = {}, []
-    bar = tqdm(total=len(rows) * len(args.sizes), desc="language sweep", file=sys.stderr,
-               disable=args.quiet or not sys.stderr.isatty())
     for name, kw in rows:
         cfg = dataclasses.replace(base, **kw)
         cells, txt = {}, []
         for k in args.sizes:
-            s = summarize(run(k, args.members, args.runs, args.seed, cfg), k)
-            s.pop("iterations")
+            _, s = next(done)
+            for f in ("iterations", "wall_s", "cpu_s", "iterations_per_s"):  # the sweep reports results only
+                s.pop(f)
             cells[str(k)] = s
             txt.append(f"k{k}: {s['mean']:.2f} [{s['min']}-{s['max']}] nc={s['not_converged']}"
                        if s["mean"] is not None else f"k{k}: nc={s['not_converged']}")
-            bar.update(1)
         out[name] = {"config": cfg.as_dict(), "sizes": cells}
         lines.append(f"{name:28s} " + " | ".join(txt))
-    bar.close()
     obj = {"command": "sweep", "list": args.which, "seed": args.seed, "members": args.members,
            "runs": args.runs, "impl": impl, "variants": out}
     _emit(args, obj, "\n".join(lines))
