@@ -67,3 +67,16 @@ python3-foxglove-sdk-pip:
   ubuntu:
     pip:
       packages: [foxglove-sdk]
+python3-ray-pip:
+  debian:
+    pip:
+      packages: [ray]
+  fedora:
+    pip:
+      packages: [ray]
+  osx:
+    pip:
+      packages: [ray]
+  ubuntu:
+    pip:
+      packages: [ray]

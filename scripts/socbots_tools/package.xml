@@ -21,6 +21,8 @@
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-imageio-ffmpeg-pip</exec_depend>
   <exec_depend>python3-foxglove-sdk-pip</exec_depend>
+  <!-- only for sweeps on a Ray cluster (the Ray executor): rosdep installs it when SOCBOTS_RAY=1 -->
+  <exec_depend condition="$SOCBOTS_RAY == 1">python3-ray-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>

@@ -42,6 +42,9 @@ class Executor:
     def imap_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
         raise NotImplementedError
 
+    def start(self) -> None:
+        """Get ready to run jobs (join or start a Ray cluster) before the progress bar starts its clock."""
+
     def close(self) -> None:
         """Release what the executor started (a local Ray cluster); idempotent."""
 
@@ -53,12 +56,12 @@ class Executor:
 
 
 class LocalExecutor(Executor):
-    """``workers`` local processes (multiprocessing, ``start`` method); in this process when ``workers <= 1``."""
+    """``workers`` local processes (multiprocessing start ``method``); in this process when ``workers <= 1``."""
 
     name = "local"
 
-    def __init__(self, workers: int = 2, start: str = "fork"):
-        self.workers, self.start = int(workers), start
+    def __init__(self, workers: int = 2, method: str = "fork"):
+        self.workers, self.method = int(workers), method
 
     def imap_unordered(self, fn, items):
         if self.workers <= 1 or len(items) <= 1:
@@ -66,7 +69,7 @@ class LocalExecutor(Executor):
                 yield i, fn(it)
             return
         import multiprocessing as mp
-        with mp.get_context(self.start).Pool(min(self.workers, len(items))) as pool:
+        with mp.get_context(self.method).Pool(min(self.workers, len(items))) as pool:
             yield from pool.imap_unordered(_indexed, [(fn, i, it) for i, it in enumerate(items)])
 
 
@@ -88,18 +91,26 @@ class RayExecutor(Executor):
 
     def __init__(self, address: str | None = None, workers: int = 2, max_retries: int = 3,
                  object_store_mb: int = 200):
-        self.address, self.workers, self.max_retries = address or None, int(workers), int(max_retries)
+        self.address = address or os.environ.get("RAY_ADDRESS") or None  # Ray's own variable, as ray.init reads it
+        self.workers, self.max_retries = int(workers), int(max_retries)
         self.object_store_mb = int(object_store_mb)
         self._started = False
         self._multi_node: bool | None = None
 
+    def start(self):
+        self._init()
+
     def _init(self):
         os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # no phoning home (and no network here to do it on)
-        if not self.address:
-            # Ray turns a node address of 127.0.0.1 into the host's LAN address and then listens on every
-            # interface; as on a laptop (macOS, Windows) it keeps a single-node cluster on loopback when multi-node
-            # support is off, which a local cluster never needs. Read when ray is imported, hence before it.
+        loopback = not self.address or _is_loopback(self.address)
+        if loopback:
+            # Ray turns a node address of 127.0.0.1 into the host's LAN address (and a server then listens on every
+            # interface, a driver dials the LAN address); as on a laptop (macOS, Windows) it keeps everything on
+            # loopback when multi-node support is off, which a cluster on this host never needs. Ray reads the
+            # variable when it is imported, hence before the import.
             os.environ[LOOPBACK_ENV] = "0"
+        if self.address and self.address != "auto":
+            _probe(self.address)
         try:
             import ray
         except ImportError:
@@ -110,9 +121,10 @@ class RayExecutor(Executor):
                         configure_logging=True)
         if self.address:
             kw["address"] = self.address
-        else:
+        if loopback:
             from ray._private import ray_constants  # ray imported before the variable was set: the same switch
             self._multi_node, ray_constants.ENABLE_RAY_CLUSTER = ray_constants.ENABLE_RAY_CLUSTER, False
+        if not self.address:
             kw.update(address="local", num_cpus=max(1, self.workers), _node_ip_address="127.0.0.1",
                       object_store_memory=self.object_store_mb * 1024 * 1024)
         ray.init(**kw)
@@ -150,17 +162,36 @@ class RayExecutor(Executor):
             ray_constants.ENABLE_RAY_CLUSTER, self._multi_node = self._multi_node, None
 
 
+def _is_loopback(address: str) -> bool:
+    host = address.split("://")[-1].rsplit(":", 1)[0].strip("[]")
+    return host in ("localhost", "::1") or host.startswith("127.")
+
+
+def _probe(address: str, timeout: float = 5.0) -> None:
+    """Fail with a clear message when nothing listens at a Ray cluster's ``host:port`` (ray.init would retry forever)."""
+    import socket
+    if "://" in address:  # ray://host:port is a Ray Client address; let Ray say what is wrong with it
+        return
+    host, _, port = address.rpartition(":")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout):
+            pass
+    except (OSError, ValueError) as exc:
+        raise SystemExit(f"--ray-address {address}: no Ray cluster answers there ({exc}); start one with "
+                         "`ray start --head` or leave --ray-address out for a local cluster") from None
+
+
 def _call(fn, item):
     return fn(item)
 
 
-def make_executor(kind: str = "local", workers: int = 2, address: str | None = None, start: str = "fork") -> Executor:
+def make_executor(kind: str = "local", workers: int = 2, address: str | None = None, method: str = "fork") -> Executor:
     """An executor by name (``local`` or ``ray``); ``address`` joins a Ray cluster."""
     if kind == "ray" or address:
         return RayExecutor(address=address, workers=workers)
     if kind != "local":
         raise ValueError(f"executor must be one of {EXECUTORS}, got {kind!r}")
-    return LocalExecutor(workers=workers, start=start)
+    return LocalExecutor(workers=workers, method=method)
 
 
 def add_executor_args(p: argparse.ArgumentParser, workers_flag: str = "--workers") -> None:
@@ -178,9 +209,9 @@ def add_executor_args(p: argparse.ArgumentParser, workers_flag: str = "--workers
                             "missing ones (default: none)")
 
 
-def executor_from_args(args, workers: int, start: str = "fork") -> Executor:
+def executor_from_args(args, workers: int, method: str = "fork") -> Executor:
     return make_executor(getattr(args, "executor", "local"), workers=workers,
-                         address=getattr(args, "ray_address", None), start=start)
+                         address=getattr(args, "ray_address", None), method=method)
 
 
 def run_jobs(fn: Callable[[Any], Any], items: Sequence[Any], keys: Sequence[str], executor: Executor | None = None,
@@ -210,6 +241,8 @@ def run_jobs(fn: Callable[[Any], Any], items: Sequence[Any], keys: Sequence[str]
                   f"{len(first) - len(done)}", file=sys.stderr)
     todo = [k for k in first if k not in done]
     executor = executor or LocalExecutor(workers=1)
+    if todo:
+        executor.start()
     bar = tqdm(total=len(first), initial=len(done), desc=desc, disable=not progress, file=sys.stderr, unit=unit)
     results = executor.imap_unordered(fn, [items[first[k]] for k in todo])
     try:

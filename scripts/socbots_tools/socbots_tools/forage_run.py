@@ -253,7 +253,7 @@ def run_many(specs: list[TrialConfig], workers: int = 2, progress: bool = True, 
     See :mod:`socbots_tools.executor` (local processes or a Ray cluster).
     """
     from socbots_tools.executor import LocalExecutor, run_jobs
-    return run_jobs(run_trial, specs, [s.key() for s in specs], executor or LocalExecutor(workers, start="fork"),
+    return run_jobs(run_trial, specs, [s.key() for s in specs], executor or LocalExecutor(workers, method="fork"),
                     cache_dir=cache_dir, progress=progress, desc=desc)
 
 

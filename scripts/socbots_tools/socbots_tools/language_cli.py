@@ -272,7 +272,7 @@ def _run_cells(args, jobs: list, desc: str, unit: str) -> list:
     for k, members, runs, seed, cfg, impl in jobs:
         blob = json.dumps(cfg.as_dict(), sort_keys=True, default=str)
         keys.append(f"cell_k{k}_m{members}_r{runs}_s{seed}_{impl}_{hashlib.sha256(blob.encode()).hexdigest()[:16]}")
-    with executor_from_args(args, args.jobs, start="spawn") as ex:
+    with executor_from_args(args, args.jobs, method="spawn") as ex:
         return run_jobs(_cell, jobs, keys, ex, cache_dir=args.cache, desc=desc, unit=unit,
                         progress=not args.quiet and sys.stderr.isatty())
 
