@@ -101,6 +101,9 @@ class RayExecutor(Executor):
         self._init()
 
     def _init(self):
+        if self._started:
+            import ray
+            return ray
         os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # no phoning home (and no network here to do it on)
         loopback = not self.address or _is_loopback(self.address)
         if loopback:
