@@ -203,8 +203,8 @@ def _run_with_pty(argv: list[str], timeout: float) -> tuple[int, str, str]:
 
 def test_ray_sweep_survives_a_killed_worker_and_an_interruption_and_equals_the_local_run(ray_cluster, tmp_path):
     address, head = ray_cluster
-    n = 8
-    base = [SOCBOTS, "forage", "learn", "--trials", str(n), "--minutes", "0.6", "--seed", "3", "--workers", "2",
+    n = 6
+    base = [SOCBOTS, "forage", "learn", "--trials", str(n), "--minutes", "0.5", "--seed", "3", "--workers", "2",
             "--json"]
     local = subprocess.run(base + ["--out", str(tmp_path / "local"), "--quiet"], capture_output=True, text=True,
                            cwd=str(REPO), timeout=120)
@@ -224,6 +224,8 @@ def test_ray_sweep_survives_a_killed_worker_and_an_interruption_and_equals_the_l
         assert first.wait(30) == 130, first.describe()
     finally:
         first.stop()
+    wait_until(lambda: _busy_worker(head, "run_trial") is None, 30, "the interrupted sweep's trials to stop on the "
+               "cluster")
     assert _stat(victim) is None, "the killed worker is still there"
     kept = {p.name: p.stat().st_mtime_ns for p in cache.glob("*.json")}
     assert 2 <= len(kept) < n, f"an interrupted sweep must keep its finished trials: {sorted(kept)}"

@@ -141,19 +141,19 @@ class RayExecutor(Executor):
         task = ray.remote(num_cpus=1, max_retries=self.max_retries, retry_exceptions=False)(_call).options(
             name=getattr(fn, "__name__", "job"))  # a worker running it is `ray::run_trial` in ps
         pending = {task.remote(fn, it): i for i, it in enumerate(items)}
-        try:
-            while pending:
-                done, _ = ray.wait(list(pending), num_returns=1)
-                for ref in done:
-                    i = pending.pop(ref)
-                    try:
-                        r = ray.get(ref)
-                    except ray.exceptions.RayTaskError as exc:  # the job's own exception, as the local pool raises it
-                        raise exc.as_instanceof_cause() from None
-                    yield i, r
-        finally:
-            for ref in pending:  # interrupted (Ctrl-C, an error): nothing left running on the cluster
-                ray.cancel(ref, force=True)
+        # Interrupted (Ctrl-C, an error), the tasks still pending are not cancelled one by one: ray.cancel races
+        # with a task that is just finishing and can crash the driver (Ray's "Tried to complete task that was not
+        # pending" check). They end with the driver's job instead, at close() (ray.shutdown), as Ray's tasks share
+        # the fate of their owner.
+        while pending:
+            done, _ = ray.wait(list(pending), num_returns=1)
+            for ref in done:
+                i = pending.pop(ref)
+                try:
+                    r = ray.get(ref)
+                except ray.exceptions.RayTaskError as exc:  # the job's own exception, as the local pool raises it
+                    raise exc.as_instanceof_cause() from None
+                yield i, r
 
     def close(self):
         if self._started:
