@@ -11,6 +11,7 @@ import fcntl
 import json
 import os
 import pty
+import shutil
 import signal
 import socket
 import struct
@@ -159,6 +160,7 @@ def ray_cluster(spawns):
             except subprocess.TimeoutExpired:
                 pass
         head.stop()  # whatever is left of its process group
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def _busy_worker(head: Proc, task: str) -> int | None:
