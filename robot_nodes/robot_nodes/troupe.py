@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass, field
 
 from learner_nodes.language import ConvergenceTracker, InputSource, Task
+from msgs_json.geometry import wrap_angle
 
 # name, forward speed m/s, turn rate rad/s
 MOTIONS: list[tuple[str, float, float]] = [
@@ -71,7 +72,7 @@ def judge(samples: list[tuple[float, float, float, float]], k: int, min_motion: 
     turn = 0.0
     fwd = 0.0
     for (ta, xa, ya, tha), (tb, xb, yb, thb) in zip(samples, samples[1:]):
-        d = (thb - tha + math.pi) % (2 * math.pi) - math.pi
+        d = wrap_angle(thb - tha)
         turn += d
         fwd += (xb - xa) * math.cos(tha) + (yb - ya) * math.sin(tha)
     v, w = fwd / span, turn / span

@@ -18,7 +18,7 @@ from std_msgs.msg import String, UInt8MultiArray
 from graph import SOCBOTS, wait_until
 from msgs_json import qos, topics
 
-pytestmark = [pytest.mark.graph, pytest.mark.slow]
+pytestmark = [pytest.mark.graph]  # every fault test starts processes or holds a simulator for long
 
 
 def sim_argv(robots: int, rtf: str = "1", *params: str) -> list[str]:
