@@ -68,20 +68,40 @@ def run_trial(spec: TrialConfig | dict) -> dict:
         spec = TrialConfig.from_dict(spec)
     if spec.mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}, got {spec.mode!r}")
-    from sim_bridge.world import World
-    # the world's throttled warnings (a puck knocked loose, a packet dropped) are counted in the result; on a
-    # headless run's terminal they would only bury the progress bar
-    logging.getLogger("sim_bridge.world").setLevel(logging.ERROR)
-
     wall0 = time.perf_counter()
+    world, ctrls, learners = build_team(spec)
+    rec = TrialRecorder(spec, world, ctrls, learners)
+    tick = world.step()
+    while True:
+        c0 = time.perf_counter()
+        for rid in world.robot_ids:
+            act = ctrls[rid].step(tick.time, tick.sensors[rid], tick.positions.get(rid), tick.radio_rx.get(rid, ()))
+            world.set_cmd_vel(rid, act.v, act.w)
+            if act.gripper:
+                world.set_gripper(rid, act.gripper)
+            if act.radio_tx is not None:
+                world.radio_send(rid, act.radio_tx)
+            rec.controller_events(rid, act.events)
+        for lrn in learners.values():
+            rec.learner_events(lrn.drain_events())
+        rec.ctrl_s += time.perf_counter() - c0
+        if rec.after_tick(tick.time):
+            break
+        tick = world.step()
+    return rec.result(tick.time, time.perf_counter() - wall0)
+
+
+def build_team(spec: TrialConfig):
+    """The world, and per robot a controller and its policy (a learner for A_d/A_do/A_dov), seeded as a
+    robot process seeds its own (:mod:`msgs_json.seeding`)."""
+    from sim_bridge.world import World
     cfg = build_config(spec)
     world = World(config=cfg, n_robots=spec.n_robots, seed=world_seed(spec.seed))
     fparams = ForagingParams.from_arena_config(cfg, **spec.forage)
-    learning = spec.mode in REINFORCEMENT_FUNCTIONS
     ctrls, learners = {}, {}
     for rid in world.robot_ids:
-        ctrl_seq, learner_seq = robot_seed_sequences(spec.seed, rid)  # the same streams as a robot process's
-        if learning:
+        ctrl_seq, learner_seq = robot_seed_sequences(spec.seed, rid)
+        if spec.mode in REINFORCEMENT_FUNCTIONS:
             pol = SocialLearner(rid, SocialLearnerParams(reinforcement=spec.mode, **spec.learner),
                                 np.random.default_rng(learner_seq))
             learners[rid] = pol
@@ -90,96 +110,105 @@ def run_trial(spec: TrialConfig | dict) -> dict:
         else:
             pol = social_policy() if spec.mode == "social" else greedy_policy()
         ctrls[rid] = ForagingController(rid, fparams, np.random.default_rng(ctrl_seq), pol)
+    return world, ctrls, learners
 
-    n_pucks = world.n_pucks
-    t_end = spec.minutes * 60.0
-    curve_t, curve_pucks, curve_frac = [], [], []
-    curve_frac_robot = {rid: [] for rid in learners}
-    t80 = t80_first = None
-    snapshot = None
-    next_rec = 0.0
-    event_counts: dict[str, int] = {}
-    decisions: dict[int, list] = {}      # robot -> its first social decisions (spec.first_decisions)
-    episode_stats: dict[str, list] = {}   # "c:b" -> [n, sum, sum of squares] of the direct sum per episode
-    by_source: dict[str, dict] = {}       # source -> "c:b" -> summed matrix contribution (all robots)
-    ctrl_s = 0.0
-    tick = world.step()
-    while True:
-        t = tick.time
-        c0 = time.perf_counter()
-        for rid in world.robot_ids:
-            act = ctrls[rid].step(t, tick.sensors[rid], tick.positions.get(rid), tick.radio_rx.get(rid, ()))
-            world.set_cmd_vel(rid, act.v, act.w)
-            if act.gripper:
-                world.set_gripper(rid, act.gripper)
-            if act.radio_tx is not None:
-                world.radio_send(rid, act.radio_tx)
-            for ev in act.events:
-                event_counts[ev["event"]] = event_counts.get(ev["event"], 0) + 1
-                if ev["event"] == "social_condition" and len(decisions.get(rid, ())) < spec.first_decisions:
-                    decisions.setdefault(rid, []).append(decision(ev))
-                if ev["event"] == "social_episode_end":
-                    _acc(episode_stats, f"{ev['condition']}:{ev['behaviour']}", ev["reinforcement"])
-        for lrn in learners.values():
-            for ev in lrn.drain_events():
-                if ev["event"] == "reinforcement":
-                    k = f"{ev['condition']}:{ev['behaviour']}"
-                    src = by_source.setdefault(ev["source"], {})
-                    src[k] = src.get(k, 0) + ev["reinforcement"]
-        ctrl_s += time.perf_counter() - c0
+
+class TrialRecorder:
+    """What a headless trial measures, tick by tick, and the result it adds up to."""
+
+    def __init__(self, spec: TrialConfig, world, ctrls: dict, learners: dict):
+        self.spec, self.world, self.ctrls, self.learners = spec, world, ctrls, learners
+        self.n_pucks = world.n_pucks
+        self.t_end = spec.minutes * 60.0
+        self.curve_t, self.curve_pucks, self.curve_frac = [], [], []
+        self.curve_frac_robot = {rid: [] for rid in learners}
+        self.t80 = self.t80_first = None
+        self.snapshot = None
+        self.next_rec = 0.0
+        self.event_counts: dict[str, int] = {}
+        self.decisions: dict[int, list] = {}      # robot -> its first social decisions (spec.first_decisions)
+        self.episode_stats: dict[str, list] = {}  # "c:b" -> [n, sum, sum of squares] of the direct sum per episode
+        self.by_source: dict[str, dict] = {}      # source -> "c:b" -> summed matrix contribution (all robots)
+        self.ctrl_s = 0.0                         # wall time in the controllers and learners
+
+    def controller_events(self, rid: int, events: list[dict]) -> None:
+        for ev in events:
+            self.event_counts[ev["event"]] = self.event_counts.get(ev["event"], 0) + 1
+            if ev["event"] == "social_condition" and len(self.decisions.get(rid, ())) < self.spec.first_decisions:
+                self.decisions.setdefault(rid, []).append(decision(ev))
+            if ev["event"] == "social_episode_end":
+                _acc(self.episode_stats, f"{ev['condition']}:{ev['behaviour']}", ev["reinforcement"])
+
+    def learner_events(self, events: list[dict]) -> None:
+        for ev in events:
+            if ev["event"] == "reinforcement":
+                k = f"{ev['condition']}:{ev['behaviour']}"
+                src = self.by_source.setdefault(ev["source"], {})
+                src[k] = src.get(k, 0) + ev["reinforcement"]
+
+    def after_tick(self, t: float) -> bool:
+        """Record this tick; True when the trial is over."""
+        spec, world = self.spec, self.world
         home = world.pucks_at_home()
-        if t80 is None and home >= 0.8 * n_pucks:
-            t80 = t
-        if t80_first is None and world.pucks_delivered() >= 0.8 * n_pucks:
-            t80_first = t
-        if t >= next_rec - 1e-9:
-            next_rec += spec.record_every_s
-            curve_t.append(round(t, 3))
-            curve_pucks.append(home)
-            if learners:
-                fr = [lrn.policy_fraction(t) for lrn in learners.values()]
-                curve_frac.append(float(np.mean(fr)))
-                for rid, lrn in learners.items():
-                    curve_frac_robot[rid].append(lrn.policy_fraction(t))
-        if snapshot is None and spec.snapshot_at_s is not None and t >= spec.snapshot_at_s:
-            snapshot = world.snapshot()
-            for r in snapshot["robots"]:
-                r["behaviour"] = ctrls[r["id"]].state
-        if t >= t_end - 1e-9:
-            break
-        if (spec.stop_fraction is not None and home >= spec.stop_fraction * n_pucks
-                and world.pucks_delivered() >= spec.stop_fraction * n_pucks):
-            break
-        tick = world.step()
+        if self.t80 is None and home >= 0.8 * self.n_pucks:
+            self.t80 = t
+        if self.t80_first is None and world.pucks_delivered() >= 0.8 * self.n_pucks:
+            self.t80_first = t
+        if t >= self.next_rec - 1e-9:
+            self.next_rec += spec.record_every_s
+            self.curve_t.append(round(t, 3))
+            self.curve_pucks.append(home)
+            if self.learners:
+                fr = [lrn.policy_fraction(t) for lrn in self.learners.values()]
+                self.curve_frac.append(float(np.mean(fr)))
+                for rid, lrn in self.learners.items():
+                    self.curve_frac_robot[rid].append(lrn.policy_fraction(t))
+        if self.snapshot is None and spec.snapshot_at_s is not None and t >= spec.snapshot_at_s:
+            self.snapshot = world.snapshot()
+            for r in self.snapshot["robots"]:
+                r["behaviour"] = self.ctrls[r["id"]].state
+        if t >= self.t_end - 1e-9:
+            return True
+        return (spec.stop_fraction is not None and home >= spec.stop_fraction * self.n_pucks
+                and world.pucks_delivered() >= spec.stop_fraction * self.n_pucks)
 
-    t = tick.time
-    res = {
-        "mode": spec.mode, "seed": spec.seed, "minutes": spec.minutes, "sim_s": round(t, 3),
-        "n_pucks": n_pucks, "pucks_home": world.pucks_at_home(),
-        "t80_s": t80, "t80_first_s": t80_first, "pucks_delivered": world.pucks_delivered(),
-        "drops": sum(c.delivered for c in ctrls.values()),
-        "interference_s": {k: round(sum(c.stats["interference_s"][k] for c in ctrls.values()), 2)
-                           for k in INTERFERENCE},
-        "wall_s": round(time.perf_counter() - wall0, 3), "controller_wall_s": round(ctrl_s, 3),
-        "curve": {"t": curve_t, "pucks_home": curve_pucks},
-        "events": event_counts,
-        "episode_direct": {k: {"n": v[0], "mean": v[1] / v[0],
-                               "sd": float(np.sqrt(max(0.0, v[2] / v[0] - (v[1] / v[0]) ** 2)))}
-                           for k, v in sorted(episode_stats.items())},
-        "matrix_by_source": by_source,
-        "robots": {},
-        "world_stats": _sum_stats(world.stats),
-    }
-    for rid, c in ctrls.items():
-        res["robots"][str(rid)] = {"stats": c.stats, "delivered": c.delivered}
-    if learners:
-        res["curve"]["policy_fraction"] = curve_frac
-        res["curve"]["policy_fraction_robot"] = {str(k): v for k, v in curve_frac_robot.items()}
-        per_robot_learned = {}
-        for rid, lrn in learners.items():
+    def result(self, t: float, wall_s: float) -> dict:
+        spec, world, ctrls = self.spec, self.world, self.ctrls
+        res = {
+            "mode": spec.mode, "seed": spec.seed, "minutes": spec.minutes, "sim_s": round(t, 3),
+            "n_pucks": self.n_pucks, "pucks_home": world.pucks_at_home(),
+            "t80_s": self.t80, "t80_first_s": self.t80_first, "pucks_delivered": world.pucks_delivered(),
+            "drops": sum(c.delivered for c in ctrls.values()),
+            "interference_s": {k: round(sum(c.stats["interference_s"][k] for c in ctrls.values()), 2)
+                               for k in INTERFERENCE},
+            "wall_s": round(wall_s, 3), "controller_wall_s": round(self.ctrl_s, 3),
+            "curve": {"t": self.curve_t, "pucks_home": self.curve_pucks},
+            "events": self.event_counts,
+            "episode_direct": {k: {"n": v[0], "mean": v[1] / v[0],
+                                   "sd": float(np.sqrt(max(0.0, v[2] / v[0] - (v[1] / v[0]) ** 2)))}
+                               for k, v in sorted(self.episode_stats.items())},
+            "matrix_by_source": self.by_source,
+            "robots": {str(rid): {"stats": c.stats, "delivered": c.delivered} for rid, c in ctrls.items()},
+            "world_stats": _sum_stats(world.stats),
+        }
+        if self.learners:
+            res["curve"]["policy_fraction"] = self.curve_frac
+            res["curve"]["policy_fraction_robot"] = {str(k): v for k, v in self.curve_frac_robot.items()}
+            res.update(self._learning(t, res["robots"]))
+        if self.snapshot is not None:
+            res["snapshot"] = self.snapshot
+        if spec.first_decisions:
+            res["first_decisions"] = {str(rid): self.decisions.get(rid, []) for rid in world.robot_ids}
+        return res
+
+    def _learning(self, t: float, robots: dict) -> dict:
+        """Each learner's end state into ``robots``, its checkpoint written; returns the team's learning."""
+        spec = self.spec
+        learned = {}
+        for rid, lrn in self.learners.items():
             st = lrn.state_dict(t)
-            per_robot_learned[rid] = st["learned"]
-            res["robots"][str(rid)].update({
+            learned[rid] = st["learned"]
+            robots[str(rid)].update({
                 "matrix": st["matrix"], "learned": st["learned"], "policy_fraction": lrn.policy_fraction(t),
                 "greedy": {c: lrn.greedy(c) for c in CONDITIONS},
                 "counts": st["detail"]["counts"], "totals": lrn.totals, "n_signals": lrn.n_signals,
@@ -190,12 +219,7 @@ def run_trial(spec: TrialConfig | dict) -> dict:
                 os.makedirs(spec.checkpoint_dir, exist_ok=True)
                 with open(os.path.join(spec.checkpoint_dir, f"{spec.mode}_seed{spec.seed}_robot{rid}.json"), "w") as f:
                     json.dump(st, f)
-        res.update(group_learning(per_robot_learned, {rid: lrn.policy_fraction(t) for rid, lrn in learners.items()}))
-    if snapshot is not None:
-        res["snapshot"] = snapshot
-    if spec.first_decisions:
-        res["first_decisions"] = {str(rid): decisions.get(rid, []) for rid in world.robot_ids}
-    return res
+        return group_learning(learned, {rid: lrn.policy_fraction(t) for rid, lrn in self.learners.items()})
 
 
 def decision(ev: dict) -> dict:
@@ -278,15 +302,23 @@ def run_many(specs: list[TrialConfig], workers: int = 2, progress: bool = True, 
             os.replace(f + ".tmp", f)
         bar.update(1)
 
-    if workers <= 1 or len(todo) <= 1:
-        for i in todo:
-            keep(i, run_trial(specs[i]))
-    else:
-        import multiprocessing as mp
-        ctx = mp.get_context("fork")
-        with ctx.Pool(workers) as pool:
-            for i, r in pool.imap_unordered(_indexed, [(i, specs[i]) for i in todo]):
-                keep(i, r)
+    # the world's throttled warnings (a puck knocked loose, a packet dropped) are counted in the results; on a
+    # headless batch's terminal they would only bury the progress bar (the forked workers inherit the level)
+    world_log = logging.getLogger("sim_bridge.world")
+    level = world_log.level
+    world_log.setLevel(logging.ERROR)
+    try:
+        if workers <= 1 or len(todo) <= 1:
+            for i in todo:
+                keep(i, run_trial(specs[i]))
+        else:
+            import multiprocessing as mp
+            ctx = mp.get_context("fork")
+            with ctx.Pool(workers) as pool:
+                for i, r in pool.imap_unordered(_indexed, [(i, specs[i]) for i in todo]):
+                    keep(i, r)
+    finally:
+        world_log.setLevel(level)
     bar.close()
     return out  # type: ignore[return-value]
 
