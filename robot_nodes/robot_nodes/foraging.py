@@ -46,7 +46,8 @@ shrinks by more than ``progress_eps_m``, - when it grows by more).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 
@@ -57,7 +58,19 @@ from msgs_json import forage_radio as sr
 #: what the interference time (``stats["interference_s"]``) is made of: IR avoidance, dispersion from a peer,
 #: backing off after a bump or a stall, stopped to yield, and ticks with the bump strip pressed
 INTERFERENCE = ("avoid", "disperse", "backoff", "yield", "contact")
-FSM_STATES = ("search", "approach", "pickup", "home", "drop", "backoff", "goto", "night_home", "sleep")
+
+
+class State(StrEnum):
+    """The foraging FSM's states (a str: they travel in events and compare equal to their names)."""
+    SEARCH = "search"
+    APPROACH = "approach"
+    PICKUP = "pickup"
+    HOME = "home"
+    DROP = "drop"
+    BACKOFF = "backoff"
+    GOTO = "goto"
+    NIGHT_HOME = "night_home"
+    SLEEP = "sleep"
 
 
 @dataclass
@@ -90,6 +103,8 @@ class ForagingParams:
     approach_timeout_s: float = 6.0           # give up an approach after, s
     hold_force_n: float = 1.0                 # finger force above which a puck is held, N
     drop_backoff_s: float = 2.0               # reverse after a drop, s
+    drop_timeout_s: float = 4.0               # give up a drop that the gripper does not confirm after, s
+    backoff_speed_factor: float = 1.5         # reverse at this times v_slow while backing off
     drop_turn_s: float = 2.0                  # turn after backing off, s
     home_margin_m: float = 0.25               # drop/sleep this far inside the home region, m
     goto_radius_m: float = 0.35               # a stored location is reached within this, m
@@ -152,18 +167,6 @@ class ForagingParams:
             raise ValueError("need 0 < sigma_interfere < sigma_observe")
         if self.radio_period_s < 1.0:
             raise ValueError("the R2 radio allows at most 1 packet/s: radio_period_s >= 1")
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "ForagingParams":
-        known = {f.name: f for f in fields(cls)}
-        kw = {}
-        for k, v in d.items():
-            if k in known:
-                kw[k] = tuple(v) if isinstance(v, list) else v
-        return cls(**kw)
 
     @classmethod
     def from_arena_config(cls, cfg: dict, **overrides) -> "ForagingParams":
@@ -683,130 +686,165 @@ class ForagingController:
         return min(force) > self.p.hold_force_n or (s.get("break_beam") or (False, False))[0] and g.get("position", 1) < 0.6
 
     def _fsm(self, t: float, s: dict, night: bool, bump: bool) -> tuple[float, float]:
-        p = self.p
-        st = self.state
-        # carrying bookkeeping: a puck lost on the way
-        if self.carrying and st not in ("pickup", "drop") and not self._holding(s):
+        """One tick of the foraging FSM: the checks every state shares, then the current state's step."""
+        self._check_carrying(t, s)
+        self._day_and_night(t, night)
+        held = self._hold_for_yield(t)
+        if held is not None:
+            return held
+        step = self._STEPS.get(self.state)
+        if step is None:
+            self._set_state(t, State.SEARCH)
+            return 0.0, 0.0
+        return step(self, t, s, night, bump)
+
+    def _check_carrying(self, t: float, s: dict) -> None:
+        """A puck lost on the way."""
+        if self.carrying and self.state not in (State.PICKUP, State.DROP) and not self._holding(s):
             self.carrying = False
             self.stats["lost"] += 1
-            self._event(t, "puck_lost", None, st)
+            self._event(t, "puck_lost", None, self.state)
             if not self.at_home():
                 self._direct(t, -1, "lost")
-            if st in ("home",):
-                self._set_state(t, "search")
-        # night
-        if night and st not in ("night_home", "sleep", "drop", "backoff", "pickup"):
-            self._set_state(t, "night_home")
+            if self.state == State.HOME:
+                self._set_state(t, State.SEARCH)
+
+    def _day_and_night(self, t: float, night: bool) -> None:
+        p = self.p
+        if night and self.state not in (State.NIGHT_HOME, State.SLEEP, State.DROP, State.BACKOFF, State.PICKUP):
+            self._set_state(t, State.NIGHT_HOME)
             self.goto_meta = None  # a trip cut short by the night says nothing about the location
         if self.goto_meta is not None and t - self.goto_meta[2] > p.goto_timeout_s + p.local_search_s:
             self._info_outcome(t, -1)
-        if not night and st in ("night_home", "sleep"):
-            self._set_state(t, "home" if self.carrying else "search")
-        st = self.state
-        if self._acting(t) and self.episode["b"] == "yield" and st not in ("pickup", "drop", "sleep"):
-            peer = self.peers.get(self.episode["peer"]) if self.episode["peer"] is not None else None
-            d = self._dist_to(peer) if peer is not None else None
-            if t - self.episode["t0"] < p.yield_min_s:
-                self._imode = "yield"
-                return 0.0, 0.0
-            # give way until the peer has left the range it was in when the condition fired
-            near = self.episode["c"] in ("near_stopped", "near_moving") and p.yield_until == "range"
-            rng = p.sigma_observe if near else p.sigma_interfere
-            if d is None or d > rng:
-                self.episode["act_until"] = t  # the way is clear
-            else:
-                self._imode = "yield"
-                return 0.0, 0.0
-        if st == "search":
-            return self._search(t, s, bump)
-        if st == "approach":
-            return self._approach(t, s, bump)
-        if st == "pickup":
-            if self._holding(s) and (s.get("gripper") or {}).get("height", 0) > 0.8:
-                self.carrying = True
-                self.stats["grasps"] += 1
-                self._event(t, "puck_grasped", None, "pickup")
-                self._set_state(t, "home")
-                if not self.at_home():
-                    self._info_outcome(t, +1)
-                    self.food_seen = (self.x, self.y, t) if self.has_pose else None
-                    self._direct(t, +1, "grasp")
-                    self._fire(t, "finding_food", None)
-            elif t - self.t_state > p.pickup_timeout_s:
-                self._set_state(t, "backoff")
-                self.backoff_until = t + p.bump_backoff_s
-                self.backoff_w = float(self.rng.choice((-1.0, 1.0))) * p.w_max
+        if not night and self.state in (State.NIGHT_HOME, State.SLEEP):
+            self._set_state(t, State.HOME if self.carrying else State.SEARCH)
+
+    def _hold_for_yield(self, t: float) -> tuple[float, float] | None:
+        """While yielding: stopped (0, 0) at least ``yield_min_s`` and until the peer has left the range it
+        was in when the condition fired; None when the robot is not yielding (any more)."""
+        p = self.p
+        if not (self._acting(t) and self.episode["b"] == "yield"
+                and self.state not in (State.PICKUP, State.DROP, State.SLEEP)):
+            return None
+        peer = self.peers.get(self.episode["peer"]) if self.episode["peer"] is not None else None
+        d = self._dist_to(peer) if peer is not None else None
+        if t - self.episode["t0"] < p.yield_min_s:
+            self._imode = "yield"
             return 0.0, 0.0
-        if st in ("home", "night_home"):
-            if self.at_home(p.home_margin_m):
-                if self.carrying:
-                    self._set_state(t, "drop")
-                    return 0.0, 0.0
-                if st == "night_home":
-                    self._set_state(t, "sleep")
-                    return 0.0, 0.0
-                self._set_state(t, "search")
-            return self._drive_to(t, s, self.home_c, bump)
-        if st == "drop":
-            g = s.get("gripper") or {}
-            if g.get("position", 0) > 0.8 and g.get("height", 1) < 0.2:
-                if self.carrying:
-                    self.carrying = False
-                    self.delivered += 1
-                    self.stats["drops"] += 1
-                    self._event(t, "puck_dropped", None, "drop", detail={"delivered": self.delivered})
-                    self._direct(t, +1, "drop")
-                self._set_state(t, "backoff")
-                self.backoff_until = t + p.drop_backoff_s
-                self.backoff_w = float(self.rng.choice((-1.0, 1.0))) * p.w_max
-            elif t - self.t_state > 4.0:
-                self._set_state(t, "backoff")
-                self.backoff_until = t + p.drop_backoff_s
-            return 0.0, 0.0
-        if st == "backoff":
-            if t < self.backoff_until:
-                return -p.v_slow * 1.5, 0.0
-            if t < self.backoff_until + p.drop_turn_s:
-                return 0.0, self.backoff_w or p.w_max
-            if night:
-                self._set_state(t, "night_home")
-            elif self.carrying:
-                self._set_state(t, "home")
-            elif self.stored_target is not None:
-                self.goto_target, self.stored_target = self.stored_target, None
-                self.goto_meta = (*self.stored_meta, t, self.goto_target) if self.stored_meta else None
-                self.stored_meta = None
-                if self.goto_meta:
-                    self.stats["info_used"] += 1
-                self._set_state(t, "goto")
-            else:
-                self._set_state(t, "search")
-            return 0.0, 0.0
-        if st == "goto":
-            if self.goto_target is None or not self.has_pose:
-                self._set_state(t, "search")
-                return 0.0, 0.0
-            if math.hypot(self.goto_target[0] - self.x, self.goto_target[1] - self.y) < p.goto_radius_m:
-                # arrived: search around the stored location for a while
-                self.local_search = (self.goto_target[0], self.goto_target[1], t + p.local_search_s)
-                self.goto_target = None
-                self._set_state(t, "search")
-                return 0.0, 0.0
-            if t - self.t_state > p.goto_timeout_s:
-                self.goto_target = None
-                self._info_outcome(t, -1)
-                self._set_state(t, "search")
-                return 0.0, 0.0
-            if self._puck_ahead(s):  # food on the way: search around the stored location after this puck
-                if p.local_search_on_goto_approach:
-                    self.local_search = (self.goto_target[0], self.goto_target[1], t + p.local_search_s)
-                self._set_state(t, "approach")
-                return 0.0, 0.0
-            return self._drive_to(t, s, self.goto_target, bump)
-        if st == "sleep":
-            return 0.0, 0.0
-        self._set_state(t, "search")
+        near = self.episode["c"] in ("near_stopped", "near_moving") and p.yield_until == "range"
+        rng = p.sigma_observe if near else p.sigma_interfere
+        if d is None or d > rng:
+            self.episode["act_until"] = t  # the way is clear
+            return None
+        self._imode = "yield"
         return 0.0, 0.0
+
+    def _step_search(self, t: float, s: dict, night: bool, bump: bool) -> tuple[float, float]:
+        return self._search(t, s, bump)
+
+    def _step_approach(self, t: float, s: dict, night: bool, bump: bool) -> tuple[float, float]:
+        return self._approach(t, s, bump)
+
+    def _step_pickup(self, t: float, s: dict, night: bool, bump: bool) -> tuple[float, float]:
+        p = self.p
+        if self._holding(s) and (s.get("gripper") or {}).get("height", 0) > 0.8:
+            self.carrying = True
+            self.stats["grasps"] += 1
+            self._event(t, "puck_grasped", None, "pickup")
+            self._set_state(t, State.HOME)
+            if not self.at_home():
+                self._info_outcome(t, +1)
+                self.food_seen = (self.x, self.y, t) if self.has_pose else None
+                self._direct(t, +1, "grasp")
+                self._fire(t, "finding_food", None)
+        elif t - self.t_state > p.pickup_timeout_s:
+            self._set_state(t, State.BACKOFF)
+            self.backoff_until = t + p.bump_backoff_s
+            self.backoff_w = float(self.rng.choice((-1.0, 1.0))) * p.w_max
+        return 0.0, 0.0
+
+    def _step_home(self, t: float, s: dict, night: bool, bump: bool) -> tuple[float, float]:
+        """Homing, by day with a puck or at night to sleep."""
+        if self.at_home(self.p.home_margin_m):
+            if self.carrying:
+                self._set_state(t, State.DROP)
+                return 0.0, 0.0
+            if self.state == State.NIGHT_HOME:
+                self._set_state(t, State.SLEEP)
+                return 0.0, 0.0
+            self._set_state(t, State.SEARCH)
+        return self._drive_to(t, s, self.home_c, bump)
+
+    def _step_drop(self, t: float, s: dict, night: bool, bump: bool) -> tuple[float, float]:
+        p = self.p
+        g = s.get("gripper") or {}
+        if g.get("position", 0) > 0.8 and g.get("height", 1) < 0.2:
+            if self.carrying:
+                self.carrying = False
+                self.delivered += 1
+                self.stats["drops"] += 1
+                self._event(t, "puck_dropped", None, "drop", detail={"delivered": self.delivered})
+                self._direct(t, +1, "drop")
+            self._set_state(t, State.BACKOFF)
+            self.backoff_until = t + p.drop_backoff_s
+            self.backoff_w = float(self.rng.choice((-1.0, 1.0))) * p.w_max
+        elif t - self.t_state > p.drop_timeout_s:
+            self._set_state(t, State.BACKOFF)
+            self.backoff_until = t + p.drop_backoff_s
+        return 0.0, 0.0
+
+    def _step_backoff(self, t: float, s: dict, night: bool, bump: bool) -> tuple[float, float]:
+        p = self.p
+        if t < self.backoff_until:
+            return -p.v_slow * p.backoff_speed_factor, 0.0
+        if t < self.backoff_until + p.drop_turn_s:
+            return 0.0, self.backoff_w or p.w_max
+        if night:
+            self._set_state(t, State.NIGHT_HOME)
+        elif self.carrying:
+            self._set_state(t, State.HOME)
+        elif self.stored_target is not None:
+            self.goto_target, self.stored_target = self.stored_target, None
+            self.goto_meta = (*self.stored_meta, t, self.goto_target) if self.stored_meta else None
+            self.stored_meta = None
+            if self.goto_meta:
+                self.stats["info_used"] += 1
+            self._set_state(t, State.GOTO)
+        else:
+            self._set_state(t, State.SEARCH)
+        return 0.0, 0.0
+
+    def _step_goto(self, t: float, s: dict, night: bool, bump: bool) -> tuple[float, float]:
+        """To a stored puck location (after a drop-off), then a local search around it."""
+        p = self.p
+        if self.goto_target is None or not self.has_pose:
+            self._set_state(t, State.SEARCH)
+            return 0.0, 0.0
+        if math.hypot(self.goto_target[0] - self.x, self.goto_target[1] - self.y) < p.goto_radius_m:
+            # arrived: search around the stored location for a while
+            self.local_search = (self.goto_target[0], self.goto_target[1], t + p.local_search_s)
+            self.goto_target = None
+            self._set_state(t, State.SEARCH)
+            return 0.0, 0.0
+        if t - self.t_state > p.goto_timeout_s:
+            self.goto_target = None
+            self._info_outcome(t, -1)
+            self._set_state(t, State.SEARCH)
+            return 0.0, 0.0
+        if self._puck_ahead(s):  # food on the way: search around the stored location after this puck
+            if p.local_search_on_goto_approach:
+                self.local_search = (self.goto_target[0], self.goto_target[1], t + p.local_search_s)
+            self._set_state(t, State.APPROACH)
+            return 0.0, 0.0
+        return self._drive_to(t, s, self.goto_target, bump)
+
+    def _step_sleep(self, t: float, s: dict, night: bool, bump: bool) -> tuple[float, float]:
+        return 0.0, 0.0
+
+    #: the FSM as a table: state -> its step
+    _STEPS = {State.SEARCH: _step_search, State.APPROACH: _step_approach, State.PICKUP: _step_pickup,
+              State.HOME: _step_home, State.NIGHT_HOME: _step_home, State.DROP: _step_drop,
+              State.BACKOFF: _step_backoff, State.GOTO: _step_goto, State.SLEEP: _step_sleep}
 
     # ----------------------------------------------------------- behaviours
     def _puck_ahead(self, s: dict) -> bool:
