@@ -1,4 +1,5 @@
-"""``socbots language trace|table|adapt|bench|sweep|plot``: the headless Yanco & Stein experiments.
+"""``socbots language trace|table|adapt|bench|sweep|plot|bootstrap|compose``: the headless Yanco & Stein
+experiments (``bootstrap`` and ``compose``: the paper's future work, sections 6.5 and 7).
 
 Every command takes ``--seed`` and ``--json`` (one JSON object on stdout) and the variant flags
 (``--variant`` preset, then individual flags override it; see ``language.Config``).
@@ -106,6 +107,13 @@ IMPL_HELP = ("implementation: numba (the compiled kernel), batched (numpy), plai
              "all give the same results. auto (default) = numba if it is installed, else batched")
 
 
+def _impl_kernel_or_plain(p: argparse.ArgumentParser) -> None:
+    """``--impl`` of the commands whose only fast implementation is the numba kernel."""
+    p.add_argument("--impl", choices=("auto", "numba", "plain"), default="auto",
+                   help="numba (the compiled kernel) or plain (the reference loop), same results; "
+                        "auto (default) = numba if it is installed, else plain")
+
+
 def resolve_impl(impl: str, fallback: str = "batched") -> str:
     """The implementation that will run: ``auto``/``numba`` become ``fallback`` (saying so on
     stderr when numba was asked for) if the kernel cannot run here."""
@@ -176,13 +184,12 @@ def register(subparsers) -> None:
     a.add_argument("--runs", type=int, default=100, help="runs (default 100)")
     a.add_argument("--change", choices=("leader", "follower", "all"), default="leader",
                    help="what changes on the last input (default leader: for k=2, leader spins, follower straight)")
-    a.add_argument("--impl", choices=("auto", "numba", "plain"), default="auto",
-                   help="numba (the compiled kernel) or plain (the reference loop), same results; "
-                        "auto (default) = numba if it is installed, else plain")
+    _impl_kernel_or_plain(a)
     _common(a)
     a.set_defaults(func=cmd_adapt)
 
     register_bench(sub, "bench")
+    register_beyond(sub)
 
     sw = sub.add_parser("sweep", help="the variant comparison of the report: many variants x sizes",
                         description="Runs every variant of a fixed list (--list named: one change from the "
@@ -467,5 +474,79 @@ def cmd_sweep(args) -> int:
     bar.close()
     obj = {"command": "sweep", "list": args.which, "seed": args.seed, "members": args.members,
            "runs": args.runs, "impl": impl, "variants": out}
+    _emit(args, obj, "\n".join(lines))
+    return 0
+
+
+# ---------------------------------------------------------------- beyond the paper (issue 15)
+def register_beyond(sub) -> None:
+    """``bootstrap`` and ``compose``: the two experiments the paper leaves for future work."""
+    bs = sub.add_parser("bootstrap", help="two members agree on a dialect first, then the others join (section 6.5)",
+                        description="Per size: the M-member troupe from scratch (the same runs as `language table "
+                                    "--members M`), then a newcomer replacing a follower (and then the leader) of "
+                                    "the converged troupe; and the bootstrapped troupe: --pairs-first members "
+                                    "converge first, the others join one at a time or all at once while everybody "
+                                    "keeps learning. Speedup = scratch mean / bootstrapped mean, with a 95 %% "
+                                    "resampling interval. See learner_nodes/language_bootstrap.py.")
+    bs.add_argument("--members", type=int, default=3, help="troupe size M (default 3)")
+    bs.add_argument("--sizes", type=_sizes, default=[2, 3, 4, 5], help="comma-separated language sizes (default 2,3,4,5)")
+    bs.add_argument("--runs", type=int, default=100, help="runs per size and schedule (default 100)")
+    bs.add_argument("--pairs-first", type=int, default=2, dest="pairs_first",
+                    help="members (leader included) that learn first (default 2)")
+    bs.add_argument("--schedule", choices=("one-at-a-time", "all-at-once", "both"), default="both",
+                    help="how the others join (default both)")
+    _impl_kernel_or_plain(bs)
+    _common(bs)
+    bs.set_defaults(func=cmd_bootstrap)
+
+
+def _bar(args, total: int, desc: str):
+    from tqdm import tqdm
+    return tqdm(total=total, desc=desc, unit="run", file=sys.stderr, disable=args.quiet or not sys.stderr.isatty())
+
+
+def cmd_bootstrap(args) -> int:
+    from learner_nodes import language_bootstrap as lb
+    cfg = config_from_args(args)
+    m, p = args.members, args.pairs_first
+    if args.runs < 1:
+        print("error: --runs must be >= 1", file=sys.stderr)
+        return 2
+    try:
+        lb.check_args(2, m, p)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    impl = resolve_impl(args.impl, fallback="plain")
+    schedules = list(lb.SCHEDULES) if args.schedule == "both" else [args.schedule]
+    bar = _bar(args, len(args.sizes) * args.runs * (1 + len(schedules)), f"language bootstrap M={m}")
+    sizes, lines = {}, [f"members={m} pairs_first={p} runs={args.runs} impl={impl}",
+                        f"{'size':>4} {'case':16} {'mean':>10} {'min':>7} {'max':>7} {'nc':>4} speedup (95% interval)"]
+    for k in args.sizes:
+        sc = lb.scratch_cell(k, m, args.runs, args.seed, cfg, impl, progress=bar.update)
+        scratch_its = [r.scratch.iterations for r in sc]
+        cell = {"scratch": {**lb.stats(scratch_its), "iterations": scratch_its},
+                "replace_follower": {**lb.stats([r.replace_follower for r in sc]),
+                                     "iterations": [r.replace_follower for r in sc]},
+                "replace_leader": {**lb.stats([r.replace_leader for r in sc]),
+                                   "iterations": [r.replace_leader for r in sc]}}
+        for sch in schedules:
+            res = lb.bootstrap_cell(k, m, args.runs, args.seed, cfg, p, sch, impl, progress=bar.update)
+            its = [r.iterations for r in res]
+            names = ["pair"] + [f"join_{i + 1}" for i in range(len(res[0].phases) - 1)]
+            cell[sch] = {**lb.stats(its), "iterations": its,
+                         "phases": {n: lb.stats([r.phases[i] for r in res]) for i, n in enumerate(names)},
+                         "speedup": lb.speedup(scratch_its, its)}
+        sizes[str(k)] = cell
+        for case in ["scratch", *schedules, "replace_follower", "replace_leader"]:
+            s = cell[case]
+            sp = s.get("speedup")
+            sp_txt = f"{sp['ratio_of_means']:.2f} ({sp['ci95'][0]:.2f}-{sp['ci95'][1]:.2f})" if sp else ""
+            mean = f"{s['mean']:.1f}" if s["mean"] is not None else "-"
+            lines.append(f"{k:>4} {case:16} {mean:>10} {s['min'] if s['min'] is not None else '-':>7} "
+                         f"{s['max'] if s['max'] is not None else '-':>7} {s['not_converged']:>4} {sp_txt}")
+    bar.close()
+    obj = {"command": "bootstrap", "seed": args.seed, "members": m, "pairs_first": p, "runs": args.runs,
+           "schedules": schedules, "impl": impl, "config": cfg.as_dict(), "sizes": sizes}
     _emit(args, obj, "\n".join(lines))
     return 0

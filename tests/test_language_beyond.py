@@ -1,0 +1,82 @@
+"""Beyond the paper (issue 15): bootstrapped troupes and a compositional language, headless.
+
+Plain reference loops against the numba kernels run for run, the CLI's JSON shapes, and what the
+experiments must show on small cases."""
+import json
+
+import numpy as np
+import pytest
+
+from learner_nodes import language_bootstrap as lb
+from learner_nodes.language import Config, run_plain
+
+BOOT_CFGS = [Config(), Config(leader="separate", ties="last", inputs="bag", cap=3000),
+             Config(prior="untried", criterion="counts", count_verification=True, cap=400)]
+
+
+@pytest.mark.parametrize("cfg", BOOT_CFGS, ids=["default", "separate-last-bag", "untried-counts-vc-capped"])
+@pytest.mark.parametrize("k,members,pairs_first", [(2, 3, 2), (3, 4, 2), (3, 4, 3), (4, 5, 2)])
+def test_bootstrap_kernel_equals_plain(cfg, k, members, pairs_first):
+    for sch in lb.SCHEDULES:
+        a = lb.bootstrap_cell(k, members, 6, 7, cfg, pairs_first, sch, "plain")
+        b = lb.bootstrap_cell(k, members, 6, 7, cfg, pairs_first, sch, "numba")
+        assert a == b, f"{sch}: plain {a} numba kernel {b}"
+
+
+@pytest.mark.parametrize("cfg", BOOT_CFGS[:2], ids=["default", "separate-last-bag"])
+@pytest.mark.parametrize("k,members", [(2, 3), (3, 3), (3, 4)])
+def test_scratch_and_replacement_kernel_equals_plain_and_scratch_is_the_table(cfg, k, members):
+    a = lb.scratch_cell(k, members, 6, 5, cfg, "plain")
+    b = lb.scratch_cell(k, members, 6, 5, cfg, "numba")
+    assert a == b, f"plain {a} numba kernel {b}"
+    table = run_plain(k, members, 6, 5, cfg)
+    assert [r.scratch for r in a] == table, "scratch runs must be the `language table` runs"
+    assert all(r.replace_follower is not None for r in a if r.scratch.converged), "a replacement did not reconverge"
+
+
+def test_bootstrap_phases_add_up_and_schedules_agree_with_one_newcomer():
+    cfg = Config()
+    one = lb.bootstrap_cell(3, 3, 10, 0, cfg, 2, "one-at-a-time", "plain")
+    allr = lb.bootstrap_cell(3, 3, 10, 0, cfg, 2, "all-at-once", "plain")
+    assert one == allr, "with a single newcomer both schedules are the same run"
+    for r in lb.bootstrap_cell(2, 5, 10, 0, cfg, 2, "one-at-a-time", "plain"):
+        assert r.converged and len(r.phases) == 4
+        # each phase's tracker excludes its k = 2 final verification iterations; all but the last are counted
+        assert r.iterations == sum(r.phases) + 2 * (len(r.phases) - 1) and r.executed == r.iterations + 2
+
+
+def test_bootstrap_rejects_nobody_joining():
+    with pytest.raises(ValueError, match="pairs_first"):
+        lb.bootstrap_cell(2, 3, 1, 0, Config(), pairs_first=3)
+    with pytest.raises(ValueError, match="schedule"):
+        lb.join_groups(4, 2, "sometimes")
+
+
+def test_speedup_interval_brackets_ratio():
+    s = lb.speedup([100, 120, 80, 110], [10, 12, 9, None])
+    assert s["ratio_of_means"] == pytest.approx(102.5 / (31 / 3))
+    assert s["ci95"][0] <= s["ratio_of_means"] <= s["ci95"][1]
+    assert lb.speedup([None], [1]) is None
+
+
+def _cli(capsys, *args):
+    from robot_nodes.cli import main
+    rc = main(["language", *args])
+    out = capsys.readouterr().out
+    assert rc == 0, f"socbots language {' '.join(args)} exited {rc}"
+    return json.loads(out)
+
+
+def test_bootstrap_cli_json_shape_and_speedup(capsys):
+    obj = _cli(capsys, "bootstrap", "--members", "4", "--sizes", "2,3", "--runs", "20", "--json", "--quiet")
+    assert set(obj["sizes"]) == {"2", "3"}
+    for k, cell in obj["sizes"].items():
+        for case in ("scratch", "one-at-a-time", "all-at-once", "replace_follower", "replace_leader"):
+            assert {"mean", "min", "max", "not_converged"} <= set(cell[case]), f"size {k} {case}: keys {set(cell[case])}"
+            assert cell[case]["not_converged"] == 0, f"size {k} {case}: runs did not converge"
+        assert cell["one-at-a-time"]["speedup"]["ratio_of_means"] > 1, f"size {k}: bootstrapping was not faster"
+    assert obj["sizes"]["3"]["one-at-a-time"]["phases"].keys() == {"pair", "join_1", "join_2"}
+    plain = _cli(capsys, "bootstrap", "--members", "4", "--sizes", "3", "--runs", "20", "--json", "--quiet",
+                 "--impl", "plain", "--schedule", "all-at-once")
+    assert plain["sizes"]["3"]["all-at-once"]["iterations"] == obj["sizes"]["3"]["all-at-once"]["iterations"]
+    assert "one-at-a-time" not in plain["sizes"]["3"]
