@@ -80,3 +80,68 @@ def test_bootstrap_cli_json_shape_and_speedup(capsys):
                  "--impl", "plain", "--schedule", "all-at-once")
     assert plain["sizes"]["3"]["all-at-once"]["iterations"] == obj["sizes"]["3"]["all-at-once"]["iterations"]
     assert "one-at-a-time" not in plain["sizes"]["3"]
+
+
+# ---------------------------------------------------------------- compositional language
+from learner_nodes import language_compose as lc  # noqa: E402
+
+COMPOSE_CFGS = [Config(), Config(ties="last", inputs="bag", prior="half", cap=3000),
+                Config(prior="untried", criterion="counts", count_verification=True, z=0.5, cap=500)]
+
+
+@pytest.mark.parametrize("cfg", COMPOSE_CFGS, ids=["default", "last-bag-half", "untried-counts-vc-capped"])
+@pytest.mark.parametrize("comps,members", [((2, 2), 2), ((4, 3), 2), ((3, 2), 3), ((5, 4), 2), ((2, 3, 2), 2)])
+def test_compose_kernel_equals_plain(cfg, comps, members):
+    held = [lc.flat_index(c, comps) for c in lc.diagonal_holdout(comps, 2)]
+    for ho in ([], held):
+        a = lc.compose_cell(comps, members, 6, 3, cfg, ho, "plain")
+        b = lc.compose_cell(comps, members, 6, 3, cfg, ho, "numba")
+        assert a == b, f"held out {ho}: plain {a} numba kernel {b}"
+
+
+@pytest.mark.parametrize("cfg", COMPOSE_CFGS[:2], ids=["default", "last-bag-half"])
+@pytest.mark.parametrize("k,members", [(3, 2), (4, 3), (18, 2)])
+def test_one_component_is_the_flat_language_of_language_py(cfg, k, members):
+    cfg = Config(**{**cfg.as_dict(), "cap": 3000})
+    ref = run_plain(k, members, 5, 9, cfg)
+    for impl in ("plain", "numba"):
+        got = lc.compose_cell((k,), members, 5, 9, cfg, impl=impl)
+        assert [(r.converged, r.iterations, r.executed) for r in got] == \
+               [(r.converged, r.iterations, r.executed) for r in ref], f"{impl}: differs from language.run_plain"
+
+
+def test_holdout_choice_and_table_entries():
+    assert lc.diagonal_holdout((4, 3), 4) == [(0, 0), (1, 1), (2, 2), (3, 0)]
+    with pytest.raises(ValueError, match="unheard"):
+        lc.diagonal_holdout((2, 2), 3)  # (0,0),(1,1) and (0,1): direction 0 is never heard
+    assert lc.table_entries((4, 3), 2) == {"leader": 64 + 27, "per_follower": 16 + 9, "total": 116}
+    assert lc.table_entries((12,), 3)["total"] == 12 ** 3 + 2 * 12 ** 2
+    with pytest.raises(ValueError, match="separate"):
+        lc.compose_cell((2, 2), 2, 1, 0, Config(leader="separate"))
+
+
+def test_compose_cli_json_shape_and_generalisation(capsys):
+    obj = _cli(capsys, "compose", "--directions", "3", "--speeds", "2", "--runs", "12", "--json", "--quiet")
+    for name in ("compositional", "flat"):
+        assert {"mean", "not_converged", "table_entries"} <= set(obj[name]), f"{name}: keys {set(obj[name])}"
+        assert obj[name]["not_converged"] == 0, f"{name}: runs did not converge"
+    assert obj["compositional"]["mean"] < obj["flat"]["mean"], "per-word learning was not faster than the flat language"
+    assert obj["compositional"]["table_entries"]["total"] < obj["flat"]["table_entries"]["total"]
+    assert obj["holdout"]["combinations"] == [[0, 0], [1, 1], [2, 0]]
+    assert obj["unseen_understood_fraction"] > obj["holdout"]["flat"]["unseen_understood_fraction"], \
+        "the compositional troupe must understand unseen utterances more often than the flat one"
+    plain = _cli(capsys, "compose", "--directions", "3", "--speeds", "2", "--runs", "12", "--json", "--quiet",
+                 "--impl", "plain", "--holdout", "0", "--scale", "2x2")
+    assert plain["compositional"]["iterations"] == obj["compositional"]["iterations"]
+    assert plain["unseen_understood_fraction"] is None and "holdout" not in plain
+    assert plain["scaling"]["2x2"]["actions"] == 4 and plain["scaling"]["2x2"]["flat"]["not_converged"] == 0
+
+
+def test_words_layout_carries_an_utterance_in_one_packet():
+    from msgs_json import radio
+    data = radio.pack("words", 3, direction=3, speed=2, iteration=300 % 256)
+    assert len(data) == radio.PACKET_BYTES
+    assert radio.unpack(data) == ("words", 3, {"direction": 3, "speed": 2, "iteration": 44})
+    assert "| words (type 6) | 0 | header |" in radio.layouts_table()
+    with pytest.raises(radio.RadioPacketError):
+        radio.pack("words", 3, direction=256, speed=0, iteration=0)

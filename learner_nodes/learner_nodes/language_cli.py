@@ -189,7 +189,8 @@ def register(subparsers) -> None:
     a.set_defaults(func=cmd_adapt)
 
     register_bench(sub, "bench")
-    register_beyond(sub)
+    register_bootstrap(sub)
+    register_compose(sub)
 
     sw = sub.add_parser("sweep", help="the variant comparison of the report: many variants x sizes",
                         description="Runs every variant of a fixed list (--list named: one change from the "
@@ -479,8 +480,8 @@ def cmd_sweep(args) -> int:
 
 
 # ---------------------------------------------------------------- beyond the paper (issue 15)
-def register_beyond(sub) -> None:
-    """``bootstrap`` and ``compose``: the two experiments the paper leaves for future work."""
+def register_bootstrap(sub) -> None:
+    """``bootstrap``: the first of the two experiments the paper leaves for future work (``compose``: the second)."""
     bs = sub.add_parser("bootstrap", help="two members agree on a dialect first, then the others join (section 6.5)",
                         description="Per size: the M-member troupe from scratch (the same runs as `language table "
                                     "--members M`), then a newcomer replacing a follower (and then the leader) of "
@@ -495,6 +496,7 @@ def register_beyond(sub) -> None:
                     help="members (leader included) that learn first (default 2)")
     bs.add_argument("--schedule", choices=("one-at-a-time", "all-at-once", "both"), default="both",
                     help="how the others join (default both)")
+    bs.add_argument("--plot", default=None, help="also write the iterations plot (PNG) to this file")
     _impl_kernel_or_plain(bs)
     _common(bs)
     bs.set_defaults(func=cmd_bootstrap)
@@ -548,5 +550,128 @@ def cmd_bootstrap(args) -> int:
     bar.close()
     obj = {"command": "bootstrap", "seed": args.seed, "members": m, "pairs_first": p, "runs": args.runs,
            "schedules": schedules, "impl": impl, "config": cfg.as_dict(), "sizes": sizes}
+    if args.plot:
+        from learner_nodes.language_beyond_plots import plot_bootstrap
+        plot_bootstrap(obj, args.plot)
+        lines.append(f"plot: {args.plot}")
+    _emit(args, obj, "\n".join(lines))
+    return 0
+
+
+def _grid_specs(s: str) -> list[tuple[int, int]]:
+    try:
+        out = [tuple(int(v) for v in item.lower().split("x")) for item in s.split(",") if item.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--scale takes DxS items, comma-separated (e.g. 2x2,4x3), got {s!r}")
+    if not out or any(len(t) != 2 or min(t) < 1 or max(t) < 2 for t in out):
+        raise argparse.ArgumentTypeError(f"--scale takes DxS items with D, S >= 1 and D*S >= 2, got {s!r}")
+    return out
+
+
+def register_compose(sub) -> None:
+    c = sub.add_parser("compose", help="a compositional (direction, speed) language learned per word (section 7)",
+                       description="Actions are (direction, speed) pairs; an utterance is one direction word and "
+                                   "one speed word (radio layout 'words'); the leader and the followers learn per "
+                                   "word, the reward is task based on the whole action. Compared with the flat "
+                                   "language of D*S single signals (the `language table` troupe at k = D*S): "
+                                   "iterations to convergence and learned table entries. --holdout H combinations "
+                                   "are never taught; after convergence each is tried once (no reinforcement): "
+                                   "unseen_understood_fraction. --scale adds the comparison over several D x S. "
+                                   "See learner_nodes/language_compose.py.")
+    c.add_argument("--directions", type=int, default=4, help="direction vocabulary = directions D (default 4)")
+    c.add_argument("--speeds", type=int, default=3, help="speed vocabulary = speed bands S (default 3)")
+    c.add_argument("--members", type=int, default=2, help="troupe size (default 2)")
+    c.add_argument("--runs", type=int, default=100, help="runs per language (default 100)")
+    c.add_argument("--holdout", type=int, default=None,
+                   help="combinations held out for the generalisation test, along the wrapped diagonal "
+                        "(default D; 0 = no test)")
+    c.add_argument("--scale", type=_grid_specs, default=None,
+                   help="also run these D x S grids, e.g. 2x2,3x2,3x3,4x3,4x4,5x4 (no hold-out)")
+    c.add_argument("--plot", default=None, help="with --scale: write the scaling plot (PNG) to this file")
+    _impl_kernel_or_plain(c)
+    _common(c)
+    c.set_defaults(func=cmd_compose)
+
+
+def _compose_pair(d: int, s: int, args, cfg, impl, bar, held=None) -> dict:
+    """The compositional (d, s) language and the flat d*s one, optionally with held-out combinations."""
+    from learner_nodes import language_bootstrap as lb
+    from learner_nodes import language_compose as lc
+    out = {}
+    for name, comps in (("compositional", (d, s)), ("flat", (d * s,))):
+        idx = [] if held is None else [lc.flat_index(h, (d, s)) for h in held]
+        res = lc.compose_cell(comps, args.members, args.runs, args.seed, cfg, idx, impl, progress=bar.update)
+        its = [r.iterations for r in res]
+        cell = {**lb.stats(its), "table_entries": lc.table_entries(comps, args.members), "iterations": its}
+        if held is not None:
+            probes = [r.probes for r in res if r.probes is not None]
+            n = sum(len(p) for p in probes)
+            cell["unseen_understood_fraction"] = sum(map(sum, probes)) / n if n else None
+            cell["unseen_understood_per_combination"] = {
+                f"{h[0]},{h[1]}": sum(p[i] for p in probes) / len(probes) if probes else None for i, h in enumerate(held)}
+            cell["runs_understanding_every_unseen"] = sum(all(p) for p in probes)
+        out[name] = cell
+    sp = lb.speedup(out["flat"]["iterations"], out["compositional"]["iterations"])
+    out["speedup_flat_over_compositional"] = sp
+    return out
+
+
+def cmd_compose(args) -> int:
+    from learner_nodes import language_compose as lc
+    cfg = config_from_args(args)
+    d, s = args.directions, args.speeds
+    h = d if args.holdout is None else args.holdout
+    try:
+        lc.check((d, s), args.members, cfg)
+        held = lc.diagonal_holdout((d, s), h) if h else None
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if args.runs < 1:
+        print("error: --runs must be >= 1", file=sys.stderr)
+        return 2
+    if args.plot and not args.scale:
+        print("error: --plot needs --scale", file=sys.stderr)
+        return 2
+    impl = resolve_impl(args.impl, fallback="plain")
+    grids = args.scale or []
+    bar = _bar(args, 2 * args.runs * (1 + (held is not None) + len(grids)), "language compose")
+    main = _compose_pair(d, s, args, cfg, impl, bar)
+    obj = {"command": "compose", "seed": args.seed, "directions": d, "speeds": s, "members": args.members,
+           "runs": args.runs, "impl": impl, "config": cfg.as_dict(), **main}
+    lines = [f"directions={d} speeds={s} members={args.members} runs={args.runs} impl={impl}",
+             f"{'language':14} {'mean':>10} {'min':>7} {'max':>8} {'nc':>4} {'entries':>8}"]
+
+    def row(name, c):
+        mean = f"{c['mean']:.1f}" if c["mean"] is not None else "-"
+        return (f"{name:14} {mean:>10} {c['min'] if c['min'] is not None else '-':>7} "
+                f"{c['max'] if c['max'] is not None else '-':>8} {c['not_converged']:>4} {c['table_entries']['total']:>8}")
+    lines += [row("compositional", main["compositional"]), row(f"flat ({d * s})", main["flat"])]
+    if main["speedup_flat_over_compositional"]:
+        sp = main["speedup_flat_over_compositional"]
+        lines.append(f"flat / compositional mean: {sp['ratio_of_means']:.1f} ({sp['ci95'][0]:.1f}-{sp['ci95'][1]:.1f})")
+    if held is not None:
+        ho = _compose_pair(d, s, args, cfg, impl, bar, held)
+        obj["holdout"] = {"combinations": [list(c) for c in held], **ho}
+        obj["unseen_understood_fraction"] = ho["compositional"]["unseen_understood_fraction"]
+        fl = ho["flat"]["unseen_understood_fraction"]
+        lines.append(f"held out {len(held)} of {d * s} combinations {[tuple(c) for c in held]}: learning on the rest "
+                     f"{ho['compositional']['mean'] or float('nan'):.1f} (nc {ho['compositional']['not_converged']}); "
+                     f"unseen understood on first use: compositional {obj['unseen_understood_fraction']}, "
+                     f"flat {fl}")
+    else:
+        obj["unseen_understood_fraction"] = None
+    if grids:
+        obj["scaling"] = {}
+        for gd, gs in grids:
+            p = _compose_pair(gd, gs, args, cfg, impl, bar)
+            obj["scaling"][f"{gd}x{gs}"] = {"directions": gd, "speeds": gs, "actions": gd * gs, **p}
+            lines += [f"scale {gd}x{gs}:", "  " + row("compositional", p["compositional"]),
+                      "  " + row(f"flat ({gd * gs})", p["flat"])]
+        if args.plot:
+            from learner_nodes.language_beyond_plots import plot_compose_scaling
+            plot_compose_scaling(obj, args.plot)
+            lines.append(f"plot: {args.plot}")
+    bar.close()
     _emit(args, obj, "\n".join(lines))
     return 0

@@ -69,16 +69,16 @@ def check(comps: Sequence[int], members: int, cfg: Config, held_out: Sequence[in
 
 def diagonal_holdout(comps: Sequence[int], count: int) -> list[tuple[int, ...]]:
     """``count`` combinations along the wrapped diagonal (i mod k_0, i mod k_1, ...), i = 0, 1, ...
-    (skipping repeats), so that held-out combinations share no component value while they can;
+    (skipping repeats; then shifted diagonals), so that held-out combinations share no component value while they can;
     refused if some component value would then never be heard during learning."""
     out: list[tuple[int, ...]] = []
-    i = 0
     total = int(np.prod(comps))
-    while len(out) < count and i < total * max(comps):
-        c = tuple(i % k for k in comps)
+    for i in range(total * total):  # diagonal i, then shifted by one per component every ``total`` steps
+        if len(out) == count:
+            break
+        c = tuple((i + (i // total) * ci) % k for ci, k in enumerate(comps))
         if c not in out:
             out.append(c)
-        i += 1
     if len(out) < count:
         raise ValueError(f"cannot hold out {count} of {total} combinations")
     train = [c for c in combinations(comps) if c not in out]

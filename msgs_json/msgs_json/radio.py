@@ -156,3 +156,12 @@ register(Layout(
      Field("iteration", "B", "the leader's iteration counter, mod 256")),
     "Leader to followers: the signal for this iteration.",
 ))
+
+# The compositional troupe (issue 15, language_compose): one word per component of the action.
+register(Layout(
+    "words", 6,
+    (Field("direction", "B", "direction word 0..D-1 chosen by the leader"),
+     Field("speed", "B", "speed word 0..S-1 chosen by the leader"),
+     Field("iteration", "B", "the leader's iteration counter, mod 256")),
+    "Leader to followers: the utterance for this iteration, one word per vocabulary.",
+))
