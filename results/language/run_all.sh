@@ -17,3 +17,11 @@ socbots language sweep --list grid --sizes 2 --runs 500 --seed 0 --cap 5000 --qu
 socbots language bench --sizes 3,5,10,20 --runs 100 --plain-runs 30 --seed 0 --cap 100000 --out $out/bench.json
 socbots language plot --tables two-member=$out/table_m2.json three-member=$out/table_m3.json \
   unbiased=$out/table_m2_unbiased.json --trace $out/trace_k2.json --outdir $out
+# Beyond the paper (issue 15; report.md "Beyond the paper"): bootstrapped troupes and a compositional language
+socbots language bootstrap --members 3 --sizes 2,3,4,5 --runs 100 --seed 0 --quiet --out $out/bootstrap_m3.json --plot $out/bootstrap_m3.png
+socbots language bootstrap --members 4 --sizes 2,3,4,5 --runs 100 --seed 0 --quiet --out $out/bootstrap_m4.json
+socbots language bootstrap --members 5 --sizes 2,3,4,5 --runs 100 --seed 0 --quiet --out $out/bootstrap_m5.json --plot $out/bootstrap_m5.png
+socbots language compose --directions 4 --speeds 3 --runs 100 --seed 0 --quiet --out $out/compose_4x3.json
+socbots language compose --directions 4 --speeds 3 --members 3 --runs 100 --seed 0 --quiet --out $out/compose_4x3_m3.json
+socbots language compose --directions 4 --speeds 3 --runs 100 --seed 0 --holdout 0 --scale 2x2,3x2,3x3,4x3,4x4,5x4,5x5 \
+  --quiet --out $out/compose_scaling.json --plot $out/compose_scaling.png
