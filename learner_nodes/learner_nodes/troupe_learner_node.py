@@ -39,6 +39,8 @@ PARAMETERS = {
     "checkpoint": Param("", "file to save the tables to after every update and resume from ('' = none)"),
     "force_fresh": Param(False, "start over even if the checkpoint holds this member's tables (the old file is kept "
                          "aside)"),
+    "join_on_announcement": Param(False, "follower: ignore signals until the instructor's /instructor/members "
+                                  "announcement lists this robot (bootstrapped troupes)"),
 }
 
 
@@ -48,7 +50,7 @@ def member_rng(seed: int, robot_id: int) -> np.random.Generator:
 
 class TroupeLearnerNode(Node):
     def __init__(self, robot_id: int, role: str, seed: int = 0, size: int | None = None, checkpoint_path: str = "",
-                 force_fresh: bool = False, **kwargs):
+                 force_fresh: bool = False, join_on_announcement: bool = False, **kwargs):
         super().__init__("learner", namespace=topics.robot_ns(robot_id), **kwargs)
         self.robot_id, self.role = robot_id, role
         # size, checkpoint and force_fresh given here are defaults: the command line and params files win
@@ -59,6 +61,8 @@ class TroupeLearnerNode(Node):
             specs["checkpoint"] = dataclasses.replace(specs["checkpoint"], default=checkpoint_path)
         if force_fresh:
             specs["force_fresh"] = dataclasses.replace(specs["force_fresh"], default=True)
+        if join_on_announcement:
+            specs["join_on_announcement"] = dataclasses.replace(specs["join_on_announcement"], default=True)
         p = declare_params(self, specs)
         self.p = p
         self.k = int(p["size"])
@@ -84,6 +88,8 @@ class TroupeLearnerNode(Node):
             self.create_subscription(UInt8, topics.IR_RX, self.on_input, qos.EVENT)
         else:
             self.create_subscription(UInt8MultiArray, topics.RADIO_RX, self.on_radio, qos.EVENT)
+        self.present = not bool(p["join_on_announcement"])  # a follower waiting to join does nothing
+        self.create_subscription(UInt8MultiArray, topics.INSTRUCTOR_MEMBERS, self.on_members, qos.LATCHED)
         self.publish_state()
 
     def now(self) -> float:
@@ -106,7 +112,16 @@ class TroupeLearnerNode(Node):
         self.action_pub.publish(UInt8(data=action))
         self.event("choice", {"input": inp, "action": action, "signal": signal})
 
+    def on_members(self, msg: UInt8MultiArray):
+        present = self.robot_id in bytes(msg.data)
+        if present != self.present:
+            self.get_logger().info(f"{'joined' if present else 'left'} the troupe")
+            self.event("membership", {"present": present})
+        self.present = present
+
     def on_radio(self, msg: UInt8MultiArray):
+        if not self.present:
+            return
         try:
             layout, sender, fields = radio.unpack(bytes(msg.data))
         except RadioPacketError as exc:

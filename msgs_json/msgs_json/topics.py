@@ -34,6 +34,7 @@ MARKERS = "/sim/markers"  # visualization_msgs/MarkerArray, the arena in map, la
 DAY_PHASE = "/sim/day_phase"  # std_msgs/Float32 in [0,1); day while < day_fraction
 INSTRUCTOR_IR = "/instructor/ir"  # std_msgs/UInt8, in to the simulator
 INSTRUCTOR_REINFORCEMENT = "/instructor/reinforcement"  # std_msgs/Int8, in to the simulator
+INSTRUCTOR_MEMBERS = "/instructor/members"  # std_msgs/UInt8MultiArray, latched: robot ids in a bootstrapped troupe
 
 
 def robot_ns(robot_id: int) -> str:

@@ -27,11 +27,13 @@ INSTRUCTOR_EVENTS = "/instructor/events"  # std_msgs/String JSON experiment_even
 
 class InstructorNode(Node):
     def __init__(self, size: int = 2, members: int = 2, seed: int = 0, max_iterations: int = 200,
-                 summary: str = "", **kwargs):
+                 summary: str = "", bootstrap=None, **kwargs):
         super().__init__("instructor", **kwargs)
         cfg = Config()
         self.k, self.max_iterations, self.summary_path = size, max_iterations, summary
         self.member_ids = list(range(1, members + 1))  # robot_1 leads
+        self.plan = bootstrap  # a troupe_bootstrap.BootstrapPlan: members join in phases (None: all from the start)
+        self.phase_start = 0
         self.rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0x1A,)))
         self.core = InstructorCore(size, self.member_ids, InputSource(size, cfg.inputs, cfg.max_run),
                                    ConvergenceTracker(size, cfg.criterion, cfg.rounds, cfg.count_verification),
@@ -39,6 +41,8 @@ class InstructorNode(Node):
         self.ir_pub = self.create_publisher(UInt8, topics.INSTRUCTOR_IR, qos.COMMAND)
         self.reinf_pub = self.create_publisher(Int8, topics.INSTRUCTOR_REINFORCEMENT, qos.COMMAND)
         self.event_pub = self.create_publisher(String, INSTRUCTOR_EVENTS, qos.EVENT)
+        if self.plan is not None:
+            self._bootstrap_start()
         for m in self.member_ids:
             self.create_subscription(Odometry, topics.robot_topic(m, topics.GROUND_TRUTH),
                                      lambda msg, m=m: self.on_truth(m, msg), qos.SENSOR)
@@ -60,7 +64,8 @@ class InstructorNode(Node):
     def on_truth(self, member: int, msg: Odometry):
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         p = msg.pose.pose
-        self.core.observe(member, t, p.position.x, p.position.y, yaw_of(p.orientation))
+        if member in self.core.members:  # robots that have not joined yet are not judged
+            self.core.observe(member, t, p.position.x, p.position.y, yaw_of(p.orientation))
         if member != self.member_ids[0] or self.done:
             return
         c, s = self.core, self.core.schedule
@@ -82,14 +87,48 @@ class InstructorNode(Node):
             self.event_pub.publish(String(data=codec.encode("experiment_event", ev)))
             self.get_logger().info(f"iteration {rec['iteration']}: input {rec['input']} want {rec['want']} "
                                    f"judged {rec['judged']} -> {'+' if rec['reward'] else '-'}")
-            if c.tracker.converged or c.iteration >= self.max_iterations:
+            if c.tracker.converged and self.plan is not None and not self.plan.done:
+                self._bootstrap_join(t)
+            elif c.tracker.converged or c.iteration >= self.max_iterations:
                 self.finish_run(t)
 
     def result(self) -> dict:
         c = self.core
-        return {"size": self.k, "members": len(self.member_ids), "converged": c.tracker.converged,
-                "iterations": c.tracker.iterations, "executed": c.iteration,
-                "dialect": {str(i): c.dialect.get(i) for i in range(self.k)}, "history": c.history}
+        res = {"size": self.k, "members": len(self.member_ids), "converged": c.tracker.converged,
+               "iterations": c.tracker.iterations, "executed": c.iteration,
+               "dialect": {str(i): c.dialect.get(i) for i in range(self.k)}, "history": c.history}
+        if self.plan is not None:
+            return {**res, **self._bootstrap_result()}
+        return res
+
+    # ---- bootstrapping (troupe_bootstrap): the troupe grows in phases, each with its own tracker
+    def _bootstrap_start(self):
+        self.members_pub = self.create_publisher(UInt8MultiArray, topics.INSTRUCTOR_MEMBERS, qos.LATCHED)
+        self._bootstrap_phase()
+
+    def _bootstrap_phase(self):
+        c, present = self.core, self.plan.present
+        c.members, c.task = list(present), Task.identity(self.k, len(present))
+        c.tracker = ConvergenceTracker(self.k, c.tracker.criterion, c.tracker.rounds, c.tracker.count_verification)
+        self.phase_start = c.iteration
+        self.members_pub.publish(UInt8MultiArray(data=list(present)))
+        self.get_logger().info(f"troupe now {present}")
+
+    def _bootstrap_join(self, t: float):
+        c = self.core
+        self.plan.end_phase(c.tracker.iterations, c.iteration - self.phase_start, t)
+        self.plan.join()
+        self._bootstrap_phase()
+
+    def _bootstrap_result(self) -> dict:
+        """Counted like the headless bootstrap: every executed iteration but the last phase's verification."""
+        c, plan = self.core, self.plan
+        phases = plan.phases + [{"present": list(plan.present), "iterations": c.tracker.iterations,
+                                 "executed": c.iteration - self.phase_start, "t_end": None}]
+        done = plan.done and c.tracker.converged
+        its = c.iteration - (0 if c.tracker.count_verification else self.k) if done else None
+        return {"converged": done, "iterations": its,
+                "bootstrap": {"pairs_first": plan.pairs_first, "schedule": plan.schedule, "phases": phases}}
 
     def finish_run(self, t: float):
         self.done = True
@@ -108,8 +147,17 @@ def run(args, ros_args) -> int:
         print("socbots instructor: the embodied troupe supports language sizes 2..6", file=sys.stderr)
         return 2
     try:
-        return spin_node(lambda: InstructorNode(args.size, args.members, args.seed, args.max_iterations, args.summary),
-                         ros_args, defaults={"use_sim_time": True}, prog="socbots instructor")
+        plan = None
+        if getattr(args, "bootstrap", False):
+            from robot_nodes.troupe_bootstrap import BootstrapPlan
+            plan = BootstrapPlan(list(range(1, args.members + 1)), args.pairs_first, args.schedule)
+    except ValueError as exc:
+        print(f"socbots instructor: {exc}", file=sys.stderr)
+        return 2
+    try:
+        return spin_node(lambda: InstructorNode(args.size, args.members, args.seed, args.max_iterations, args.summary,
+                                                plan), ros_args, defaults={"use_sim_time": True},
+                         prog="socbots instructor")
     except SystemExit as e:
         return int(e.code or 0)
 
@@ -124,7 +172,19 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-iterations", type=int, default=200)
     p.add_argument("--summary", default="")
+    add_bootstrap_arguments(p)
     return run(p.parse_args(argv), ros_args)
+
+
+def add_bootstrap_arguments(p) -> None:
+    """The instructor's bootstrapping options (``socbots instructor`` and this module's main)."""
+    from learner_nodes.language_bootstrap import SCHEDULES
+    p.add_argument("--bootstrap", action="store_true",
+                   help="the first --pairs-first members learn first, the others join when the troupe has converged")
+    p.add_argument("--pairs-first", type=int, default=2, dest="pairs_first",
+                   help="with --bootstrap: members (leader included) that learn first (default 2)")
+    p.add_argument("--schedule", choices=SCHEDULES, default="one-at-a-time",
+                   help="with --bootstrap: the others join one at a time (default) or all at once")
 
 
 if __name__ == "__main__":

@@ -37,6 +37,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "state (the old file is kept aside as <checkpoint>.previous)")
     p.add_argument("--config", default="", help="arena config the robot is told about at start (home region, size, "
                    "day length); use the simulator's (default: the built-in arena)")
+    p.add_argument("--join-on-announcement", action="store_true", dest="join_on_announcement",
+                   help="troupe follower: stay still and learn nothing until the instructor's /instructor/members "
+                        "announcement lists this robot (socbots troupe --bootstrap)")
 
 
 # parameter defaults of every node in a robot process; `-p` and `--params-file` override them

@@ -17,6 +17,8 @@ def register_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--size", type=int, default=2, help="language size k, 2..6 (default 2)")
     p.add_argument("--members", type=int, default=2, help="troupe size, leader included (default 2)")
     p.add_argument("--max-iterations", type=int, default=150, help="iteration cap (default 150)")
+    from robot_nodes.instructor_node import add_bootstrap_arguments
+    add_bootstrap_arguments(p)  # --bootstrap, --pairs-first, --schedule: the others join once the first have converged
     from robot_nodes.launcher import add_graph_options
     add_graph_options(p, "default 900", 900.0)
 
@@ -32,6 +34,12 @@ def run(args) -> int:
     if not 2 <= args.size <= 6 or not 2 <= args.members <= 4:
         print("socbots troupe: --size must be 2..6 and --members 2..4", file=sys.stderr)
         return 2
+    boot = []
+    if args.bootstrap:
+        if not 2 <= args.pairs_first < args.members:
+            print("socbots troupe: --bootstrap needs 2 <= --pairs-first < --members", file=sys.stderr)
+            return 2
+        boot = ["--bootstrap", "--pairs-first", str(args.pairs_first), "--schedule", args.schedule]
     out = Path(args.output or f"runs/troupe-{time.strftime('%Y%m%d-%H%M%S')}")
     out.mkdir(parents=True, exist_ok=True)
     graph = Graph(out / "logs", ros_args=list(getattr(args, "ros_args", None) or []))
@@ -39,13 +47,14 @@ def run(args) -> int:
                               config=troupe_config(), extra_params=startup_subscribers(args)))
     for rid in range(1, args.members + 1):
         role = "leader" if rid == 1 else "follower"
+        waits = ["--join-on-announcement"] if boot and rid > args.pairs_first else []
         graph.add(f"robot_{rid}", socbots_argv("robot", "--id", str(rid), "--role", role, "--size", str(args.size),
-                                               "--seed", str(args.seed)))
+                                               "--seed", str(args.seed), *waits))
     result_file = out / "troupe.json"
     instructor = graph.add("instructor", socbots_argv("instructor", "--size", str(args.size), "--members",
                                                       str(args.members), "--seed", str(args.seed),
                                                       "--max-iterations", str(args.max_iterations),
-                                                      "--summary", str(result_file)))
+                                                      "--summary", str(result_file), *boot))
     if args.record:
         graph.add("record", socbots_argv("record", "--all", "--output", args.record))
     if not args.json:
@@ -71,4 +80,6 @@ def run(args) -> int:
         print(f"{'converged' if res['converged'] else 'did not converge'} after {res['executed']} iterations "
               f"(counted as the paper counts: {res['iterations']}); dialect (input -> signal) {res['dialect']}; "
               f"{res['wall_seconds']} s wall")
+        for ph in res.get("bootstrap", {}).get("phases", []):
+            print(f"  phase with {ph['present']}: {ph['executed']} iterations (counted {ph['iterations']})")
     return 0 if res["converged"] else 1

@@ -68,4 +68,5 @@ def make_troupe_nodes(args, **kw):
     return [TroupeBehaviourNode(args.id, **kw),
             TroupeLearnerNode(args.id, args.role, seed=args.seed, size=args.size,
                               checkpoint_path=getattr(args, "checkpoint", "") or "",
-                              force_fresh=bool(getattr(args, "force_fresh", False)), **kw)]
+                              force_fresh=bool(getattr(args, "force_fresh", False)),
+                              join_on_announcement=bool(getattr(args, "join_on_announcement", False)), **kw)]
