@@ -39,9 +39,22 @@ PARAMETERS = {
     "checkpoint": Param("", "file to save the tables to after every update and resume from ('' = none)"),
     "force_fresh": Param(False, "start over even if the checkpoint holds this member's tables (the old file is kept "
                          "aside)"),
+    "compose": Param("", "compositional language 'D,S': inputs and actions are (direction, speed) pairs, an utterance "
+                     "is a 'words' packet, everything is learned per word (language_compose); '' = flat, size k"),
     "join_on_announcement": Param(False, "follower: ignore signals until the instructor's /instructor/members "
                                   "announcement lists this robot (bootstrapped troupes)"),
 }
+
+
+def parse_compose(text: str) -> tuple[int, ...]:
+    """'D,S' -> (D, S); '' -> () (the flat language)."""
+    if not text.strip():
+        return ()
+    try:
+        d, s = (int(v) for v in text.split(","))
+    except ValueError:
+        raise ValueError(f"compose must be 'D,S' (two integers), got {text!r}") from None
+    return d, s
 
 
 def member_rng(seed: int, robot_id: int) -> np.random.Generator:
@@ -50,7 +63,7 @@ def member_rng(seed: int, robot_id: int) -> np.random.Generator:
 
 class TroupeLearnerNode(Node):
     def __init__(self, robot_id: int, role: str, seed: int = 0, size: int | None = None, checkpoint_path: str = "",
-                 force_fresh: bool = False, join_on_announcement: bool = False, **kwargs):
+                 force_fresh: bool = False, join_on_announcement: bool = False, compose: str = "", **kwargs):
         super().__init__("learner", namespace=topics.robot_ns(robot_id), **kwargs)
         self.robot_id, self.role = robot_id, role
         # size, checkpoint and force_fresh given here are defaults: the command line and params files win
@@ -63,19 +76,29 @@ class TroupeLearnerNode(Node):
             specs["force_fresh"] = dataclasses.replace(specs["force_fresh"], default=True)
         if join_on_announcement:
             specs["join_on_announcement"] = dataclasses.replace(specs["join_on_announcement"], default=True)
+        if compose:
+            specs["compose"] = dataclasses.replace(specs["compose"], default=compose)
         p = declare_params(self, specs)
         self.p = p
         self.k = int(p["size"])
         self.cfg = Config(z=float(p["z"]), prior=p["prior"], denominator=p["denominator"], ties=p["ties"],
                           leader=p["leader_table"])
         self.rng = member_rng(seed, robot_id)
-        self.learner = Leader(self.k, self.cfg) if role == "leader" else Follower(self.k, self.cfg)
+        self.comps = parse_compose(p["compose"])  # () = the flat language
+        if self.comps:
+            from learner_nodes.language_compose import ComposeFollower, ComposeLeader, check
+            check(self.comps, 2, self.cfg)
+            self.k = self.comps[0] * self.comps[1]
+            self.learner = (ComposeLeader if role == "leader" else ComposeFollower)(self.comps, self.cfg)
+        else:
+            self.learner = Leader(self.k, self.cfg) if role == "leader" else Follower(self.k, self.cfg)
         self.last: tuple | None = None  # what the next reinforcement is for
         self.updates = 0
         self.iteration = 0
         self.rejected = 0
         self.algorithm = f"interval_estimation/{role}"
-        self.params_hash = checkpoint.params_hash({"k": self.k, **self.cfg.as_dict()})
+        self.params_hash = checkpoint.params_hash({"k": self.k, **self.cfg.as_dict(),
+                                                   **({"compose": list(self.comps)} if self.comps else {})})
         self.writer = checkpoint.Writer(p["checkpoint"], self.get_logger())
         self.clock_guard = ClockGuard(self)  # refuses /clock stamps rclpy cannot hold
         self._restore()
@@ -103,6 +126,8 @@ class TroupeLearnerNode(Node):
         inp = int(msg.data)
         if not 0 <= inp < self.k:
             return self._bad(f"IR input {inp} outside 0..{self.k - 1}; ignored")
+        if self.comps:
+            return self._compose_input(inp)
         action, signal = self.learner.choose(inp, self.rng)
         self.last = (inp, action, signal)
         self.iteration += 1
@@ -126,6 +151,8 @@ class TroupeLearnerNode(Node):
             layout, sender, fields = radio.unpack(bytes(msg.data))
         except RadioPacketError as exc:
             return self._bad(f"radio packet rejected: {exc}")
+        if self.comps:
+            return self._compose_radio(layout, sender, fields)
         if layout != "signal":
             return
         signal = int(fields["signal"])
@@ -140,7 +167,9 @@ class TroupeLearnerNode(Node):
         if self.last is None:
             return  # nothing chosen since the last reinforcement (e.g. the signal was lost)
         reward = 1 if int(msg.data) > 0 else 0
-        if self.role == "leader":
+        if self.comps:
+            self.learner.reinforce(*self.last, reward)  # (combination or words, actions[, words])
+        elif self.role == "leader":
             inp, action, signal = self.last
             self.learner.reinforce(inp, action, signal, reward)
         else:
@@ -157,8 +186,40 @@ class TroupeLearnerNode(Node):
             ev["source"] = "instructor"
         self.event_pub.publish(String(data=codec.encode("experiment_event", ev)))
 
+    def _estimators(self) -> list:
+        """Every table row (IntervalEstimator) of this member, in a fixed order."""
+        if self.comps:
+            return [t for comp in self.learner.tables for t in comp]
+        return (self.learner.tables if (self.role != "leader" or self.cfg.leader == "joint")
+                else self.learner.action_tables + self.learner.signal_tables)
+
+    # ---- the compositional language (language_compose): an input is (d, s), an utterance a 'words' packet
+    def _compose_input(self, inp: int):
+        combo = divmod(inp, self.comps[1])
+        acts, words = self.learner.choose(combo, self.rng.random(2).tolist())
+        self.last = (combo, acts, words)
+        self.iteration += 1
+        pkt = UInt8MultiArray()
+        pkt.data = radio.pack("words", self.robot_id, direction=words[0], speed=words[1], iteration=self.iteration % 256)
+        self.radio_pub.publish(pkt)
+        self.action_pub.publish(UInt8(data=acts[0] * self.comps[1] + acts[1]))
+        self.event("choice", {"input": inp, "actions": acts, "words": words})
+
+    def _compose_radio(self, layout: str, sender: int, fields: dict):
+        if layout != "words":
+            return
+        words = [int(fields["direction"]), int(fields["speed"])]
+        if not all(0 <= w < k for w, k in zip(words, self.comps)):
+            return self._bad(f"words {words} outside the vocabularies {list(self.comps)}; ignored")
+        acts = self.learner.choose(words, self.rng.random(2).tolist())
+        self.last = (words, acts)
+        self.action_pub.publish(UInt8(data=acts[0] * self.comps[1] + acts[1]))
+        self.event("choice", {"words": words, "actions": acts, "from": sender})
+
     def tables(self) -> list[list[float]]:
         """Upper bounds, one row per input (leader, joint: k*k columns) or per signal (follower)."""
+        if self.comps:
+            return [list(t.bounds) for t in self._estimators()]
         if self.role == "leader" and self.cfg.leader == "joint":
             return [list(t.bounds) for t in self.learner.tables]
         if self.role == "leader":
@@ -167,8 +228,7 @@ class TroupeLearnerNode(Node):
         return [list(t.bounds) for t in self.learner.tables]
 
     def counts(self) -> dict:
-        ts = (self.learner.tables if (self.role != "leader" or self.cfg.leader == "joint")
-              else self.learner.action_tables + self.learner.signal_tables)
+        ts = self._estimators()
         return {"x": [list(t.x) for t in ts], "n": [list(t.n) for t in ts]}
 
     def state(self) -> dict:
@@ -199,8 +259,7 @@ class TroupeLearnerNode(Node):
         if note:
             self.get_logger().warn(note)
         d = s.get("detail", {})
-        ts = (self.learner.tables if (self.role != "leader" or self.cfg.leader == "joint")
-              else self.learner.action_tables + self.learner.signal_tables)
+        ts = self._estimators()
         if d.get("k") != self.k or len(d.get("x", [])) != len(ts):
             kept = checkpoint.keep_aside(path, "refused")
             self.get_logger().error(f"checkpoint {path} refused: it is for another troupe (k={d.get('k')}); kept as "

@@ -19,7 +19,7 @@ from std_msgs.msg import Int8, String, UInt8, UInt8MultiArray
 
 from learner_nodes.language import Config, ConvergenceTracker, InputSource, Task
 from msgs_json import codec, qos, radio, topics
-from robot_nodes.troupe import InstructorCore, InstructorSchedule, motion_name
+from robot_nodes.troupe import MOTIONS, InstructorCore, InstructorSchedule
 from sim_bridge.conversions import yaw_of
 
 INSTRUCTOR_EVENTS = "/instructor/events"  # std_msgs/String JSON experiment_event, one per iteration
@@ -27,9 +27,14 @@ INSTRUCTOR_EVENTS = "/instructor/events"  # std_msgs/String JSON experiment_even
 
 class InstructorNode(Node):
     def __init__(self, size: int = 2, members: int = 2, seed: int = 0, max_iterations: int = 200,
-                 summary: str = "", bootstrap=None, **kwargs):
+                 summary: str = "", bootstrap=None, compose: tuple[int, int] | None = None, **kwargs):
         super().__init__("instructor", **kwargs)
         cfg = Config()
+        self.compose = compose  # (D, S): inputs and actions are the D*S (direction, speed band) combinations
+        self.names = [m[0] for m in MOTIONS]
+        if compose is not None:
+            from robot_nodes.troupe_compose import motions
+            size, self.names = compose[0] * compose[1], [m[0] for m in motions(*compose)]
         self.k, self.max_iterations, self.summary_path = size, max_iterations, summary
         self.member_ids = list(range(1, members + 1))  # robot_1 leads
         self.plan = bootstrap  # a troupe_bootstrap.BootstrapPlan: members join in phases (None: all from the start)
@@ -38,6 +43,9 @@ class InstructorNode(Node):
         self.core = InstructorCore(size, self.member_ids, InputSource(size, cfg.inputs, cfg.max_run),
                                    ConvergenceTracker(size, cfg.criterion, cfg.rounds, cfg.count_verification),
                                    Task.identity(size, members), InstructorSchedule())
+        if compose is not None:
+            from robot_nodes.troupe_compose import judge_compose
+            self.core.judge_fn = lambda samples: judge_compose(samples, *compose)
         self.ir_pub = self.create_publisher(UInt8, topics.INSTRUCTOR_IR, qos.COMMAND)
         self.reinf_pub = self.create_publisher(Int8, topics.INSTRUCTOR_REINFORCEMENT, qos.COMMAND)
         self.event_pub = self.create_publisher(String, INSTRUCTOR_EVENTS, qos.EVENT)
@@ -60,6 +68,8 @@ class InstructorNode(Node):
             return
         if name == "signal":
             self.signal = int(f["signal"])
+        elif name == "words":  # the compositional troupe's utterance: [direction word, speed word]
+            self.signal = [int(f["direction"]), int(f["speed"])]
 
     def on_truth(self, member: int, msg: Odometry):
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
@@ -80,8 +90,8 @@ class InstructorNode(Node):
             self.reinforced = True
             rec = c.finish(self.signal)
             self.reinf_pub.publish(Int8(data=1 if rec["reward"] else -1))
-            rec["judged"] = [None if a is None else motion_name(a) for a in rec["judged"]]
-            rec["want"] = [motion_name(a) for a in rec["want"]]
+            rec["judged"] = [None if a is None else self.names[a] for a in rec["judged"]]
+            rec["want"] = [self.names[a] for a in rec["want"]]
             ev = {"stamp": t, "robot": 0, "event": "iteration", "reinforcement": 1 if rec["reward"] else -1,
                   "source": "instructor", "detail": rec}
             self.event_pub.publish(String(data=codec.encode("experiment_event", ev)))
@@ -97,6 +107,8 @@ class InstructorNode(Node):
         res = {"size": self.k, "members": len(self.member_ids), "converged": c.tracker.converged,
                "iterations": c.tracker.iterations, "executed": c.iteration,
                "dialect": {str(i): c.dialect.get(i) for i in range(self.k)}, "history": c.history}
+        if self.compose is not None:
+            res["compose"] = list(self.compose)
         if self.plan is not None:
             return {**res, **self._bootstrap_result()}
         return res
@@ -147,6 +159,12 @@ def run(args, ros_args) -> int:
         print("socbots instructor: the embodied troupe supports language sizes 2..6", file=sys.stderr)
         return 2
     try:
+        compose = None
+        if getattr(args, "compose", ""):
+            from learner_nodes.troupe_learner_node import parse_compose
+            from robot_nodes.troupe_compose import check
+            compose = parse_compose(args.compose)
+            check(*compose)
         plan = None
         if getattr(args, "bootstrap", False):
             from robot_nodes.troupe_bootstrap import BootstrapPlan
@@ -156,7 +174,7 @@ def run(args, ros_args) -> int:
         return 2
     try:
         return spin_node(lambda: InstructorNode(args.size, args.members, args.seed, args.max_iterations, args.summary,
-                                                plan), ros_args, defaults={"use_sim_time": True},
+                                                plan, compose), ros_args, defaults={"use_sim_time": True},
                          prog="socbots instructor")
     except SystemExit as e:
         return int(e.code or 0)
@@ -185,6 +203,9 @@ def add_bootstrap_arguments(p) -> None:
                    help="with --bootstrap: members (leader included) that learn first (default 2)")
     p.add_argument("--schedule", choices=SCHEDULES, default="one-at-a-time",
                    help="with --bootstrap: the others join one at a time (default) or all at once")
+    p.add_argument("--compose", default="", metavar="D,S",
+                   help="compositional language: inputs and actions are the D x S (direction, speed band) "
+                        "combinations of troupe_compose, utterances 'words' packets (default: flat, --size)")
 
 
 if __name__ == "__main__":

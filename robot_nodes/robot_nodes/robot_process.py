@@ -37,6 +37,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "state (the old file is kept aside as <checkpoint>.previous)")
     p.add_argument("--config", default="", help="arena config the robot is told about at start (home region, size, "
                    "day length); use the simulator's (default: the built-in arena)")
+    p.add_argument("--compose", default="", metavar="D,S",
+                   help="troupe member of a compositional language: D directions x S speed bands (default: flat)")
     p.add_argument("--join-on-announcement", action="store_true", dest="join_on_announcement",
                    help="troupe follower: stay still and learn nothing until the instructor's /instructor/members "
                         "announcement lists this robot (socbots troupe --bootstrap)")

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 from learner_nodes.language import ConvergenceTracker, InputSource, Task
 
@@ -40,16 +41,17 @@ class MotionPlan:
     act_s: float = 2.0
     action: int | None = None
     start: float = 0.0
+    motions: list = field(default_factory=lambda: MOTIONS)  # (name, v, w) per action (troupe_compose: D x S)
 
     def begin(self, action: int, t: float) -> None:
-        if not 0 <= action < len(MOTIONS):
-            raise ValueError(f"action {action} outside 0..{len(MOTIONS) - 1}")
+        if not 0 <= action < len(self.motions):
+            raise ValueError(f"action {action} outside 0..{len(self.motions) - 1}")
         self.action, self.start = action, t
 
     def command(self, t: float) -> tuple[float, float]:
         if self.action is None:
             return 0.0, 0.0
-        _, v, w = MOTIONS[self.action]
+        _, v, w = self.motions[self.action]
         dt = t - self.start
         if dt < self.act_s:
             return v, w
@@ -59,13 +61,11 @@ class MotionPlan:
         return 0.0, 0.0
 
 
-def judge(samples: list[tuple[float, float, float, float]], k: int, min_motion: float = 0.3) -> int | None:
-    """Which of the first k motions do (t, x, y, theta) samples show? None if barely moving."""
+def measured_motion(samples: list[tuple[float, float, float, float]]) -> tuple[float, float] | None:
+    """Mean forward speed (m/s) and turn rate (rad/s) shown by (t, x, y, theta) samples (None: too few)."""
     if len(samples) < 2:
         return None
-    t0, x0, y0, th0 = samples[0]
-    t1 = samples[-1][0]
-    span = t1 - t0
+    span = samples[-1][0] - samples[0][0]
     if span <= 0:
         return None
     turn = 0.0
@@ -74,7 +74,15 @@ def judge(samples: list[tuple[float, float, float, float]], k: int, min_motion: 
         d = (thb - tha + math.pi) % (2 * math.pi) - math.pi
         turn += d
         fwd += (xb - xa) * math.cos(tha) + (yb - ya) * math.sin(tha)
-    v, w = fwd / span, turn / span
+    return fwd / span, turn / span
+
+
+def judge(samples: list[tuple[float, float, float, float]], k: int, min_motion: float = 0.3) -> int | None:
+    """Which of the first k motions do (t, x, y, theta) samples show? None if barely moving."""
+    m = measured_motion(samples)
+    if m is None:
+        return None
+    v, w = m
     if math.hypot(v / V_SCALE, w / W_SCALE) < min_motion:
         return None
     best, best_d = None, float("inf")
@@ -114,6 +122,7 @@ class InstructorCore:
     samples: dict = field(default_factory=dict)
     dialect: dict = field(default_factory=dict)
     history: list = field(default_factory=list)
+    judge_fn: Any = None  # samples -> action or None (default: ``judge`` over the first k motions)
 
     def next_input(self, u: float) -> int:
         t = self.tracker.test_input()
@@ -132,7 +141,8 @@ class InstructorCore:
     def finish(self, signal: int | None = None) -> dict:
         """Judge every member; returns the iteration's record (reward 1 only if all were right)."""
         want = self.task.actions[self.current]
-        acts = [judge(self.samples[m], self.k) for m in self.members]
+        acts = [judge(self.samples[m], self.k) if self.judge_fn is None else self.judge_fn(self.samples[m])
+                for m in self.members]
         reward = int(all(a == w for a, w in zip(acts, want)))
         verifying = self.tracker.verifying
         if verifying and signal is not None:

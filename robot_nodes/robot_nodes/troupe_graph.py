@@ -40,6 +40,16 @@ def run(args) -> int:
             print("socbots troupe: --bootstrap needs 2 <= --pairs-first < --members", file=sys.stderr)
             return 2
         boot = ["--bootstrap", "--pairs-first", str(args.pairs_first), "--schedule", args.schedule]
+    comp = []
+    if args.compose:
+        from learner_nodes.troupe_learner_node import parse_compose
+        from robot_nodes.troupe_compose import check
+        try:
+            check(*parse_compose(args.compose))
+        except ValueError as exc:
+            print(f"socbots troupe: {exc}", file=sys.stderr)
+            return 2
+        comp = ["--compose", args.compose]
     out = Path(args.output or f"runs/troupe-{time.strftime('%Y%m%d-%H%M%S')}")
     out.mkdir(parents=True, exist_ok=True)
     graph = Graph(out / "logs", ros_args=list(getattr(args, "ros_args", None) or []))
@@ -49,12 +59,12 @@ def run(args) -> int:
         role = "leader" if rid == 1 else "follower"
         waits = ["--join-on-announcement"] if boot and rid > args.pairs_first else []
         graph.add(f"robot_{rid}", socbots_argv("robot", "--id", str(rid), "--role", role, "--size", str(args.size),
-                                               "--seed", str(args.seed), *waits))
+                                               "--seed", str(args.seed), *waits, *comp))
     result_file = out / "troupe.json"
     instructor = graph.add("instructor", socbots_argv("instructor", "--size", str(args.size), "--members",
                                                       str(args.members), "--seed", str(args.seed),
                                                       "--max-iterations", str(args.max_iterations),
-                                                      "--summary", str(result_file), *boot))
+                                                      "--summary", str(result_file), *boot, *comp))
     if args.record:
         graph.add("record", socbots_argv("record", "--all", "--output", args.record))
     if not args.json:

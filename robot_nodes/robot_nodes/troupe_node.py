@@ -6,28 +6,38 @@ node in the same process) starts at the time of the latest sensor bundle.
 """
 from __future__ import annotations
 
+import dataclasses
+
 from rclpy.node import Node
 from geometry_msgs.msg import Twist
 from std_msgs.msg import String, UInt8
 
-from learner_nodes.troupe_learner_node import TROUPE_ACTION, TroupeLearnerNode
+from learner_nodes.troupe_learner_node import TROUPE_ACTION, TroupeLearnerNode, parse_compose
 from msgs_json import codec, qos, topics
 from msgs_json.clock_guard import ClockGuard
 from msgs_json.epoch import JumpDetector
 from msgs_json.codec import PayloadError
 from msgs_json.params import Param, declare_params
-from robot_nodes.troupe import MOTIONS, MotionPlan, motion_name
+from robot_nodes.troupe import MotionPlan
 
 PARAMETERS = {
     "act_s": Param(2.0, "simulated seconds an action is performed (then undone for as long)", min=0.1, max=60.0),
+    "compose": Param("", "compositional troupe 'D,S': the D x S (direction, speed band) motions of troupe_compose; "
+                     "'' = the flat motions"),
 }
 
 
 class TroupeBehaviourNode(Node):
-    def __init__(self, robot_id: int, **kwargs):
+    def __init__(self, robot_id: int, compose: str = "", **kwargs):
         super().__init__("behaviour", namespace=topics.robot_ns(robot_id), **kwargs)
         self.robot_id = robot_id
-        self.plan = MotionPlan(act_s=float(declare_params(self, PARAMETERS)["act_s"]))
+        specs = dict(PARAMETERS, compose=dataclasses.replace(PARAMETERS["compose"], default=compose))
+        p = declare_params(self, specs)
+        self.plan = MotionPlan(act_s=float(p["act_s"]))
+        comps = parse_compose(p["compose"])
+        if comps:
+            from robot_nodes.troupe_compose import motions
+            self.plan.motions = motions(*comps)
         self.t = 0.0
         self.rejected = 0
         self.clock_guard = ClockGuard(self)  # refuses /clock stamps rclpy cannot hold
@@ -54,19 +64,21 @@ class TroupeBehaviourNode(Node):
 
     def on_action(self, msg: UInt8):
         a = int(msg.data)
-        if not 0 <= a < len(MOTIONS):
+        if not 0 <= a < len(self.plan.motions):
             self.rejected += 1
             self.get_logger().warn(f"action {a} unknown; ignored", throttle_duration_sec=1.0)
             return
         self.plan.begin(a, self.t)
-        ev = {"stamp": self.t, "robot": self.robot_id, "event": "action", "behaviour": motion_name(a)}
+        ev = {"stamp": self.t, "robot": self.robot_id, "event": "action", "behaviour": self.plan.motions[a][0]}
         self.events.publish(String(data=codec.encode("experiment_event", ev)))
 
 
 def make_troupe_nodes(args, **kw):
     # --size, --checkpoint and --force-fresh are the learner's parameter defaults: -p size:=3 or a params file wins
-    return [TroupeBehaviourNode(args.id, **kw),
+    compose = getattr(args, "compose", "") or ""
+    return [TroupeBehaviourNode(args.id, compose=compose, **kw),
             TroupeLearnerNode(args.id, args.role, seed=args.seed, size=args.size,
                               checkpoint_path=getattr(args, "checkpoint", "") or "",
                               force_fresh=bool(getattr(args, "force_fresh", False)),
-                              join_on_announcement=bool(getattr(args, "join_on_announcement", False)), **kw)]
+                              join_on_announcement=bool(getattr(args, "join_on_announcement", False)),
+                              compose=compose, **kw)]
