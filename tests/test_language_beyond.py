@@ -145,3 +145,26 @@ def test_words_layout_carries_an_utterance_in_one_packet():
     assert "| words (type 6) | 0 | header |" in radio.layouts_table()
     with pytest.raises(radio.RadioPacketError):
         radio.pack("words", 3, direction=256, speed=0, iteration=0)
+
+
+@pytest.mark.parametrize("cue", [0, 1], ids=["direction", "speed"])
+@pytest.mark.parametrize("comps", [(3, 2), (6,)], ids=["compositional", "flat"])
+def test_follower_cue_kernel_equals_plain(comps, cue):
+    cues = [c[cue] for c in lc.combinations((3, 2))]
+    held = [lc.flat_index(c, (3, 2)) for c in lc.diagonal_holdout((3, 2), 3)]
+    cfg = Config(cap=1500)
+    for ho in ([], held):
+        a = lc.compose_cell(comps, 2, 6, 3, cfg, ho, "plain", cues=cues)
+        b = lc.compose_cell(comps, 2, 6, 3, cfg, ho, "numba", cues=cues)
+        assert a == b, f"held out {ho}: plain {a} numba kernel {b}"
+        if ho:
+            assert any(r.probes is not None for r in a), "no run converged, so the held-out probes went untested"
+    assert lc.table_entries(comps, 2, 2 if cue else 3)["per_follower"] == sum(k * k for k in comps) * (2 if cue else 3)
+
+
+def test_a_single_valued_cue_changes_nothing():
+    a = lc.compose_cell((3, 2), 2, 6, 1, Config(), impl="numba")
+    b = lc.compose_cell((3, 2), 2, 6, 1, Config(), impl="numba", cues=[0] * 6)
+    assert a == b
+    with pytest.raises(ValueError, match="cue"):
+        lc.compose_cell((3, 2), 2, 1, 1, Config(), cues=[0, 1])

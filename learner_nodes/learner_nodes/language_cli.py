@@ -588,6 +588,10 @@ def register_compose(sub) -> None:
     c.add_argument("--scale", type=_grid_specs, default=None,
                    help="also run these D x S grids, e.g. 2x2,3x2,3x3,4x3,4x4,5x4 (no hold-out)")
     c.add_argument("--plot", default=None, help="with --scale: write the scaling plot (PNG) to this file")
+    c.add_argument("--follower-cue", choices=("none", "direction", "speed"), default="none", dest="follower_cue",
+                   help="the followers also see this part of the instructor's input (section 3's future work) and "
+                        "read the leader's words in its light: their tables are indexed by (word, cue); the same "
+                        "for the flat language (default none)")
     _impl_kernel_or_plain(c)
     _common(c)
     c.set_defaults(func=cmd_compose)
@@ -598,11 +602,14 @@ def _compose_pair(d: int, s: int, args, cfg, impl, bar, held=None) -> dict:
     from learner_nodes import language_bootstrap as lb
     from learner_nodes import language_compose as lc
     out = {}
+    cue = {"none": None, "direction": 0, "speed": 1}[getattr(args, "follower_cue", "none")]
+    cues = None if cue is None else [c[cue] for c in lc.combinations((d, s))]  # same for both: flat index = (d, s)'s
     for name, comps in (("compositional", (d, s)), ("flat", (d * s,))):
         idx = [] if held is None else [lc.flat_index(h, (d, s)) for h in held]
-        res = lc.compose_cell(comps, args.members, args.runs, args.seed, cfg, idx, impl, progress=bar.update)
+        res = lc.compose_cell(comps, args.members, args.runs, args.seed, cfg, idx, impl, progress=bar.update, cues=cues)
         its = [r.iterations for r in res]
-        cell = {**lb.stats(its), "table_entries": lc.table_entries(comps, args.members), "iterations": its}
+        cell = {**lb.stats(its), "table_entries": lc.table_entries(comps, args.members, lc.n_cues(cues)),
+                "iterations": its}
         if held is not None:
             probes = [r.probes for r in res if r.probes is not None]
             n = sum(len(p) for p in probes)
@@ -638,7 +645,7 @@ def cmd_compose(args) -> int:
     bar = _bar(args, 2 * args.runs * (1 + (held is not None) + len(grids)), "language compose")
     main = _compose_pair(d, s, args, cfg, impl, bar)
     obj = {"command": "compose", "seed": args.seed, "directions": d, "speeds": s, "members": args.members,
-           "runs": args.runs, "impl": impl, "config": cfg.as_dict(), **main}
+           "runs": args.runs, "impl": impl, "follower_cue": args.follower_cue, "config": cfg.as_dict(), **main}
     lines = [f"directions={d} speeds={s} members={args.members} runs={args.runs} impl={impl}",
              f"{'language':14} {'mean':>10} {'min':>7} {'max':>8} {'nc':>4} {'entries':>8}"]
 

@@ -94,10 +94,11 @@ def flat_index(combo: Sequence[int], comps: Sequence[int]) -> int:
     return int(np.ravel_multi_index(tuple(combo), tuple(comps)))
 
 
-def table_entries(comps: Sequence[int], members: int) -> dict:
-    """Learned (x, n) entries: leader sum_c k_c * k_c^2, each follower sum_c k_c * k_c."""
+def table_entries(comps: Sequence[int], members: int, cues: int = 1) -> dict:
+    """Learned (x, n) entries: leader sum_c k_c * k_c^2, each follower sum_c k_c * k_c (times the
+    number of cue values when the followers see a cue of their own)."""
     lead = sum(k * k * k for k in comps)
-    fol = sum(k * k for k in comps)
+    fol = sum(k * k for k in comps) * cues
     return {"leader": lead, "per_follower": fol, "total": lead + (members - 1) * fol}
 
 
@@ -140,41 +141,52 @@ class ComposeLeader:
 
 
 class ComposeFollower:
-    def __init__(self, comps: Sequence[int], cfg: Config):
-        self.tables = [[cfg.estimator(k) for _ in range(k)] for k in comps]
+    """Per component, one table per received word, or with its own cue (``cues`` > 1 values) one per
+    (word, cue value), row ``word * cues + cue``."""
 
-    def choose(self, words, us) -> list[int]:
-        return [self.tables[c][w].choose(us[c]) for c, w in enumerate(words)]
+    def __init__(self, comps: Sequence[int], cfg: Config, cues: int = 1):
+        self.m = cues
+        self.tables = [[cfg.estimator(k) for _ in range(k * cues)] for k in comps]
 
-    def reinforce(self, words, actions, reward: int) -> None:
+    def choose(self, words, us, cue: int = 0) -> list[int]:
+        return [self.tables[c][w * self.m + cue].choose(us[c]) for c, w in enumerate(words)]
+
+    def reinforce(self, words, actions, reward: int, cue: int = 0) -> None:
         for c, (w, a) in enumerate(zip(words, actions)):
-            self.tables[c][w].update(a, reward)
+            self.tables[c][w * self.m + cue].update(a, reward)
 
 
 class ComposeTroupe:
-    def __init__(self, comps: Sequence[int], members: int, cfg: Config):
+    def __init__(self, comps: Sequence[int], members: int, cfg: Config, cues: int = 1):
         self.comps, self.C, self.F = tuple(comps), len(comps), members - 1
         self.leader = ComposeLeader(comps, cfg)
-        self.followers = [ComposeFollower(comps, cfg) for _ in range(members - 1)]
+        self.followers = [ComposeFollower(comps, cfg, cues) for _ in range(members - 1)]
 
-    def step(self, combo, row: Sequence[float], learn: bool = True) -> bool:
-        """One utterance for ``combo`` with this iteration's uniforms; reinforced if ``learn``."""
+    def step(self, combo, row: Sequence[float], learn: bool = True, cue: int = 0) -> bool:
+        """One utterance for ``combo`` with this iteration's uniforms; reinforced if ``learn``.
+        ``cue``: what the followers see of the input themselves (0 without a cue)."""
         C = self.C
         acts, words = self.leader.choose(combo, row[1:1 + C])
-        fas = [f.choose(words, row[2 + C + j * C: 2 + C + (j + 1) * C]) for j, f in enumerate(self.followers)]
+        fas = [f.choose(words, row[2 + C + j * C: 2 + C + (j + 1) * C], cue) for j, f in enumerate(self.followers)]
         ok = list(combo) == acts and all(list(combo) == fa for fa in fas)
         if learn:
             self.leader.reinforce(combo, acts, words, int(ok))
             for f, fa in zip(self.followers, fas):
-                f.reinforce(words, fa, int(ok))
+                f.reinforce(words, fa, int(ok), cue)
         return ok
 
 
+def n_cues(cues: Sequence[int] | None) -> int:
+    """How many cue values ``cues`` (one per combination index, or None) has."""
+    return 1 if cues is None else max(cues) + 1
+
+
 def compose_run_plain(comps: Sequence[int], members: int, cfg: Config, gen: np.random.Generator,
-                      held_out: Sequence[int] = ()) -> ComposeResult:
+                      held_out: Sequence[int] = (), cues: Sequence[int] | None = None) -> ComposeResult:
     allc = combinations(comps)
     train = [i for i in range(len(allc)) if i not in set(held_out)]
-    troupe = ComposeTroupe(comps, members, cfg)
+    cue = [0] * len(allc) if cues is None else list(cues)
+    troupe = ComposeTroupe(comps, members, cfg, n_cues(cues))
     source = InputSource(len(train), cfg.inputs, cfg.max_run)
     tracker = ConvergenceTracker(len(train), cfg.criterion, cfg.rounds, cfg.count_verification)
     stream = UniformStream(gen, uniforms_per_iteration(len(comps), members - 1))
@@ -184,8 +196,8 @@ def compose_run_plain(comps: Sequence[int], members: int, cfg: Config, gen: np.r
         row = stream.next()
         t_in = tracker.test_input()
         inp = source.next(row[0]) if t_in is None else t_in
-        tracker.record(inp, troupe.step(allc[train[inp]], row))
-    probes = tuple(troupe.step(allc[h], stream.next(), learn=False) for h in held_out)
+        tracker.record(inp, troupe.step(allc[train[inp]], row, cue=cue[train[inp]]))
+    probes = tuple(troupe.step(allc[h], stream.next(), learn=False, cue=cue[h]) for h in held_out)
     return ComposeResult(True, tracker.iterations, tracker.total, probes)
 
 
@@ -259,12 +271,12 @@ if lk.numba is not None:
         return False
 
     @njit(cache=True)
-    def _advance_compose(U, row, want, kmax, st, tr, L, Fo, M, z, par):
+    def _advance_compose(U, row, want, cue, m, kmax, st, tr, L, Fo, M, z, par):
         """Iterate one run from buffer row ``row`` until converged, at the cap or out of rows.
         ``want[input] = combination``; tables padded to ``kmax``: leader ``L[:, c]`` rows of
-        kmax*kmax (action * kmax + word), follower ``Fo[:, f, c]`` rows of kmax; ``M``: rows'
-        maxima for table c (leader) and C + f*C + c (followers); ``st[7:7+C]`` the leader's
-        picks, ``st[7+C:]`` the followers' actions of the current iteration."""
+        kmax*kmax (action * kmax + word), follower ``Fo[:, f, c]`` rows of kmax, row
+        ``word * m + cue[input]``; ``M``: rows' maxima for table c (leader) and C + f*C + c
+        (followers); ``st[7:7+C]`` the leader's picks, ``st[7+C:]`` the followers' actions."""
         wilson, ties, inputs, max_run = par[P_WILSON], par[P_TIES], par[P_INPUTS], par[P_MAXRUN]
         counts_criterion, rounds, cap = par[P_COUNTS], par[P_ROUNDS], par[P_CAP]
         LX, LN, LB = L[0], L[1], L[2]
@@ -281,7 +293,7 @@ if lk.numba is not None:
                 d = want[inp, c]
                 j = _pick(LB[c, d], u[1 + c], ties, M[0, c, d], int(M[1, c, d]))
                 st[7 + c] = j
-                w = j % kmax
+                w = (j % kmax) * m + cue[inp]
                 if j // kmax != d:
                     ok = False
                 for f in range(F):
@@ -295,7 +307,8 @@ if lk.numba is not None:
                 j = st[7 + c]
                 _upd(LX[c], LN[c], LB[c], want[inp, c], j, rew, z, wilson, M, c)
                 for f in range(F):
-                    _upd(FX[f, c], FN[f, c], FB[f, c], j % kmax, st[7 + C + f * C + c], rew, z, wilson, M, C + f * C + c)
+                    _upd(FX[f, c], FN[f, c], FB[f, c], (j % kmax) * m + cue[inp], st[7 + C + f * C + c], rew, z,
+                         wilson, M, C + f * C + c)
             if _record(ok, vidx, inp, st, seen, counts, counts_criterion, rounds):
                 return row
         return row
@@ -313,7 +326,7 @@ class ComposeKernelRun:
     """One run's padded tables and state, advanced by ``_advance_compose``."""
 
     def __init__(self, comps: Sequence[int], members: int, cfg: Config, gen: np.random.Generator,
-                 held_out: Sequence[int] = ()):
+                 held_out: Sequence[int] = (), cues: Sequence[int] | None = None):
         if lk.numba is None:
             raise RuntimeError("the compose kernel needs numba (pip install numba)")
         self.comps, self.cfg, self.gen = tuple(comps), cfg, gen
@@ -321,20 +334,24 @@ class ComposeKernelRun:
         self.kmax = km
         allc = combinations(comps)
         self.held_out = list(held_out)
-        self.want = np.array([allc[i] for i in range(len(allc)) if i not in set(held_out)], np.int64)
+        train = [i for i in range(len(allc)) if i not in set(held_out)]
+        self.want = np.array([allc[i] for i in train], np.int64)
+        self.cue = np.zeros(len(allc), np.int64) if cues is None else np.array(cues, np.int64)
+        self.cue_train, self.m = np.ascontiguousarray(self.cue[train]), n_cues(cues)
+        m = self.m
         px, pn = PRIORS[cfg.prior]
         b0 = upper_bound(px, pn, cfg.z, cfg.denominator)
         self.L = np.empty((3, C, km, km * km))
-        self.Fo = np.empty((3, F, C, km, km))
+        self.Fo = np.empty((3, F, C, km * m, km))
         self.L[0], self.L[1], self.L[2] = 0.0, 1.0, -1.0  # padding: never chosen
         self.Fo[0], self.Fo[1], self.Fo[2] = 0.0, 1.0, -1.0
-        self.M = np.empty((2, C + F * C, km))
+        self.M = np.empty((2, C + F * C, km * m))
         self.M[0] = b0
         for c, k in enumerate(comps):
             real = (np.arange(km) < k)[:, None] & (np.arange(km) < k)[None, :]
             for tab, v in ((0, px), (1, pn), (2, b0)):
                 self.L[tab, c, :k][:, real.ravel()] = v
-                self.Fo[tab, :, c, :k, :k] = v
+                self.Fo[tab, :, c, :k * m, :k] = v
             self.M[1, c] = k * k
             self.M[1, C + np.arange(F) * C + c] = k
         self.st = np.zeros(7 + C + F * C, np.int64)
@@ -355,8 +372,8 @@ class ComposeKernelRun:
         st = self.st
         while not st[lk.S_CONV] and st[lk.S_TOTAL] < self.cfg.cap:
             self._refill()
-            self.row = _advance_compose(self.U, self.row, self.want, self.kmax, st, self.tr, self.L, self.Fo,
-                                        self.M, self.z, self.par)
+            self.row = _advance_compose(self.U, self.row, self.want, self.cue_train, self.m, self.kmax, st, self.tr,
+                                        self.L, self.Fo, self.M, self.z, self.par)
         total = int(st[lk.S_TOTAL])
         if not st[lk.S_CONV]:
             return ComposeResult(False, None, total, None)
@@ -373,7 +390,7 @@ class ComposeKernelRun:
         ok = True
         for c, d in enumerate(combo):
             j = pick_max(self.L[2, c, d].tolist(), u[1 + c], ties)
-            w = j % km
+            w = (j % km) * self.m + int(self.cue[h])
             ok &= j // km == d
             for f in range(self.Fo.shape[1]):
                 ok &= pick_max(self.Fo[2, f, c, w].tolist(), u[2 + C + f * C + c], ties) == d
@@ -381,14 +398,18 @@ class ComposeKernelRun:
 
 
 def compose_cell(comps: Sequence[int], members: int, runs: int, seed: int, cfg: Config,
-                 held_out: Sequence[int] = (), impl: str = "plain", progress=None) -> list[ComposeResult]:
+                 held_out: Sequence[int] = (), impl: str = "plain", progress=None,
+                 cues: Sequence[int] | None = None) -> list[ComposeResult]:
+    """``runs`` runs; ``cues``: the followers' own cue, one value per combination index (None: no cue)."""
     check(comps, members, cfg, held_out)
+    if cues is not None and (len(cues) != int(np.prod(comps)) or min(cues) < 0):
+        raise ValueError(f"need one cue value >= 0 per combination ({int(np.prod(comps))}), got {list(cues)}")
     out = []
     for g in compose_generators(seed, members, comps, held_out, runs):
         if impl == "numba":
-            out.append(ComposeKernelRun(comps, members, cfg, g, held_out).run())
+            out.append(ComposeKernelRun(comps, members, cfg, g, held_out, cues).run())
         else:
-            out.append(compose_run_plain(comps, members, cfg, g, held_out))
+            out.append(compose_run_plain(comps, members, cfg, g, held_out, cues))
         if progress is not None:
             progress(1)
     return out

@@ -25,3 +25,7 @@ socbots language compose --directions 4 --speeds 3 --runs 100 --seed 0 --quiet -
 socbots language compose --directions 4 --speeds 3 --members 3 --runs 100 --seed 0 --quiet --out $out/compose_4x3_m3.json
 socbots language compose --directions 4 --speeds 3 --runs 100 --seed 0 --holdout 0 --scale 2x2,3x2,3x3,4x3,4x4,5x4,5x5 \
   --quiet --out $out/compose_scaling.json --plot $out/compose_scaling.png
+socbots language compose --directions 4 --speeds 3 --runs 100 --seed 0 --follower-cue speed --cap 100000 --quiet \
+  --out $out/compose_4x3_cue_speed.json
+socbots language compose --directions 4 --speeds 3 --runs 100 --seed 0 --follower-cue direction --cap 100000 --quiet \
+  --out $out/compose_4x3_cue_direction.json
