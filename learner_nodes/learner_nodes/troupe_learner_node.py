@@ -111,8 +111,9 @@ class TroupeLearnerNode(Node):
             self.create_subscription(UInt8, topics.IR_RX, self.on_input, qos.EVENT)
         else:
             self.create_subscription(UInt8MultiArray, topics.RADIO_RX, self.on_radio, qos.EVENT)
-        self.present = not bool(p["join_on_announcement"])  # a follower waiting to join does nothing
-        self.create_subscription(UInt8MultiArray, topics.INSTRUCTOR_MEMBERS, self.on_members, qos.LATCHED)
+        self.present = not (role != "leader" and bool(p["join_on_announcement"]))  # waiting to join: does nothing
+        if not self.present:
+            self.create_subscription(UInt8MultiArray, topics.INSTRUCTOR_MEMBERS, self.on_members, qos.LATCHED)
         self.publish_state()
 
     def now(self) -> float:
