@@ -49,6 +49,10 @@ class TroupeOptions:
 
     size: int = 2                          # language size k
     max_iterations: int = 150
+    bootstrap: bool = False                # the first pairs_first members learn first, the others join later
+    pairs_first: int = 2
+    schedule: str = "one-at-a-time"        # or "all-at-once"
+    compose: str = ""                      # "D,S": the compositional language (default: flat, size)
 
 
 @dataclass
