@@ -214,6 +214,7 @@ def test_presets_name_every_changed_default_and_refuse_unknown_names():
     assert set(PRESETS) >= {"default", "stop7"}
     from robot_nodes.foraging import ForagingParams
     fp = ForagingParams(**preset("stop7")["forage"])
+    assert (fp.ir_latency_s, fp.avoid_commit_s, fp.bump_backoff_m) == (0.0, 0.0, 0.0)
     assert (fp.vicarious_target, fp.store_records, fp.broadcast_location, fp.info_credit) == \
         ("peer", "heard", "food", False)
     with pytest.raises(ValueError, match="unknown preset"):
@@ -321,3 +322,99 @@ def test_sweep_reports_a_variant_the_parameters_refuse_instead_of_crashing(tmp_p
                     minutes=0.05)
     assert out["rows"] == [] and "sigma_interfere" in out["invalid"]["too wide"]
     assert not list(tmp_path.iterdir()), "a refused variant was run"
+
+
+# ------------------------------------------- interference between two robots, in the world and the basis behaviours
+
+GO_ON = {c: "proceed" for c in CONDITIONS}
+STOP7_AVOID = {k: preset("stop7")["forage"][k] for k in ("ir_latency_s", "avoid_commit_s")}
+
+
+def _crossing(pol1, pol2, offset=0.0, seed=0, forage=None, parked2=False, limit_s=60.0):
+    """Robots 1 and 2 drive to goals 2.4 m apart through each other's start (robot 2 parked: it never moves).
+
+    Returns (seconds until each arrived within 0.35 m of its goal, or ``limit_s``; robot-robot collisions)."""
+    from learner_nodes.social import FixedPolicy
+    from robot_nodes.foraging import ForagingController, ForagingParams
+    w = quiet_world(n_robots=2, seed=seed, day_night={"night_length": 0.0})
+    clear_pucks(w)
+    a, b = (1.0, 1.6), (3.4, 1.6 + offset)
+    w.place_robot(1, *a, 0.0)
+    w.place_robot(2, *b, math.pi)
+    goals = {1: (3.4, 1.6), 2: (1.0, 1.6 + offset)}
+    fp = ForagingParams.from_arena_config(w.config, **(forage or {}))
+    ctrl = {rid: ForagingController(rid, fp, np.random.default_rng(seed * 10 + rid), FixedPolicy(pol))
+            for rid, pol in ((1, pol1), (2, pol2))}
+    if parked2:  # robot 2 sits halfway, stopped (as if picking up): robot 1 must get round it
+        w.place_robot(2, 2.2, 1.6 + offset, math.pi)
+        goals.pop(2)
+    arrived = {rid: None for rid in goals}
+    tick = w.step()
+    while tick.time < limit_s and any(v is None for v in arrived.values()):
+        t = tick.time
+        for rid, c in ctrl.items():
+            gt = w.ground_truth(rid)
+            if rid in goals and arrived[rid] is None and math.hypot(gt["x"] - goals[rid][0], gt["y"] - goals[rid][1]) < 0.35:
+                arrived[rid] = t
+            act = c.step(t, tick.sensors[rid], tick.positions.get(rid), tick.radio_rx.get(rid, ()))
+            if rid not in goals or arrived[rid] is not None:
+                w.set_cmd_vel(rid, 0.0, 0.0)
+            else:
+                c.state, c.goto_target, c.t_state = "goto", goals[rid], t  # keep driving to the goal
+                w.set_cmd_vel(rid, act.v, act.w)
+            if act.radio_tx is not None:
+                w.radio_send(rid, act.radio_tx)
+        tick = w.step()
+    return [arrived[r] if arrived[r] is not None else limit_s for r in goals], w.stats[1]["robot_collisions"]
+
+
+def test_two_robots_that_both_go_on_head_on_lose_progress_against_one_that_yields():
+    """Reaction latency (``ir_latency_s``): closing at twice the cruise speed, two robots that both go on meet
+    before their IR avoidance reacts and jam; when one stops and waits, the other gets round it."""
+    yield1 = dict(GO_ON, too_near_moving="yield")
+    both, one = [], []
+    for seed in (0, 1):
+        both.append(max(_crossing(GO_ON, GO_ON, seed=seed)[0]))
+        one.append(max(_crossing(yield1, GO_ON, seed=seed)[0]))
+    assert sum(both) > sum(one) + 20.0, f"both going on took {both} s, one yielding {one} s: going on cost nothing"
+    assert max(one) < 30.0, f"one yielding still jammed: {one} s"
+    # without the latency (and the going-round), stop-7's avoidance lets both pass at once: the cost is the mechanism's
+    assert max(_crossing(GO_ON, GO_ON, forage=STOP7_AVOID)[0]) < 20.0
+
+
+def test_going_round_a_parked_robot_needs_the_avoidance_to_commit():
+    """``avoid_commit_s``: after the IR turn the robot drives clear before steering back to its goal; without it,
+    a goal straight behind a stopped robot pulls it back into the robot (with the latency, it never gets past)."""
+    commit = [_crossing(GO_ON, GO_ON, seed=s, parked2=True)[0][0] for s in (0, 1)]
+    steer_back = [_crossing(GO_ON, GO_ON, seed=s, parked2=True, forage={"avoid_commit_s": 0.0})[0][0] for s in (0, 1)]
+    assert max(commit) < 30.0, f"going round a parked robot took {commit} s"
+    assert sum(steer_back) > sum(commit) + 20.0, (commit, steer_back)
+
+
+def test_avoidance_reacts_to_the_ir_reading_of_ir_latency_s_ago():
+    clear, wall = sensors(), sensors(ir=[0.1] + [0.4] * 7)
+    for lat, ticks in ((0.0, 0), (0.3, 3)):
+        c = mk(None, ir_latency_s=lat)
+        t, _ = run(c, 0.0, 5, clear, fix(2.0, 2.0))
+        t, acts = run(c, t, 6, wall)
+        first = next(i for i, a in enumerate(acts) if a.v == 0.0 and a.w != 0.0)
+        assert first == ticks, f"latency {lat} s: the avoidance turn began {first} ticks after the obstacle"
+
+
+def test_avoidance_drives_clear_for_avoid_commit_s_after_its_turn():
+    c = mk(None, avoid_commit_s=1.0, ir_latency_s=0.0)
+    t, _ = run(c, 0.0, 5, sensors(), fix(2.0, 2.0))
+    t, turn = run(c, t, 3, sensors(ir=[0.1] + [0.4] * 7))
+    t, after = run(c, t, 12, sensors())
+    assert all(a.w != 0.0 and a.v == 0.0 for a in turn)
+    assert all(a.w == 0.0 and a.v > 0.0 for a in after[:9]), "the robot steered back before avoid_commit_s"
+    assert c.stats["interference_s"]["avoid"] == pytest.approx(1.3, abs=0.15)
+
+
+def test_a_front_bump_backs_off_bump_backoff_m():
+    c = mk(None, bump_backoff_m=0.18, ir_latency_s=0.0)
+    t, _ = run(c, 0.0, 5, sensors(), fix(2.0, 2.0))
+    t, acts = run(c, t, 1, sensors(bump=[True] + [False] * 7))
+    t, more = run(c, t, 30, sensors())
+    back = 1 + sum(1 for a in more if a.v < 0)
+    assert back * 0.1 * 1.5 * c.p.v_slow == pytest.approx(0.18, abs=0.02), f"backed off for {back} ticks"

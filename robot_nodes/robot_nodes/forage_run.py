@@ -28,7 +28,8 @@ MODES = ("greedy", "social", "fixed") + REINFORCEMENT_FUNCTIONS
 #: work (results/forage up to that point): yield ends as soon as no peer is in range, broadcast sends the food
 #: last found, every social report heard is recorded for imitation, vicarious reinforcement goes to the peer's
 #: (condition, behaviour) from its episode report, no information credit, the local search of the stop-7
-#: controller, pucks press the bump strip, and collisions never knock a puck loose.
+#: controller, pucks press the bump strip, collisions never knock a puck loose, the IR avoidance reacts at once
+#: (no ``ir_latency_s``) and steers back to its goal as soon as the front is clear (no ``avoid_commit_s``).
 PRESETS: dict[str, dict[str, dict]] = {
     "default": {"forage": {}, "learner": {}, "config": {}},
     "stop7": {"forage": {"yield_min_s": 0.0, "yield_until": "interfere", "broadcast_location": "food",
@@ -36,7 +37,7 @@ PRESETS: dict[str, dict[str, dict]] = {
                          "store_dedup": False,
                          "vicarious_target": "peer", "info_credit": False, "imitation_credit": False,
                          "local_search_turn_gain": 1.0, "local_search_speed": 1.0,
-                         "local_search_on_goto_approach": False},
+                         "local_search_on_goto_approach": False, "ir_latency_s": 0.0, "avoid_commit_s": 0.0},
               "learner": {},
               "config": {"robot": {"bump_senses_pucks": True}, "gripper": {"knock_loose_speed": 1e9}}},
 }

@@ -79,8 +79,14 @@ class ForagingParams:
     wander_change_s: float = 2.0              # how often the wander turn is redrawn, s
     ir_avoid_m: float = 0.22                  # top-IR range that triggers avoidance, m
     ir_slow_m: float = 0.32                   # top-IR range that slows the robot, m
-    bump_backoff_s: float = 0.8               # backing up after a bump, s
+    bump_backoff_s: float = 0.8               # backing up after a bump (unless bump_backoff_m), a failed grasp, 2x a stall, s
+    bump_backoff_m: float = 0.0               # if > 0: a front bump backs the robot up this far instead, m
+    #                                           (0.22, clearing the IR avoid range, was measured: no gain; README)
     stuck_s: float = 6.0                      # no displacement for this long while driving: escape, s
+    avoid_commit_s: float = 1.5               # after an IR avoidance turn, drive straight on this long (go round), s
+    #                                           (0: the goal or the wander steers the robot back at once)
+    ir_latency_s: float = 0.3                 # reaction latency: IR avoidance acts on the top ring as read this long ago, s
+    #                                           (IR sampling + control loop of the R2; the paper gives no figure)
     # pucks
     puck_detect_m: float = 0.16               # tip-IR range that signals a puck ahead, m
     finger_length_m: float = 0.11             # gripper tips ahead of the base front (top IR ring), m
@@ -240,7 +246,10 @@ class ForagingController:
         self.t_wander = -1e9
         self.backoff_until = -1e9
         self.backoff_w = 0.0
+        self.avoid_until = -1e9
         self.stuck_ref: tuple[float, float, float] | None = None
+        self._ir_hist: list[tuple[float, list]] = []  # (t, top IR ring) not yet older than ir_latency_s
+        self._ir_seen: list | None = None  # the top IR ring the avoidance reflex acts on this tick
         # peers: id -> dict(x, y, moving, carrying, at_home, asleep, behaviour, t)
         self.peers: dict[int, dict] = {}
         self.last_msg: dict[int, tuple] = {}
@@ -282,6 +291,7 @@ class ForagingController:
         self._events = []
         self._imode = None
         self._update_pose(t, sensors, position)
+        self._ir_delay(t, sensors)
         for sender, data in radio_rx or ():
             self._on_packet(t, sender, data)
         for pid in [k for k, v in self.peers.items() if t - v["t"] > self.p.peer_timeout_s]:
@@ -320,7 +330,7 @@ class ForagingController:
         self.t = t
         self.t_prev = None
         self.t_state = self.t_progress = t
-        self.t_wander = self.t_tx = self.no_approach_until = self.backoff_until = -1e9
+        self.t_wander = self.t_tx = self.no_approach_until = self.backoff_until = self.avoid_until = -1e9
         self.stuck_ref = self.local_search = self.food_seen = self.goal_dist = None
         self.episode = self.goto_meta = self.last_broadcast = self.stored_msg = None
         self.stored_meta = None  # the stored place's credit belongs to the old clock
@@ -329,7 +339,19 @@ class ForagingController:
             d.clear()
         self.recent_eps = []
         self.tx_queue = []
+        self._ir_hist = []
         self.r_since = 0
+
+    def _ir_delay(self, t: float, sensors: dict) -> None:
+        """The avoidance reflex's reaction latency: it acts on the top IR ring as read ``ir_latency_s`` ago."""
+        if self.p.ir_latency_s <= 0:
+            self._ir_seen = None
+            return
+        h = self._ir_hist
+        h.append((t, sensors.get("ir") or [9.0] * 8))
+        while len(h) > 1 and h[1][0] <= t - self.p.ir_latency_s + 1e-9:
+            h.pop(0)
+        self._ir_seen = h[0][1]
 
     def is_day(self, t: float) -> bool:
         """Day from the clock and the known day/night lengths (day first, from t = 0)."""
@@ -826,7 +848,7 @@ class ForagingController:
         if bump:
             b = s.get("bump")
             front = b[0] or b[1] or b[7]
-            self.backoff_until = t + p.bump_backoff_s
+            self.backoff_until = t + self._bump_backoff_time()
             left = b[1] or b[2] or b[3]
             self.backoff_w = -p.w_max if left else p.w_max
             if not front:
@@ -834,17 +856,26 @@ class ForagingController:
         if t < self.backoff_until:
             self._imode = "backoff"
             return -p.v_slow * 1.5, self.backoff_w * 0.5
-        ir = s.get("ir") or [9.0] * 8
+        ir = self._ir_seen or s.get("ir") or [9.0] * 8
         front = min(ir[0], ir[1], ir[7])
         if front < p.ir_avoid_m:
             left, right = min(ir[1], ir[2]), min(ir[7], ir[6])
             turn = -p.w_max if left < right else p.w_max
             self._imode = "avoid"
+            self.avoid_until = t + p.avoid_commit_s
             return 0.0, turn
+        if t < self.avoid_until:  # go around: clear the obstacle before the goal or the wander steers back
+            self._imode = "avoid"
+            return p.v_cruise * 0.5, 0.0
         if min(ir[1], ir[7]) < p.ir_slow_m * 0.8:
             self._imode = "avoid"
             return p.v_slow, (-0.8 if ir[1] < ir[7] else 0.8)
         return None
+
+    def _bump_backoff_time(self) -> float:
+        """How long the bump reflex reverses: ``bump_backoff_m`` at the back-off speed, else ``bump_backoff_s``."""
+        p = self.p
+        return p.bump_backoff_m / (1.5 * p.v_slow) if p.bump_backoff_m > 0 else p.bump_backoff_s
 
     def _peer_avoid(self, t: float) -> tuple[float, float] | None:
         """Dispersion: turn away from the nearest peer within sigma_interfere (base behaviour)."""
