@@ -329,11 +329,13 @@ def test_sweep_reports_a_variant_the_parameters_refuse_instead_of_crashing(tmp_p
 
 GO_ON = {c: "proceed" for c in CONDITIONS}
 STOP7_AVOID = {k: preset("stop7")["forage"][k] for k in ("ir_latency_s", "avoid_commit_s")}
+INTERFERENCE = preset("interference")["forage"]  # the mechanisms on (the default leaves them off)
 
 
 def _crossing(pol1, pol2, offset=0.0, seed=0, forage=None, parked2=False, limit_s=60.0):
     """Robots 1 and 2 drive to goals 2.4 m apart through each other's start (robot 2 parked: it never moves).
 
+    The interference mechanisms are on (preset "interference"), ``forage`` overrides them.
     Returns (seconds until each arrived within 0.35 m of its goal, or ``limit_s``; robot-robot collisions)."""
     from learner_nodes.social import FixedPolicy
     from robot_nodes.foraging import ForagingController, ForagingParams
@@ -343,7 +345,7 @@ def _crossing(pol1, pol2, offset=0.0, seed=0, forage=None, parked2=False, limit_
     w.place_robot(1, *a, 0.0)
     w.place_robot(2, *b, math.pi)
     goals = {1: (3.4, 1.6), 2: (1.0, 1.6 + offset)}
-    fp = ForagingParams.from_arena_config(w.config, **(forage or {}))
+    fp = ForagingParams.from_arena_config(w.config, **{**INTERFERENCE, **(forage or {})})
     ctrl = {rid: ForagingController(rid, fp, np.random.default_rng(seed * 10 + rid), FixedPolicy(pol))
             for rid, pol in ((1, pol1), (2, pol2))}
     if parked2:  # robot 2 sits halfway, stopped (as if picking up): robot 1 must get round it

@@ -96,10 +96,12 @@ class ForagingParams:
     bump_backoff_m: float = 0.0               # if > 0: a front bump backs the robot up this far instead, m
     #                                           (0.22, clearing the IR avoid range, was measured: no gain; README)
     stuck_s: float = 6.0                      # no displacement for this long while driving: escape, s
-    avoid_commit_s: float = 1.5               # after an IR avoidance turn, drive straight on this long (go round), s
-    #                                           (0: the goal or the wander steers the robot back at once)
-    ir_latency_s: float = 0.3                 # reaction latency: IR avoidance acts on the top ring as read this long ago, s
-    #                                           (IR sampling + control loop of the R2; the paper gives no figure)
+    avoid_commit_s: float = 0.0               # after an IR avoidance turn, drive straight on this long (go round), s
+    #                                           (0: the goal or the wander steers the robot back at once; preset
+    #                                           "interference": 1.5)
+    ir_latency_s: float = 0.0                 # reaction latency: IR avoidance acts on the top ring as read this long ago, s
+    #                                           (IR sampling + control loop of the R2; the paper gives no figure;
+    #                                           preset "interference": 0.3)
     # pucks
     puck_detect_m: float = 0.16               # tip-IR range that signals a puck ahead, m
     finger_length_m: float = 0.11             # gripper tips ahead of the base front (top IR ring), m

@@ -12,9 +12,10 @@
     sigma_observe: 1.2
     sigma_interfere: 0.6
     radio_period_s: 1.0
-    # interference that costs, in the basis behaviours (README, "Interference that costs"):
-    ir_latency_s: 0.3     # reaction latency of the IR avoidance (R2: 8 top IR through the Behavior Language loop)
-    avoid_commit_s: 1.5   # after an avoidance turn drive straight on this long: go round a stopped robot
+    # interference that costs, in the basis behaviours (README, "Interference that costs"); off by default,
+    # `socbots forage ... --preset interference` uses 0.3 and 1.5:
+    ir_latency_s: 0.0     # reaction latency of the IR avoidance (R2: 8 top IR through the Behavior Language loop)
+    avoid_commit_s: 0.0   # after an avoidance turn drive straight on this long: go round a stopped robot
 /**/learner:
   ros__parameters:
     state_period_s: 1.0

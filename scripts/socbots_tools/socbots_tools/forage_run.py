@@ -42,6 +42,9 @@ PRESETS: dict[str, dict[str, dict]] = {
                          "local_search_on_goto_approach": False, "ir_latency_s": 0.0, "avoid_commit_s": 0.0},
               "learner": {},
               "config": {"robot": {"bump_senses_pucks": True}, "gripper": {"knock_loose_speed": 1e9}}},
+    # the interference mechanisms in the basis behaviours, on (README, "Interference that costs"): measured, they
+    # made the premise hold for fewer rules, so the default leaves them off
+    "interference": {"forage": {"ir_latency_s": 0.3, "avoid_commit_s": 1.5}, "learner": {}, "config": {}},
 }
 
 

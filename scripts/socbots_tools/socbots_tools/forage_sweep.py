@@ -35,7 +35,6 @@ REGION_KEYS = (
     ("forage", "credit_window_s"), ("forage", "vicarious_window_s"), ("forage", "sigma_observe"),
     ("forage", "sigma_interfere"), ("forage", "yield_min_s"), ("forage", "yield_max_s"),
     ("config", "gripper.knock_loose_speed"),
-    ("forage", "ir_latency_s"), ("forage", "avoid_commit_s"),  # the interference mechanisms of the basis behaviours
 )
 
 
