@@ -10,6 +10,18 @@ Prints one JSON object with ``--json``: robots, sim_seconds, wall_seconds,
 real_time_factor (sim_seconds / wall_seconds), cpu_seconds and cpu_real_time_factor (the
 same against this process's CPU time, steadier on a shared machine), and details. Times
 cover stepping and the controller only (not building the world).
+
+``socbots bench floor``: the physics floor. The same bodies as the world (a :class:`World` built from the same
+config and seed: robot discs with their fingers and drive joints, pucks with their floor-friction joints, walls),
+stepped with bare ``Space.step`` at the same physics step for the same simulated time, with no sensing, no
+gripper or radio and no controller: each robot's drive gets one constant command, applied to its control body
+once per control tick. Its real-time factor is what pymunk alone costs; ``bench sim`` runs it after the world
+in the same process (unless ``--no-floor``) and reports ``vs_floor``, the world's real-time factor over the
+floor's (wall and CPU).
+
+``--robots 4,8,16`` runs each size in turn and prints one JSON object with a ``runs`` list; ``--plot FILE``
+draws the real-time factor per size (matplotlib PNG). ``--profile [FILE]`` (headless) writes a pyinstrument
+profile of the run (text, or HTML when FILE ends in .html).
 """
 from __future__ import annotations
 
@@ -18,31 +30,113 @@ import json
 import sys
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser("bench", help="benchmarks (simulation speed as a ratio to real time)",
-                              description="Benchmarks. Figures are noisy on a shared machine; compare ratios from one run.")
-    sub = p.add_subparsers(dest="bench_target", metavar="TARGET")
-    s = sub.add_parser("sim", help="simulated seconds per wall second of the world (headless, or the ROS graph with --ros)")
-    s.add_argument("--robots", type=int, default=4, help="number of robots (default 4)")
+def _robot_list(text: str) -> list[int]:
+    try:
+        sizes = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--robots takes a number or a comma-separated list (4,8,16), got {text!r}")
+    if not sizes or min(sizes) < 1:
+        raise argparse.ArgumentTypeError(f"--robots: every size must be >= 1, got {text!r}")
+    return sizes
+
+
+def _common(s) -> None:
+    s.add_argument("--robots", type=_robot_list, default=[4],
+                   help="number of robots, or a comma-separated list of sizes run one after the other (default 4)")
     s.add_argument("--seconds", type=float, default=60.0, help="simulated seconds to run (default 60)")
     s.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
     s.add_argument("--config", default=None, help="arena config JSON (default: the built-in arena, scaled for many robots)")
     s.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("bench", help="benchmarks (simulation speed as a ratio to real time)",
+                              description="Benchmarks. Figures are noisy on a shared machine; compare ratios from one run.")
+    sub = p.add_subparsers(dest="bench_target", metavar="TARGET")
+    s = sub.add_parser("sim", help="simulated seconds per wall second of the world (headless, or the ROS graph with --ros)",
+                       description="Simulated seconds per wall second of the headless world (and, headless, its ratio "
+                                   "to the bare-pymunk floor measured right after it), or of the ROS graph (--ros).")
+    _common(s)
     s.add_argument("--ros", action="store_true", help="benchmark the sim node and robot nodes over DDS instead")
     s.add_argument("--lockstep", action="store_true", help="with --ros: lockstep clock (the sim waits for every robot)")
     s.add_argument("--no-controller", action="store_true", help="headless: robots get one constant command, no controller")
-    s.add_argument("--profile", type=int, default=0, metavar="N",
-                   help="headless: run under cProfile and print the top N functions to stderr")
-    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.add_argument("--no-floor", action="store_true",
+                   help="headless: do not run the bare-pymunk floor after the world (no vs_floor in the output)")
+    s.add_argument("--profile", nargs="?", const="", default=None, metavar="FILE",
+                   help="headless: profile the run with pyinstrument and write the profile to FILE (text; HTML if FILE "
+                        "ends in .html; default profile-sim-<robots>.txt)")
+    s.add_argument("--plot", default=None, metavar="PNG",
+                   help="draw the real-time factor per robot count into this PNG (matplotlib)")
     s.set_defaults(func=_run)
+    f = sub.add_parser("floor", help="the physics floor: the world's bodies in bare pymunk, no sensing",
+                       description="Steps the world's bodies (same config, seed, shapes, masses, friction, joints, "
+                                   "physics step) with bare Space.step for the same simulated time, no sensing, no "
+                                   "gripper, radio or controller; one constant drive command per robot applied once "
+                                   "per control tick. Reports its real-time factor.")
+    _common(f)
+    f.add_argument("--pucks", type=int, default=None,
+                   help="override the puck count (default: the world's, 24 in the default arena, scaled with the robots)")
+    f.set_defaults(func=_run_floor)
     from learner_nodes.language_cli import register_bench  # `socbots bench language` = `socbots language bench`
     register_bench(sub, "language")
+    lang = sub.choices["language"]
+    lang.add_argument("--profile", nargs="?", const="", default=None, metavar="FILE",
+                      help="profile the benchmark with pyinstrument and write the profile to FILE (text; HTML if FILE "
+                           "ends in .html; default profile-language.txt)")
+    lang.set_defaults(func=_profiled(lang.get_default("func"), "profile-language.txt"))
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
 
+def _profiled(func, default_name: str):
+    """``func(args)``, under pyinstrument when ``args.profile`` is set (the profile goes to a file)."""
+    def run(args):
+        if getattr(args, "profile", None) is None:
+            return func(args)
+        with _Profile(args.profile or default_name):
+            return func(args)
+    return run
+
+
+class _Profile:
+    """Context manager: pyinstrument around a block, the profile written to ``path`` at the end."""
+
+    def __init__(self, path: str):
+        self.path = path
+
+    def __enter__(self):
+        try:
+            from pyinstrument import Profiler
+        except ModuleNotFoundError:
+            raise SystemExit("bench --profile needs pyinstrument (pip install 'socbots[test]' or pip install pyinstrument)")
+        self.prof = Profiler(interval=0.0005)
+        self.prof.start()
+        return self
+
+    def __exit__(self, *exc):
+        from pathlib import Path
+
+        self.prof.stop()
+        path = Path(self.path)
+        if path.parent != Path(""):
+            path.parent.mkdir(parents=True, exist_ok=True)
+        if path.suffix == ".html":
+            path.write_text(self.prof.output_html(), encoding="utf-8")
+        else:
+            path.write_text(self.prof.output_text(unicode=False, color=False, show_all=False), encoding="utf-8")
+        print(f"bench: profile written to {path}", file=sys.stderr)
+        return False
+
+
+def _check(args) -> bool:
+    if args.seconds <= 0:
+        print("bench: --seconds must be > 0", file=sys.stderr)
+        return False
+    return True
+
+
 def _run(args: argparse.Namespace) -> int:
-    if args.robots < 1 or args.seconds <= 0:
-        print("bench sim: --robots must be >= 1 and --seconds > 0", file=sys.stderr)
+    if not _check(args):
         return 2
     if args.ros:
         try:
@@ -52,27 +146,169 @@ def _run(args: argparse.Namespace) -> int:
                 raise
             print("bench sim --ros: sim_bridge.graph_bench is not available in this build", file=sys.stderr)
             return 2
-        return int(graph_bench.run(args) or 0)
-    if args.profile:
-        import cProfile
-        import io
-        import pstats
+        sizes = args.robots
+        if len(sizes) == 1:
+            args.robots = sizes[0]
+            return int(graph_bench.run(args) or 0)
+        runs = []
+        for n in sizes:
+            one = argparse.Namespace(**{**vars(args), "robots": n, "json": True})
+            res = graph_bench.measure(one)
+            if res is None:
+                return 1
+            runs.append(res)
+        return _emit_runs(args, runs)
+    runs = []
+    for n in args.robots:
+        if args.profile is not None:
+            name = args.profile or f"profile-sim-{n}.txt"
+            if args.profile and len(args.robots) > 1:
+                from pathlib import Path
 
-        prof = cProfile.Profile()
-        prof.enable()
-        out = run_headless(args.robots, args.seconds, args.seed, args.config, not args.no_controller, args.quiet)
-        prof.disable()
-        buf = io.StringIO()
-        pstats.Stats(prof, stream=buf).sort_stats("tottime").print_stats(args.profile)
-        print(buf.getvalue(), file=sys.stderr)
-    else:
-        out = run_headless(args.robots, args.seconds, args.seed, args.config, not args.no_controller, args.quiet)
+                pp = Path(args.profile)
+                name = str(pp.with_name(f"{pp.stem}-{n}{pp.suffix}"))
+            with _Profile(name):
+                out = run_headless(n, args.seconds, args.seed, args.config, not args.no_controller, args.quiet)
+        else:
+            out = run_headless(n, args.seconds, args.seed, args.config, not args.no_controller, args.quiet)
+        if not args.no_floor:
+            fl = run_floor(n, args.seconds, args.seed, args.config)
+            out["floor"] = {k: fl[k] for k in ("wall_seconds", "real_time_factor", "cpu_seconds", "cpu_real_time_factor")}
+            out["vs_floor"] = out["real_time_factor"] / fl["real_time_factor"]
+            out["vs_floor_cpu"] = out["cpu_real_time_factor"] / fl["cpu_real_time_factor"]
+        runs.append(out)
+    if len(runs) == 1 and args.plot is None:
+        out = runs[0]
+        if args.json:
+            print(json.dumps(out))
+        else:
+            print(_line(out))
+        return 0
+    return _emit_runs(args, runs)
+
+
+def _line(out: dict) -> str:
+    if out.get("ros"):
+        return (f"ROS graph, {out['robots']} robot processes, {'lockstep' if out['lockstep'] else 'free-running'}: "
+                f"{out['real_time_factor']:.1f}x real time; {100 * out['answered_fraction']:.0f}% of sensor ticks answered")
+    text = (f"{out['robots']} robots, {out['sim_seconds']:.1f} s simulated in {out['wall_seconds']:.2f} s wall: "
+            f"{out['real_time_factor']:.1f}x real time")
+    if "vs_floor" in out:
+        text += (f"; bare-pymunk floor {out['floor']['real_time_factor']:.1f}x; world/floor {out['vs_floor']:.3f} "
+                 f"(CPU {out['vs_floor_cpu']:.3f})")
+    return text
+
+
+def _emit_runs(args, runs: list[dict]) -> int:
+    obj = {"bench": "sim", "mode": "ros" if args.ros else "headless", "lockstep": bool(getattr(args, "lockstep", False)),
+           "seconds": args.seconds, "seed": args.seed, "sizes": [r["robots"] for r in runs],
+           "real_time_factor": [r["real_time_factor"] for r in runs], "runs": runs}
+    if all("vs_floor" in r for r in runs):
+        obj["vs_floor"] = [r["vs_floor"] for r in runs]
+    if args.plot:
+        _plot(obj, args.plot)
+        obj["plot"] = args.plot
     if args.json:
-        print(json.dumps(out))
+        print(json.dumps(obj))
     else:
-        print(f"{out['robots']} robots, {out['sim_seconds']:.1f} s simulated in {out['wall_seconds']:.2f} s wall: "
-              f"{out['real_time_factor']:.1f}x real time")
+        for r in runs:
+            print(_line(r))
     return 0
+
+
+def _plot(obj: dict, path: str) -> None:
+    """Real-time factor (and the floor's, when measured) against robot count, log-log."""
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    sizes = obj["sizes"]
+    label = "ROS graph" + (", lockstep" if obj["lockstep"] else "") if obj["mode"] == "ros" else "headless world"
+    ax.plot(sizes, obj["real_time_factor"], "o-", label=label)
+    if "vs_floor" in obj:
+        ax.plot(sizes, [r["floor"]["real_time_factor"] for r in obj["runs"]], "s--", label="bare pymunk floor")
+        for n, r in zip(sizes, obj["runs"]):
+            ax.annotate(f"{r['vs_floor']:.2f}", (n, r["real_time_factor"]), textcoords="offset points", xytext=(4, -12),
+                        fontsize=8)
+    ax.axhline(1.0, color="grey", lw=0.8, ls=":")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xticks(sizes)
+    ax.set_xticklabels([str(n) for n in sizes])
+    ax.set_xlabel("robots")
+    ax.set_ylabel("simulated s per wall s")
+    ax.set_title(f"socbots bench sim: {obj['seconds']:g} s simulated per size, one run")
+    ax.legend()
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _world_config(n_robots: int, config=None) -> dict:
+    from sim_bridge.world import load_config, scaled_config
+
+    if config is None:
+        return load_config() if n_robots <= 4 else scaled_config(n_robots)
+    return load_config(config, n_robots)
+
+
+def _run_floor(args: argparse.Namespace) -> int:
+    if not _check(args):
+        return 2
+    runs = [run_floor(n, args.seconds, args.seed, args.config, args.pucks) for n in args.robots]
+    if len(runs) == 1:
+        print(json.dumps(runs[0]) if args.json else
+              f"floor, {runs[0]['robots']} robots + {runs[0]['pucks']} pucks: {runs[0]['real_time_factor']:.1f}x real time")
+    elif args.json:
+        print(json.dumps({"bench": "floor", "sizes": [r["robots"] for r in runs],
+                          "real_time_factor": [r["real_time_factor"] for r in runs], "runs": runs}))
+    else:
+        for r in runs:
+            print(f"floor, {r['robots']} robots + {r['pucks']} pucks: {r['real_time_factor']:.1f}x real time")
+    return 0
+
+
+def run_floor(n_robots: int, seconds: float, seed: int = 0, config=None, pucks: int | None = None) -> dict:
+    """Bare pymunk with the world's bodies for ``seconds`` simulated; return the benchmark dict.
+
+    The Space is the one a :class:`World` builds (same bodies, shapes, joints, solver and sleeping settings);
+    nothing of the world runs but ``Space.step``, and each robot's kinematic drive body gets the constant
+    command (0.8 of top speed, 0.3 of top turn rate) along the robot's heading once per control tick."""
+    import math
+    import time
+
+    from sim_bridge.world import World
+
+    cfg = _world_config(n_robots, config)
+    if pucks is not None:
+        cfg["pucks"]["count"] = pucks
+    world = World(cfg, n_robots=n_robots, seed=seed)
+    rb = world.config["robot"]
+    v, w = 0.8 * rb["max_speed"], 0.3 * rb["max_angular_speed"]
+    space, dt, n_sub = world.space, world.physics_dt, world._n_sub
+    n_ticks = int(math.ceil(seconds / world.control_dt - 1e-9))
+    drives = [(r.body, r.control) for r in world._robots]
+    step = space.step
+    t0, c0 = time.perf_counter(), time.process_time()
+    for _ in range(n_ticks):
+        for body, control in drives:
+            a = body.angle
+            control.velocity = (v * math.cos(a), v * math.sin(a))
+            control.angular_velocity = w
+        for _ in range(n_sub):
+            step(dt)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    sim = n_ticks * world.control_dt
+    return {"bench": "floor", "robots": n_robots, "pucks": world.n_pucks, "seed": seed, "sim_seconds": sim,
+            "wall_seconds": wall, "real_time_factor": sim / wall if wall > 0 else float("inf"),
+            "cpu_seconds": cpu, "cpu_real_time_factor": sim / cpu if cpu > 0 else float("inf"),
+            "physics_dt": dt, "ticks": n_ticks,
+            "arena": [world.config["arena"]["width"], world.config["arena"]["height"]]}
 
 
 def run_headless(n_robots: int, seconds: float, seed: int = 0, config=None, controller: bool = True,
@@ -81,13 +317,9 @@ def run_headless(n_robots: int, seconds: float, seed: int = 0, config=None, cont
     import math
     import time
 
-    from sim_bridge.world import World, load_config, scaled_config
+    from sim_bridge.world import World
 
-    if config is None:
-        cfg = load_config() if n_robots <= 4 else scaled_config(n_robots)
-    else:
-        cfg = load_config(config, n_robots)
-    world = World(cfg, n_robots=n_robots, seed=seed)
+    world = World(_world_config(n_robots, config), n_robots=n_robots, seed=seed)
     n_ticks = int(math.ceil(seconds / world.control_dt - 1e-9))
     rb = world.config["robot"]
     vmax, wmax = rb["max_speed"], rb["max_angular_speed"]

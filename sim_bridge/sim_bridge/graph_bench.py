@@ -16,6 +16,20 @@ from pathlib import Path
 
 
 def run(args) -> int:
+    res = measure(args)
+    if res is None:
+        return 1
+    if args.json:
+        print(json.dumps(res))
+    else:
+        print(f"ROS graph, {res['robots']} robot processes, {'lockstep' if res['lockstep'] else 'free-running'}: "
+              f"{res['sim_seconds']:.0f} s simulated in {res['wall_seconds']:.1f} s wall: "
+              f"{res['real_time_factor']:.1f}x real time; {100 * res['answered_fraction']:.0f}% of sensor ticks answered")
+    return 0
+
+
+def measure(args) -> dict | None:
+    """Run the graph once (``args.robots`` an int); the result dict, or None (said on stderr) if it did not finish."""
     from robot_nodes.launcher import Graph, sim_argv, socbots_argv, wait_graph
 
     with tempfile.TemporaryDirectory(prefix="socbots-bench-") as tmp:
@@ -37,7 +51,7 @@ def run(args) -> int:
         if state != "done" or not summary.exists():
             print(f"bench sim --ros: the graph did not finish ({state}); simulator log:\n{graph.children[0].tail(30)}",
                   file=sys.stderr)
-            return 1
+            return None
         s = json.loads(summary.read_text())
     res = {"robots": args.robots, "ros": True, "lockstep": bool(args.lockstep), "sim_seconds": s["sim_seconds"],
            "wall_seconds": s["wall_seconds"], "real_time_factor": s["real_time_factor"],
@@ -47,10 +61,4 @@ def run(args) -> int:
            # cmd_vel answers per sensor bundle published: 1.0 when every robot kept up with every tick
            "answered_fraction": round(sum(c.get("cmd_vel_received", 0) for c in s["counts"].values())
                                       / max(1, s["ticks"] * args.robots), 3)}
-    if args.json:
-        print(json.dumps(res))
-    else:
-        print(f"ROS graph, {res['robots']} robot processes, {'lockstep' if res['lockstep'] else 'free-running'}: "
-              f"{res['sim_seconds']:.0f} s simulated in {res['wall_seconds']:.1f} s wall: "
-              f"{res['real_time_factor']:.1f}x real time; {100 * res['answered_fraction']:.0f}% of sensor ticks answered")
-    return 0
+    return res

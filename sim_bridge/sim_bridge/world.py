@@ -80,6 +80,7 @@ import pymunk
 
 from msgs_json import codec
 from msgs_json.radio import MAX_SENDER, RadioPacketError, check_packet
+from sim_bridge import world_kernel as _wk
 from sim_bridge.raycast import cast
 
 __all__ = ["World", "TickResult", "ConfigError", "load_config", "default_config", "scaled_config", "STAT_KEYS",
@@ -373,6 +374,7 @@ class World:
         self._build_pucks()
         space.on_collision(_CT_BASE, None, begin=self._on_base_begin, separate=self._on_base_separate)
         self._build_sensor_tables()
+        self._build_kernel_tables()
         self._pose = np.array([(r.body.position.x, r.body.position.y, r.body.angle) for r in self._robots])
         n, B = self.n_robots, _NOISE_BLOCK
         self._nz = {"ir": np.zeros((n, B, N_IR + 2)), "ir_drop": np.ones((n, B, N_IR + 2)),
@@ -560,7 +562,7 @@ class World:
             p.held_by, p.carried, p.at_home = None, False, False
             self._pucks.append(p)
         self._fric_force = (fmax, fmax * pr)
-        self._puck_xy = [tuple(p.body.position) for p in self._pucks]
+        self._puck_xy = np.array([tuple(p.body.position) for p in self._pucks], dtype=float).reshape(-1, 2)
 
     @staticmethod
     def _puck_filter(group: int, carried: bool) -> pymunk.ShapeFilter:
@@ -608,6 +610,23 @@ class World:
         self._gap = g
         reach = float(np.hypot(self._ray_off[:, 0], self._ray_off[:, 1]).max()) + max(rng) + max(R, cfg["pucks"]["radius"])
         self._reach2 = (reach + 0.01) ** 2
+
+    def _build_kernel_tables(self) -> None:
+        """Struct addresses and constant arrays for :mod:`sim_bridge.world_kernel` (compiled sensing)."""
+        self._use_kernel = _wk.available()
+        if not self._use_kernel:
+            return
+        u64 = np.uint64
+        self._k_bodies = np.array([_wk.address(r.body._body) for r in self._robots], dtype=u64)
+        self._k_pivots = np.array([_wk.address(r.pivot._constraint) for r in self._robots], dtype=u64)
+        self._k_gears = np.array([_wk.address(r.gear._constraint) for r in self._robots], dtype=u64)
+        self._k_pucks = np.array([_wk.address(p.body._body) for p in self._pucks], dtype=u64)
+        self._k_seg_e = self._seg_b - self._seg_a
+        per = self._rays_per_robot
+        self._k_range = np.ascontiguousarray(self._ray_range[:per])
+        self._k_kind = np.ascontiguousarray(self._ray_kind[:per])
+        self._k_kin = np.empty((self.n_robots, 5))
+        self._k_dist = np.empty(self.n_robots * per)
 
     # ------------------------------------------------------------------ properties
     @property
@@ -1022,32 +1041,92 @@ class World:
 
     # ------------------------------------------------------------------ sensing
     def _sense(self) -> TickResult:
+        """One control tick's readings, in named steps: bodies, rays, proprioception, battery, deliveries."""
+        t, seq = self.time, self._tick
+        pose, kin, held, moving = self._sense_bodies()
+        self._pose = pose
+        dist = self._sense_rays(pose).reshape(len(self._robots), self._rays_per_robot)
+        z = self._noise()
+        prop = self._sense_proprioception(pose, kin, held, dist, z)
+        bat = self._sense_battery(prop["motor_current"], moving, z)
+        res = TickResult(time=t, seq=seq, sensors=self._bundles(t, seq, prop, bat))
+        res.positions = self._fixes(t, pose)
+        self._deliver(res, t)
+        return res
+
+    def _sense_bodies(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Poses (n, 3), kinematics (n, 7: vx, vy, w, v_ref, w_ref, |F| N, |tau| N m), held and gripper-moving
+        flags; refreshes the positions of awake pucks; latches persistent contacts; keeps every robot awake."""
+        robots = self._robots
+        n = len(robots)
+        pdt = self.physics_dt
+        pose = np.empty((n, 3))
+        kin = np.empty((n, 7))
+        if self._use_kernel:
+            k5 = self._k_kin
+            _wk.read_robots(self._k_bodies, self._k_pivots, self._k_gears, pose, k5)
+            _wk.read_pucks(self._k_pucks, self._puck_xy)
+            kin[:, 0:3] = k5[:, 0:3]
+            kin[:, 5] = k5[:, 3] / pdt
+            kin[:, 6] = k5[:, 4] / pdt
+        else:
+            for i, r in enumerate(robots):
+                b = r.body
+                px, py = b.position
+                pose[i] = (px, py, b.angle)
+                vx, vy = b.velocity
+                kin[i, 0:3] = (vx, vy, b.angular_velocity)
+                kin[i, 5:7] = (r.pivot.impulse / pdt, r.gear.impulse / pdt)
+            cache = self._puck_xy
+            for p in self._pucks:
+                b = p.body
+                if not b.is_sleeping:  # a sleeping puck has not moved
+                    cache[p.pid] = tuple(b.position)
+        held = np.zeros(n, dtype=bool)
+        moving = np.zeros(n)
+        refs = np.empty((n, 2))
+        for i, r in enumerate(robots):
+            refs[i] = (r.v_ref, r.w_ref)
+            held[i] = r.held is not None
+            moving[i] = r.gripper_moving
+            if r.contacts > 0:  # contacts that persist through the whole tick
+                r.body.each_arbiter(self._latch_arbiter, r)
+            r.body.activate()  # robots never sleep: a stalled robot keeps drawing current
+        kin[:, 3:5] = refs
+        return pose, kin, held, moving
+
+    def _sense_rays(self, pose: np.ndarray) -> np.ndarray:
+        """Distances (n * per,) along every robot's rays: 8 top IR, 2 tip IR, 2 break-beams (robot-major)."""
+        robots = self._robots
+        n = len(robots)
+        th = pose[:, 2:3]
+        ang = (th + self._ray_ang[None, :]).reshape(-1)
+        dirs = np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+        if not self._use_kernel:
+            return self._sense_rays_numpy(pose, dirs)
+        holder = np.full(len(self._pucks), -1, dtype=np.int64)
+        lifted = np.zeros(n, dtype=bool)
+        for i, r in enumerate(robots):
+            lifted[i] = r.lift_h > 0.5
+            if r.held is not None:
+                holder[r.held] = i
+        ir = self.config["ir"]
+        out = self._k_dist
+        _wk.cast_rays(pose, np.cos(pose[:, 2]), np.sin(pose[:, 2]), dirs, self._ray_off, self._k_range, self._k_kind,
+                      self._seg_a, self._k_seg_e, self._R, self._puck_xy, self.config["pucks"]["radius"], holder,
+                      lifted, bool(ir["top_sees_pucks"]), bool(ir["tip_sees_pucks"]), self._reach2, out)
+        return out.copy()
+
+    def _sense_rays_numpy(self, pose: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+        """:meth:`_sense_rays` with :func:`sim_bridge.raycast.cast` (the reference; used without numba)."""
         cfg = self.config
-        t = self.time
-        seq = self._tick
         robots, pucks = self._robots, self._pucks
         n, per = len(robots), self._rays_per_robot
-        # poses
-        pose = np.empty((n, 3))
-        for i, r in enumerate(robots):
-            b = r.body
-            px, py = b.position
-            pose[i] = (px, py, b.angle)
-        cache = self._puck_xy
-        for p in pucks:
-            b = p.body
-            if not b.is_sleeping:  # a sleeping puck has not moved
-                x, y = b.position
-                cache[p.pid] = (x, y)
-        pp = np.array(cache, dtype=float).reshape(-1, 2)
-        self._pose = pose
-        # rays in world frame
+        pp = np.array(self._puck_xy, dtype=float).reshape(-1, 2)
         th = pose[:, 2:3]
         c, s = np.cos(th), np.sin(th)
         ox, oy = self._ray_off[None, :, 0], self._ray_off[None, :, 1]
         org = np.stack([pose[:, 0:1] + c * ox - s * oy, pose[:, 1:2] + s * ox + c * oy], axis=-1).reshape(-1, 2)
-        ang = (th + self._ray_ang[None, :]).reshape(-1)
-        dirs = np.stack([np.cos(ang), np.sin(ang)], axis=-1)
         centres = np.concatenate([pose[:, :2], pp], axis=0)
         nk = len(centres)
         radii = np.concatenate([np.full(n, self._R), np.full(len(pucks), cfg["pucks"]["radius"])])
@@ -1089,54 +1168,55 @@ class World:
         ok &= ~is_held | ((hb == own[:, None]) & (k_rows == 2)[:, None])  # a held puck: its holder's beams only
         dist[rows] = cast(org[rows], dirs[rows], self._ray_range[rows], self._seg_a, self._seg_b,
                           centres[ridx], radii[ridx], ok)
-        dist = dist.reshape(n, per)
+        return dist
 
-        gr, mo, bt, rbc = cfg["gripper"], cfg["motor"], cfg["battery"], cfg["robot"]
+    def _sense_proprioception(self, pose: np.ndarray, kin: np.ndarray, held: np.ndarray, dist: np.ndarray,
+                              z: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """IR ranges with noise, break-beams, finger force strips, wheel encoders, motor currents."""
+        cfg = self.config
+        ir, gr, mo, rbc = cfg["ir"], cfg["gripper"], cfg["motor"], cfg["robot"]
         imax = self._ir_max
-        dt, pdt = self.control_dt, self.physics_dt
         vmax, wb = rbc["max_speed"], rbc["wheel_base"]
         nir = N_IR + 2
-        z = self._noise()
-        z_ir, z_grip, z_wheel, z_motor, z_batt = z["ir"], z["gripper"], z["wheel"], z["motor"], z["battery"]
+        n = len(pose)
         drop = z["ir_drop"] < ir["dropout"] if ir["dropout"] > 0 else np.zeros((n, nir), dtype=bool)
-        kin = np.empty((n, 7))  # vx, vy, w, v_ref, w_ref, |F| (N), |tau| (N m)
-        held = np.zeros(n, dtype=bool)
-        moving = np.zeros(n)
-        for i, r in enumerate(robots):
-            b = r.body
-            vx, vy = b.velocity
-            kin[i] = (vx, vy, b.angular_velocity, r.v_ref, r.w_ref, r.pivot.impulse / pdt, r.gear.impulse / pdt)
-            held[i] = r.held is not None
-            moving[i] = r.gripper_moving
-            if r.contacts > 0:  # contacts that persist through the whole tick
-                b.each_arbiter(self._latch_arbiter, r)
-            b.activate()  # robots never sleep: a stalled robot keeps drawing current
         # IR ranges: noise on hits, max range on misses and dropouts
         irv = dist[:, :nir]
         hit = (irv < imax) & ~drop
-        irv = np.where(hit, np.clip(irv + ir["noise_sd"] * z_ir, 0.0, imax), imax)
-        beams = (dist[:, nir:] < self._gap - 1e-9).tolist()
-        force = np.maximum(0.0, np.where(held[:, None], gr["squeeze_force"], 0.0) + gr["force_noise"] * z_grip)
+        irv = np.where(hit, np.clip(irv + ir["noise_sd"] * z["ir"], 0.0, imax), imax)
+        beams = dist[:, nir:] < self._gap - 1e-9
+        force = np.maximum(0.0, np.where(held[:, None], gr["squeeze_force"], 0.0) + gr["force_noise"] * z["gripper"])
         # wheel encoders from the body's motion
         c1, s1 = np.cos(pose[:, 2]), np.sin(pose[:, 2])
         vf = kin[:, 0] * c1 + kin[:, 1] * s1
         half = kin[:, 2] * wb / 2
-        ws = np.stack([vf - half, vf + half], axis=1) + rbc["wheel_speed_noise"] * z_wheel
+        ws = np.stack([vf - half, vf + half], axis=1) + rbc["wheel_speed_noise"] * z["wheel"]
         # motor currents: no-load share of the commanded wheel speed + traction force share
         chalf = kin[:, 4] * wb / 2
         cmd = np.abs(np.stack([kin[:, 3] - chalf, kin[:, 3] + chalf], axis=1))
         fw = (kin[:, 5] / 2 + kin[:, 6] / wb)[:, None]
-        cur = mo["no_load_current"] * cmd / vmax + mo["current_per_newton"] * fw + mo["noise_sd"] * z_motor
-        # battery
+        cur = mo["no_load_current"] * cmd / vmax + mo["current_per_newton"] * fw + mo["noise_sd"] * z["motor"]
+        return {"ir": irv, "break_beam": beams, "force": force, "wheel_speed": ws, "motor_current": cur}
+
+    def _sense_battery(self, cur: np.ndarray, moving: np.ndarray, z: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Charge used, bus current (true and measured) and voltage, from the motor and gripper loads."""
+        bt, gr = self.config["battery"], self.config["gripper"]
+        dt = self.control_dt
+        z_batt = z["battery"]
         ib = bt["electronics_current"] + np.abs(cur).sum(axis=1) + gr["motor_current"] * moving
-        used = np.array([r.used_ah for r in robots]) + ib * dt / 3600.0
+        used = np.array([r.used_ah for r in self._robots]) + ib * dt / 3600.0
         drop_v = (bt["full_voltage"] - bt["empty_voltage"]) * np.minimum(1.0, used / bt["capacity_ah"])
         volt = np.maximum(0.0, bt["full_voltage"] - drop_v - bt["internal_resistance"] * ib + bt["noise_sd"] * z_batt[:, 0])
         icur = ib + bt["noise_sd"] * z_batt[:, 1]
-        irl, forcel, wsl, curl = irv.tolist(), force.tolist(), ws.tolist(), cur.tolist()
-        voltl, icurl, ibl, usedl = volt.tolist(), icur.tolist(), ib.tolist(), used.tolist()
+        return {"used": used, "current": ib, "voltage": volt, "measured_current": icur}
+
+    def _bundles(self, t: float, seq: int, prop: dict[str, np.ndarray], bat: dict[str, np.ndarray]) -> dict[int, dict]:
+        """The per-robot sensor bundles (JSON ``sensors`` payloads); clears the latched bumps."""
+        irl, beams, forcel = prop["ir"].tolist(), prop["break_beam"].tolist(), prop["force"].tolist()
+        wsl, curl = prop["wheel_speed"].tolist(), prop["motor_current"].tolist()
+        voltl, icurl, ibl, usedl = (bat[k].tolist() for k in ("voltage", "measured_current", "current", "used"))
         sensors: dict[int, dict] = {}
-        for i, r in enumerate(robots):
+        for i, r in enumerate(self._robots):
             r.used_ah = usedl[i]
             r.battery_current = ibl[i]
             r.motor_current = curl[i]
@@ -1151,9 +1231,10 @@ class World:
                 "motor_current": curl[i], "wheel_speed": wsl[i],
                 "battery": {"voltage": voltl[i], "current": icurl[i]},
             }
-        res = TickResult(time=t, seq=seq, sensors=sensors)
-        res.positions = self._fixes(t, pose)
-        # radio deliveries
+        return sensors
+
+    def _deliver(self, res: TickResult, t: float) -> None:
+        """Radio packets due by ``t``, and the instructor's IR codes and reinforcement since the last tick."""
         rx = {rid: [] for rid in self.robot_ids}
         q = self._radio_queue
         while q and q[0][0] <= t + 1e-9:
@@ -1168,7 +1249,6 @@ class World:
             self._by_id[rid].stats["reinforcement_rx"] += len(res.reinforcement[rid])
         self._pending_ir = {rid: [] for rid in self.robot_ids}
         self._pending_reinf = {rid: [] for rid in self.robot_ids}
-        return res
 
     # Sensor noise: every robot has one stream per sensor; each stream is drawn in blocks of
     # _NOISE_BLOCK ticks (one row per tick), so a reading's noise depends only on the seed, the

@@ -1,0 +1,227 @@
+"""Compiled (numba ``njit``) inner loops of the headless world: body state reads and the ray caster.
+
+:class:`sim_bridge.world.World` calls these once per control tick instead of a Python loop per robot
+and per puck and a chain of small numpy operations:
+
+* ``read_robots`` / ``read_pucks`` read pose, velocity and the drive joints' accumulated impulses of
+  every robot, and the position of every awake puck, straight from Chipmunk's structs (``cpBody``,
+  ``cpPivotJoint``, ``cpGearJoint``; the field offsets below). :func:`layout_ok` checks those offsets
+  against pymunk's own getters on a scratch space; if they do not match (another pymunk build), the
+  world keeps its Python reads.
+* ``cast_rays`` is :func:`sim_bridge.raycast.cast` fused with the world's per-ray visibility rules
+  (own body never, held pucks only by their holder's break-beams, raised fingers and the top ring
+  over floor pucks), with the same arithmetic in the same order, so its distances equal the numpy
+  path's bit for bit (``tests/test_world_kernel.py`` checks both on random arenas). The cosines and
+  sines stay in numpy, computed by the caller, so no libm difference can enter.
+
+Everything is compiled on first use and cached on disk (``cache=True``).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+try:  # numba is a dependency; without it (or with an unknown struct layout) the world uses its numpy path
+    import numba
+    from numba import types
+    from numba.extending import intrinsic
+except ImportError:  # pragma: no cover - exercised only without numba
+    numba = None
+
+__all__ = ["available", "layout_ok", "address", "read_robots", "read_pucks", "cast_rays"]
+
+# Chipmunk 7 struct offsets in float64 words (cpFloat = double, pointers 8 bytes), checked by layout_ok()
+B_P, B_V, B_A, B_W = 8, 10, 14, 15   # cpBody: p (x, y), v (x, y), a, w
+B_ROOT = 31                          # cpBody: sleeping.root (NULL when awake)
+PIVOT_JACC = 25                      # cpPivotJoint: jAcc (x, y)
+GEAR_JACC = 18                       # cpGearJoint: jAcc
+_WORDS = 32
+
+
+def address(cdata) -> int:
+    """The address of a pymunk cffi struct pointer (``body._body``, ``constraint._constraint``)."""
+    from pymunk._chipmunk_cffi import ffi
+
+    return int(ffi.cast("uintptr_t", cdata))
+
+
+_LAYOUT: bool | None = None
+
+
+def available() -> bool:
+    """numba imports and the struct offsets match this pymunk build."""
+    return numba is not None and layout_ok()
+
+
+def layout_ok() -> bool:
+    """Do the struct offsets read what pymunk's getters return? (Checked once, on a scratch space.)"""
+    global _LAYOUT
+    if _LAYOUT is None:
+        _LAYOUT = numba is not None and _check_layout()
+    return _LAYOUT
+
+
+def _check_layout() -> bool:
+    import pymunk
+
+    s = pymunk.Space()
+    s.sleep_time_threshold = 0.05
+    b = pymunk.Body(3.0, 7.0)
+    b.position, b.angle = (1.25, -2.5), 0.75
+    c = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+    pj = pymunk.PivotJoint(c, b, (0, 0), (0, 0))
+    pj.max_bias, pj.max_force = 0.0, 30.0
+    gj = pymunk.GearJoint(c, b, 0.0, 1.0)
+    gj.max_bias, gj.max_force = 0.0, 5.0
+    q = pymunk.Body(1.0, 1.0)
+    q.position = (5.0, 5.0)
+    s.add(b, pymunk.Circle(b, 0.15), c, pj, gj, q, pymunk.Circle(q, 0.1))
+    c.velocity, c.angular_velocity = (0.3, -0.2), 0.7
+    for _ in range(40):
+        s.step(0.01)
+    pose, kin = np.zeros((1, 3)), np.zeros((1, 5))
+    try:
+        read_robots(np.array([address(b._body)], dtype=np.uint64), np.array([address(pj._constraint)], dtype=np.uint64),
+                    np.array([address(gj._constraint)], dtype=np.uint64), pose, kin)
+        cache = np.full((2, 2), -1.0)
+        read_pucks(np.array([address(b._body), address(q._body)], dtype=np.uint64), cache)
+        # compile (or load from the cache) the ray caster now, not inside a world's first tick
+        cast_rays(np.zeros((1, 3)), np.ones(1), np.zeros(1), np.array([[1.0, 0.0]]), np.zeros((1, 2)), np.ones(1),
+                  np.zeros(1, dtype=np.int64), np.zeros((1, 2)), np.ones((1, 2)), 0.15, np.zeros((1, 2)), 0.03,
+                  np.full(1, -1, dtype=np.int64), np.zeros(1, dtype=bool), False, True, 1.0, np.empty(1))
+    except Exception:  # pragma: no cover - a numba that cannot compile this
+        return False
+    want = [b.position.x, b.position.y, b.angle]
+    want_kin = [b.velocity.x, b.velocity.y, b.angular_velocity, pj.impulse, gj.impulse]
+    return (q.is_sleeping and not b.is_sleeping and pose[0].tolist() == want and kin[0].tolist() == want_kin
+            and cache[0].tolist() == [b.position.x, b.position.y] and cache[1].tolist() == [-1.0, -1.0]
+            and pj.impulse > 0 and gj.impulse > 0)
+
+
+if numba is not None:
+    def _pointer_cast(item):
+        """An intrinsic turning a uint64 address into an ``item *`` (numba has no built-in for this)."""
+        @intrinsic
+        def cast(typingctx, addr):
+            sig = types.CPointer(item)(addr)
+
+            def codegen(context, builder, signature, args):
+                return builder.inttoptr(args[0], context.get_value_type(types.CPointer(item)))
+
+            return sig, codegen
+
+        return cast
+
+    _f64ptr = _pointer_cast(types.float64)
+    _u64ptr = _pointer_cast(types.uint64)
+
+    @numba.njit(cache=True)
+    def read_robots(bodies, pivots, gears, pose, kin):
+        """pose[i] = (x, y, angle); kin[i] = (vx, vy, w, |pivot jAcc|, |gear jAcc|) (impulses, N s / N m s)."""
+        for i in range(bodies.shape[0]):
+            b = numba.carray(_f64ptr(bodies[i]), (_WORDS,))
+            pose[i, 0] = b[B_P]
+            pose[i, 1] = b[B_P + 1]
+            pose[i, 2] = b[B_A]
+            kin[i, 0] = b[B_V]
+            kin[i, 1] = b[B_V + 1]
+            kin[i, 2] = b[B_W]
+            pj = numba.carray(_f64ptr(pivots[i]), (PIVOT_JACC + 2,))
+            jx, jy = pj[PIVOT_JACC], pj[PIVOT_JACC + 1]
+            kin[i, 3] = math.sqrt(jx * jx + jy * jy)  # cpvlength, as pymunk's PivotJoint.impulse
+            gj = numba.carray(_f64ptr(gears[i]), (GEAR_JACC + 1,))
+            kin[i, 4] = abs(gj[GEAR_JACC])
+
+    @numba.njit(cache=True)
+    def read_pucks(bodies, cache):
+        """cache[k] = position of body k unless it is asleep (a sleeping body has not moved)."""
+        for k in range(bodies.shape[0]):
+            root = numba.carray(_u64ptr(bodies[k]), (_WORDS,))[B_ROOT]
+            if root == 0:
+                b = numba.carray(_f64ptr(bodies[k]), (_WORDS,))
+                cache[k, 0] = b[B_P]
+                cache[k, 1] = b[B_P + 1]
+
+    @numba.njit(cache=True)
+    def cast_rays(pose, cth, sth, dirs, ray_off, ray_range, ray_kind, seg_a, seg_e, robot_r,
+                  pucks, puck_r, holder, lifted, top_sees, tip_sees, reach2, out):
+        """Distances of every robot's rays (n * per, robot-major) into ``out``; see the module docstring.
+
+        pose (n, 3); cth, sth (n,) cos/sin of the headings; dirs (n * per, 2) unit directions; ray_off (per, 2),
+        ray_range (per,), ray_kind (per,) 0 top / 1 tip / 2 beam; seg_a, seg_e (S, 2) wall start points and
+        end - start; pucks (m, 2); holder (m,) index of the robot holding each puck or -1; lifted (n,) fingers up.
+        """
+        n = pose.shape[0]
+        per = ray_off.shape[0]
+        m = pucks.shape[0]
+        S = seg_a.shape[0]
+        near = np.empty(n + m, dtype=np.int64)
+        r2r = robot_r * robot_r
+        r2p = puck_r * puck_r
+        for i in range(n):
+            px, py = pose[i, 0], pose[i, 1]
+            # circles this robot's rays can reach (the others give t beyond max range anyway)
+            kn = 0
+            for j in range(n):
+                if j != i:
+                    ddx, ddy = pose[j, 0] - px, pose[j, 1] - py
+                    if ddx * ddx + ddy * ddy <= reach2:
+                        near[kn] = j
+                        kn += 1
+            for q in range(m):
+                ddx, ddy = pucks[q, 0] - px, pucks[q, 1] - py
+                if ddx * ddx + ddy * ddy <= reach2:
+                    near[kn] = n + q
+                    kn += 1
+            c, s = cth[i], sth[i]
+            for k in range(per):
+                row = i * per + k
+                ox_, oy_ = ray_off[k, 0], ray_off[k, 1]
+                ox = px + c * ox_ - s * oy_
+                oy = py + s * ox_ + c * oy_
+                dx, dy = dirs[row, 0], dirs[row, 1]
+                best = ray_range[k]
+                for g in range(S):
+                    ax, ay = seg_a[g, 0], seg_a[g, 1]
+                    ex, ey = seg_e[g, 0], seg_e[g, 1]
+                    denom = dx * ey - dy * ex
+                    if abs(denom) <= 1e-12:
+                        continue
+                    inv = 1.0 / denom
+                    qx, qy = ax - ox, ay - oy
+                    t = (qx * ey - qy * ex) * inv
+                    u = (qx * dy - qy * dx) * inv
+                    if t >= 0.0 and u >= 0.0 and u <= 1.0 and t < best:
+                        best = t
+                kind = ray_kind[k]
+                blind = (kind == 0 and not top_sees) or (kind >= 1 and lifted[i]) or (kind == 1 and not tip_sees)
+                for a in range(kn):
+                    j = near[a]
+                    if j < n:
+                        cxj, cyj, r2 = pose[j, 0], pose[j, 1], r2r
+                    else:
+                        h = holder[j - n]
+                        if h >= 0:
+                            if not (h == i and kind == 2):  # a held puck: its holder's beams only
+                                continue
+                        elif blind:
+                            continue
+                        cxj, cyj, r2 = pucks[j - n, 0], pucks[j - n, 1], r2p
+                    cx, cy = cxj - ox, cyj - oy
+                    proj = cx * dx + cy * dy
+                    d2 = cx * cx + cy * cy - proj * proj
+                    disc = r2 - d2
+                    if disc < 0.0:
+                        continue
+                    if (cx * cx + cy * cy) <= r2:  # the ray starts inside the circle
+                        t = 0.0
+                    else:
+                        t = proj - math.sqrt(disc)
+                        if t < 0.0:
+                            continue
+                    if t < best:
+                        best = t
+                out[row] = best
+else:  # pragma: no cover
+    read_robots = read_pucks = cast_rays = None
