@@ -291,7 +291,6 @@ class _Throttle:
 class _Robot:
     __slots__ = (
         "rid", "idx", "body", "base", "fingers", "bar", "control", "pivot", "gear",
-        "v_target", "w_target", "v_ref", "w_ref", "ctrl_zero", "ctrl_w",
         "grip_cmd", "lift_cmd", "grip_pos", "lift_h", "fingers_up", "bar_on",
         "held", "grasp_joint", "grasp_anchor", "gripper_moving",
         "bump", "contacts", "used_ah", "last_tx", "radio_tx", "next_fix", "rng", "stats",
@@ -464,9 +463,6 @@ class World:
             gear.max_bias, gear.max_force = 0.0, rb["drive_max_torque"]
             self.space.add(body, base, *fingers, bar, control, pivot, gear)
             r.body, r.base, r.fingers, r.bar, r.control, r.pivot, r.gear = body, base, fingers, bar, control, pivot, gear
-            r.v_target = r.w_target = r.v_ref = r.w_ref = 0.0
-            r.ctrl_zero = True
-            r.ctrl_w = 0.0
             r.grip_cmd, r.lift_cmd = "open", "down"
             r.grip_pos, r.lift_h = 1.0, 0.0
             r.fingers_up, r.bar_on = None, None
@@ -491,6 +487,10 @@ class World:
             self._set_finger_filters(r)
             self._robots.append(r)
         self._by_id = {r.rid: r for r in self._robots}
+        # drive state, one row per robot (columns _wk.D_*): commanded targets, the references ramped towards them
+        # every physics step, and what the kinematic control body was last given
+        self._drive = np.zeros((len(self._robots), 6))
+        self._drive[:, _wk.D_CZ] = 1.0
 
     def _set_finger_filters(self, r: _Robot) -> None:
         up = r.lift_h > 0.5
@@ -621,6 +621,9 @@ class World:
         self._k_pivots = np.array([_wk.address(r.pivot._constraint) for r in self._robots], dtype=u64)
         self._k_gears = np.array([_wk.address(r.gear._constraint) for r in self._robots], dtype=u64)
         self._k_pucks = np.array([_wk.address(p.body._body) for p in self._pucks], dtype=u64)
+        self._k_controls = np.array([_wk.address(r.control._body) for r in self._robots], dtype=u64)
+        self._k_space = _wk.address(self.space._space)
+        self._k_step = _wk.space_step_address()
         self._k_seg_e = self._seg_b - self._seg_a
         per = self._rays_per_robot
         self._k_range = np.ascontiguousarray(self._ray_range[:per])
@@ -697,8 +700,9 @@ class World:
         if cv != v or cw != w:
             r.stats["clamped_cmd"] += 1
             self._throttle.warn("clamped_cmd", "robot %d: cmd_vel (%g, %g) clamped to (%g, %g)", r.rid, v, w, cv, cw)
-        if cv != r.v_target or cw != r.w_target:
-            r.v_target, r.w_target = cv, cw
+        d = self._drive[r.idx]
+        if cv != d[_wk.D_VT] or cw != d[_wk.D_WT]:
+            d[_wk.D_VT], d[_wk.D_WT] = cv, cw
             r.body.activate()
         return True
 
@@ -898,32 +902,20 @@ class World:
         dt = self.physics_dt
         dv, dw = rb["max_accel"] * dt, rb["max_angular_accel"] * dt
         robots = self._robots
-        space_step = self.space.step
-        cos, sin = math.cos, math.sin
-        set_vel, set_w = _SET_VEL, _SET_W
-        for _ in range(self._n_sub):
-            for r in robots:
-                vt, wt, v, w = r.v_target, r.w_target, r.v_ref, r.w_ref
-                if v != vt:
-                    v = vt if abs(vt - v) <= dv else (v + dv if vt > v else v - dv)
-                    r.v_ref = v
-                if w != wt:
-                    w = wt if abs(wt - w) <= dw else (w + dw if wt > w else w - dw)
-                    r.w_ref = w
-                if v == 0.0 and w == 0.0:
-                    if not r.ctrl_zero:
-                        set_vel(r.control, (0.0, 0.0))
-                        set_w(r.control, 0.0)
-                        r.ctrl_w = 0.0
-                        r.ctrl_zero = True
-                    continue
-                a = r.body.angle
-                set_vel(r.control, (v * cos(a), v * sin(a)))
-                if w != r.ctrl_w:  # a kinematic body keeps its angular velocity
-                    set_w(r.control, w)
-                    r.ctrl_w = w
-                r.ctrl_zero = False
-            space_step(dt)
+        sp = self.space
+        if self._use_kernel and not sp._bodies_to_check and not sp.threaded:
+            # all physics steps of the tick in one compiled call (the same updates as the loop below)
+            sp._locked = True
+            try:
+                _wk.substeps(self._k_step, self._k_space, self._n_sub, dt, dv, dw, self._k_bodies, self._k_controls,
+                             self._drive)
+                sp._removed_shapes.clear()
+            finally:
+                sp._locked = False
+            if sp._add_later or sp._remove_later or sp._post_step_callbacks:  # pragma: no cover - none of ours defer
+                sp.step(0.0)  # pymunk's own after-step processing (a zero step does not advance the space)
+        else:
+            self._substeps_py(dt, dv, dw)
         for r in robots:
             if r.knocked:
                 r.knocked = False
@@ -935,6 +927,38 @@ class World:
         self._tick += 1
         self._update_grippers()
         return self._sense()
+
+    def _substeps_py(self, dt: float, dv: float, dw: float) -> None:
+        """The physics steps of one tick, in Python (without the compiled kernel): ramp each robot's drive
+        references towards its targets and give them to its kinematic control body, then step the space."""
+        space_step = self.space.step
+        cos, sin = math.cos, math.sin
+        set_vel, set_w = _SET_VEL, _SET_W
+        rows = [(r, self._drive[r.idx]) for r in self._robots]
+        VT, WT, VR, WR, CW, CZ = _wk.D_VT, _wk.D_WT, _wk.D_VR, _wk.D_WR, _wk.D_CW, _wk.D_CZ
+        for _ in range(self._n_sub):
+            for r, d in rows:
+                vt, wt, v, w = float(d[VT]), float(d[WT]), float(d[VR]), float(d[WR])
+                if v != vt:
+                    v = vt if abs(vt - v) <= dv else (v + dv if vt > v else v - dv)
+                    d[VR] = v
+                if w != wt:
+                    w = wt if abs(wt - w) <= dw else (w + dw if wt > w else w - dw)
+                    d[WR] = w
+                if v == 0.0 and w == 0.0:
+                    if d[CZ] == 0.0:
+                        set_vel(r.control, (0.0, 0.0))
+                        set_w(r.control, 0.0)
+                        d[CW] = 0.0
+                        d[CZ] = 1.0
+                    continue
+                a = r.body.angle
+                set_vel(r.control, (v * cos(a), v * sin(a)))
+                if w != d[CW]:  # a kinematic body keeps its angular velocity
+                    set_w(r.control, w)
+                    d[CW] = w
+                d[CZ] = 0.0
+            space_step(dt)
 
     # ------------------------------------------------------------------ gripper
     def _update_grippers(self) -> None:
@@ -1084,15 +1108,14 @@ class World:
                     cache[p.pid] = tuple(b.position)
         held = np.zeros(n, dtype=bool)
         moving = np.zeros(n)
-        refs = np.empty((n, 2))
         for i, r in enumerate(robots):
-            refs[i] = (r.v_ref, r.w_ref)
             held[i] = r.held is not None
             moving[i] = r.gripper_moving
             if r.contacts > 0:  # contacts that persist through the whole tick
                 r.body.each_arbiter(self._latch_arbiter, r)
             r.body.activate()  # robots never sleep: a stalled robot keeps drawing current
-        kin[:, 3:5] = refs
+        kin[:, 3] = self._drive[:, _wk.D_VR]
+        kin[:, 4] = self._drive[:, _wk.D_WR]
         return pose, kin, held, moving
 
     def _sense_rays(self, pose: np.ndarray) -> np.ndarray:
@@ -1325,10 +1348,9 @@ class World:
             lx, ly = r.body.world_to_local(held.body.position)
         r.body.position, r.body.angle = (x, y), theta
         r.body.velocity, r.body.angular_velocity = (0.0, 0.0), 0.0
-        r.v_target = r.w_target = r.v_ref = r.w_ref = 0.0
         r.control.velocity, r.control.angular_velocity = (0.0, 0.0), 0.0
-        r.ctrl_zero = True
-        r.ctrl_w = 0.0
+        self._drive[r.idx] = 0.0
+        self._drive[r.idx, _wk.D_CZ] = 1.0
         if held is not None:
             held.body.position = r.body.local_to_world((lx, ly))
             held.body.velocity = (0.0, 0.0)

@@ -29,7 +29,12 @@ try:  # numba is a dependency; without it (or with an unknown struct layout) the
 except ImportError:  # pragma: no cover - exercised only without numba
     numba = None
 
-__all__ = ["available", "layout_ok", "address", "read_robots", "read_pucks", "cast_rays"]
+__all__ = ["available", "layout_ok", "address", "space_step_address", "read_robots", "read_pucks", "cast_rays",
+           "substeps", "D_VT", "D_WT", "D_VR", "D_WR", "D_CW", "D_CZ"]
+
+# columns of the world's drive state array (n, 6): targets, ramped references, last angular velocity given to the
+# kinematic control body, and whether the control body is at rest (1.0) -- see World.step
+D_VT, D_WT, D_VR, D_WR, D_CW, D_CZ = range(6)
 
 # Chipmunk 7 struct offsets in float64 words (cpFloat = double, pointers 8 bytes), checked by layout_ok()
 B_P, B_V, B_A, B_W = 8, 10, 14, 15   # cpBody: p (x, y), v (x, y), a, w
@@ -37,6 +42,13 @@ B_ROOT = 31                          # cpBody: sleeping.root (NULL when awake)
 PIVOT_JACC = 25                      # cpPivotJoint: jAcc (x, y)
 GEAR_JACC = 18                       # cpGearJoint: jAcc
 _WORDS = 32
+
+
+def space_step_address() -> int:
+    """The address of Chipmunk's ``cpSpaceStep`` in pymunk's extension module."""
+    from pymunk._chipmunk_cffi import ffi, lib
+
+    return int(ffi.cast("uintptr_t", ffi.addressof(lib, "cpSpaceStep")))
 
 
 def address(cdata) -> int:
@@ -62,7 +74,8 @@ def layout_ok() -> bool:
     return _LAYOUT
 
 
-def _check_layout() -> bool:
+def _scratch():
+    """A small space: a robot-like body on a kinematic drive (pivot + gear joints) and a puck that falls asleep."""
     import pymunk
 
     s = pymunk.Space()
@@ -77,15 +90,31 @@ def _check_layout() -> bool:
     q = pymunk.Body(1.0, 1.0)
     q.position = (5.0, 5.0)
     s.add(b, pymunk.Circle(b, 0.15), c, pj, gj, q, pymunk.Circle(q, 0.1))
-    c.velocity, c.angular_velocity = (0.3, -0.2), 0.7
-    for _ in range(40):
-        s.step(0.01)
-    pose, kin = np.zeros((1, 3)), np.zeros((1, 5))
+    return s, b, c, pj, gj, q
+
+
+def _check_layout() -> bool:
+    import math as m
+
+    u64 = np.uint64
+    s, b, c, pj, gj, q = _scratch()
+    s2, b2, c2, *_ = _scratch()
+    d = np.array([[0.4, -0.9, 0.0, 0.0, 0.0, 1.0]])
     try:
-        read_robots(np.array([address(b._body)], dtype=np.uint64), np.array([address(pj._constraint)], dtype=np.uint64),
-                    np.array([address(gj._constraint)], dtype=np.uint64), pose, kin)
+        # the same drive through pymunk's setters and through the kernel, 3 ticks of 10 steps
+        v = w = 0.0
+        for _ in range(30):
+            v, w = min(0.4, v + 0.05), max(-0.9, w - 0.2)
+            c.velocity, c.angular_velocity = (v * m.cos(b.angle), v * m.sin(b.angle)), w
+            s.step(0.01)
+        for _ in range(3):
+            substeps(space_step_address(), address(s2._space), 10, 0.01, 0.05, 0.2,
+                     np.array([address(b2._body)], dtype=u64), np.array([address(c2._body)], dtype=u64), d)
+        pose, kin = np.zeros((1, 3)), np.zeros((1, 5))
+        read_robots(np.array([address(b._body)], dtype=u64), np.array([address(pj._constraint)], dtype=u64),
+                    np.array([address(gj._constraint)], dtype=u64), pose, kin)
         cache = np.full((2, 2), -1.0)
-        read_pucks(np.array([address(b._body), address(q._body)], dtype=np.uint64), cache)
+        read_pucks(np.array([address(b._body), address(q._body)], dtype=u64), cache)
         # compile (or load from the cache) the ray caster now, not inside a world's first tick
         cast_rays(np.zeros((1, 3)), np.ones(1), np.zeros(1), np.array([[1.0, 0.0]]), np.zeros((1, 2)), np.ones(1),
                   np.zeros(1, dtype=np.int64), np.zeros((1, 2)), np.ones((1, 2)), 0.15, np.zeros((1, 2)), 0.03,
@@ -94,9 +123,11 @@ def _check_layout() -> bool:
         return False
     want = [b.position.x, b.position.y, b.angle]
     want_kin = [b.velocity.x, b.velocity.y, b.angular_velocity, pj.impulse, gj.impulse]
-    return (q.is_sleeping and not b.is_sleeping and pose[0].tolist() == want and kin[0].tolist() == want_kin
-            and cache[0].tolist() == [b.position.x, b.position.y] and cache[1].tolist() == [-1.0, -1.0]
-            and pj.impulse > 0 and gj.impulse > 0)
+    same_drive = (tuple(b.position), b.angle, tuple(b.velocity), tuple(c.velocity), c.angular_velocity) == \
+        (tuple(b2.position), b2.angle, tuple(b2.velocity), tuple(c2.velocity), c2.angular_velocity)
+    return (same_drive and q.is_sleeping and not b.is_sleeping and pose[0].tolist() == want
+            and kin[0].tolist() == want_kin and cache[0].tolist() == [b.position.x, b.position.y]
+            and cache[1].tolist() == [-1.0, -1.0] and pj.impulse > 0 and gj.impulse > 0)
 
 
 if numba is not None:
@@ -115,6 +146,54 @@ if numba is not None:
 
     _f64ptr = _pointer_cast(types.float64)
     _u64ptr = _pointer_cast(types.uint64)
+
+    @intrinsic
+    def _call_space_step(typingctx, fn, space, dt):
+        """Call ``cpSpaceStep(space, dt)`` through its address (a run-time argument, so the kernel caches)."""
+        sig = types.void(fn, space, dt)
+
+        def codegen(context, builder, signature, args):
+            from llvmlite import ir
+
+            vp = ir.IntType(8).as_pointer()
+            fnty = ir.FunctionType(ir.VoidType(), [vp, ir.DoubleType()])
+            builder.call(builder.inttoptr(args[0], fnty.as_pointer()), [builder.inttoptr(args[1], vp), args[2]])
+            return context.get_dummy_value()
+
+        return sig, codegen
+
+    @numba.njit(cache=True)
+    def substeps(step_fn, space, n_sub, dt, dv, dw, bodies, controls, d):
+        """``n_sub`` physics steps; before each, every robot's drive references are ramped towards the targets
+        (at most ``dv``, ``dw`` per step) and written to its kinematic control body along the body's heading,
+        exactly as World's Python loop does through pymunk's setters (which, for a kinematic body, only store)."""
+        n = bodies.shape[0]
+        for _ in range(n_sub):
+            for i in range(n):
+                vt, wt, v, w = d[i, D_VT], d[i, D_WT], d[i, D_VR], d[i, D_WR]
+                if v != vt:
+                    v = vt if abs(vt - v) <= dv else (v + dv if vt > v else v - dv)
+                    d[i, D_VR] = v
+                if w != wt:
+                    w = wt if abs(wt - w) <= dw else (w + dw if wt > w else w - dw)
+                    d[i, D_WR] = w
+                c = numba.carray(_f64ptr(controls[i]), (_WORDS,))
+                if v == 0.0 and w == 0.0:
+                    if d[i, D_CZ] == 0.0:
+                        c[B_V] = 0.0
+                        c[B_V + 1] = 0.0
+                        c[B_W] = 0.0
+                        d[i, D_CW] = 0.0
+                        d[i, D_CZ] = 1.0
+                    continue
+                a = numba.carray(_f64ptr(bodies[i]), (_WORDS,))[B_A]
+                c[B_V] = v * math.cos(a)
+                c[B_V + 1] = v * math.sin(a)
+                if w != d[i, D_CW]:  # a kinematic body keeps its angular velocity
+                    c[B_W] = w
+                    d[i, D_CW] = w
+                d[i, D_CZ] = 0.0
+            _call_space_step(step_fn, space, dt)
 
     @numba.njit(cache=True)
     def read_robots(bodies, pivots, gears, pose, kin):
@@ -224,4 +303,4 @@ if numba is not None:
                         best = t
                 out[row] = best
 else:  # pragma: no cover
-    read_robots = read_pucks = cast_rays = None
+    read_robots = read_pucks = cast_rays = substeps = None
