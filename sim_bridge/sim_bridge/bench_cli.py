@@ -167,10 +167,9 @@ def _run(args: argparse.Namespace) -> int:
 
                 pp = Path(args.profile)
                 name = str(pp.with_name(f"{pp.stem}-{n}{pp.suffix}"))
-            with _Profile(name):
-                out = run_headless(n, args.seconds, args.seed, args.config, not args.no_controller, args.quiet)
         else:
-            out = run_headless(n, args.seconds, args.seed, args.config, not args.no_controller, args.quiet)
+            name = None
+        out = run_headless(n, args.seconds, args.seed, args.config, not args.no_controller, args.quiet, profile=name)
         if not args.no_floor:
             fl = run_floor(n, args.seconds, args.seed, args.config)
             out["floor"] = {k: fl[k] for k in ("wall_seconds", "real_time_factor", "cpu_seconds", "cpu_real_time_factor")}
@@ -312,8 +311,12 @@ def run_floor(n_robots: int, seconds: float, seed: int = 0, config=None, pucks: 
 
 
 def run_headless(n_robots: int, seconds: float, seed: int = 0, config=None, controller: bool = True,
-                 quiet: bool = True) -> dict:
-    """Run the headless world for ``seconds`` of simulated time; return the benchmark dict."""
+                 quiet: bool = True, profile: str | None = None) -> dict:
+    """Run the headless world for ``seconds`` of simulated time; return the benchmark dict.
+
+    With ``profile`` (a file name) the timed loop, and only it, runs under pyinstrument."""
+    import contextlib
+
     import math
     import time
 
@@ -332,6 +335,8 @@ def run_headless(n_robots: int, seconds: float, seed: int = 0, config=None, cont
         for rid in world.robot_ids:
             world.set_cmd_vel(rid, 0.8 * vmax, 0.3 * wmax)
     n_sensor_msgs = n_fixes = n_rx = 0
+    prof = _Profile(profile) if profile else contextlib.nullcontext()
+    prof.__enter__()
     t0 = time.perf_counter()
     c0 = time.process_time()
     tick = None
@@ -358,6 +363,7 @@ def run_headless(n_robots: int, seconds: float, seed: int = 0, config=None, cont
             bar.update(1)
     wall = time.perf_counter() - t0
     cpu = time.process_time() - c0
+    prof.__exit__(None, None, None)
     if bar is not None:
         bar.close()
     sim = n_ticks * world.control_dt

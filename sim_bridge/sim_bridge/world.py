@@ -629,6 +629,23 @@ class World:
         self._k_range = np.ascontiguousarray(self._ray_range[:per])
         self._k_kind = np.ascontiguousarray(self._ray_kind[:per])
         self._k_kin = np.empty((self.n_robots, 5))
+        n = self.n_robots
+        cfg = self.config
+        ir, gr, mo, rb, bt = cfg["ir"], cfg["gripper"], cfg["motor"], cfg["robot"], cfg["battery"]
+        par = {"ir_max": ir["max_range"], "ir_noise_sd": ir["noise_sd"], "beam_below": self._gap - 1e-9,
+               "squeeze_force": gr["squeeze_force"], "force_noise": gr["force_noise"], "wheel_base": rb["wheel_base"],
+               "wheel_speed_noise": rb["wheel_speed_noise"], "no_load_current": mo["no_load_current"],
+               "max_speed": rb["max_speed"], "current_per_newton": mo["current_per_newton"],
+               "motor_noise_sd": mo["noise_sd"], "electronics_current": bt["electronics_current"],
+               "gripper_motor_current": gr["motor_current"], "control_dt": self.control_dt,
+               "full_voltage": bt["full_voltage"], "empty_voltage": bt["empty_voltage"],
+               "capacity_ah": bt["capacity_ah"], "internal_resistance": bt["internal_resistance"],
+               "battery_noise_sd": bt["noise_sd"]}
+        self._k_par = np.array([float(par[k]) for k in _wk.P_NAMES])
+        self._k_nodrop = np.zeros((n, N_IR + 2), dtype=bool)
+        self._k_out = {"ir": np.empty((n, N_IR + 2)), "break_beam": np.empty((n, 2), dtype=bool),
+                       "force": np.empty((n, 2)), "wheel_speed": np.empty((n, 2)), "motor_current": np.empty((n, 2)),
+                       "battery": np.empty((n, 4))}
         self._k_dist = np.empty(self.n_robots * per)
 
     # ------------------------------------------------------------------ properties
@@ -967,6 +984,10 @@ class World:
         dg, dl = dt / gr["open_close_time"], dt / gr["lift_time"]
         pc = self._pos_contact()
         for r in self._robots:
+            if r.held is None and r.grip_pos == (1.0 if r.grip_cmd == "open" else 0.0) \
+                    and r.lift_h == (0.0 if r.lift_cmd == "down" else 1.0):
+                r.gripper_moving = False  # at rest where commanded: nothing below would change, filters included
+                continue
             pos0, h0 = r.grip_pos, r.lift_h
             if r.held is not None:
                 self._check_slip(r)
@@ -1071,8 +1092,11 @@ class World:
         self._pose = pose
         dist = self._sense_rays(pose).reshape(len(self._robots), self._rays_per_robot)
         z = self._noise()
-        prop = self._sense_proprioception(pose, kin, held, dist, z)
-        bat = self._sense_battery(prop["motor_current"], moving, z)
+        if self._use_kernel:  # both steps in one compiled pass, the same arithmetic
+            prop, bat = self._sense_compiled(pose, kin, held, moving, dist, z)
+        else:
+            prop = self._sense_proprioception(pose, kin, held, dist, z)
+            bat = self._sense_battery(prop["motor_current"], moving, z)
         res = TickResult(time=t, seq=seq, sensors=self._bundles(t, seq, prop, bat))
         res.positions = self._fixes(t, pose)
         self._deliver(res, t)
@@ -1220,6 +1244,20 @@ class World:
         fw = (kin[:, 5] / 2 + kin[:, 6] / wb)[:, None]
         cur = mo["no_load_current"] * cmd / vmax + mo["current_per_newton"] * fw + mo["noise_sd"] * z["motor"]
         return {"ir": irv, "break_beam": beams, "force": force, "wheel_speed": ws, "motor_current": cur}
+
+    def _sense_compiled(self, pose, kin, held, moving, dist, z) -> tuple[dict, dict]:
+        """:meth:`_sense_proprioception` and :meth:`_sense_battery` through :func:`world_kernel.proprioception`."""
+        n = len(pose)
+        ir = self.config["ir"]
+        drop = z["ir_drop"] < ir["dropout"] if ir["dropout"] > 0 else self._k_nodrop
+        o = self._k_out
+        used0 = np.array([r.used_ah for r in self._robots])
+        _wk.proprioception(self._k_par, dist, drop, z["ir"], z["gripper"], z["wheel"], z["motor"], z["battery"],
+                           np.cos(pose[:, 2]), np.sin(pose[:, 2]), kin, held, moving, used0,
+                           o["ir"], o["break_beam"], o["force"], o["wheel_speed"], o["motor_current"], o["battery"])
+        b = o["battery"]
+        prop = {k: o[k] for k in ("ir", "break_beam", "force", "wheel_speed", "motor_current")}
+        return prop, {"used": b[:, 0], "current": b[:, 1], "voltage": b[:, 2], "measured_current": b[:, 3]}
 
     def _sense_battery(self, cur: np.ndarray, moving: np.ndarray, z: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Charge used, bus current (true and measured) and voltage, from the motor and gripper loads."""

@@ -30,11 +30,17 @@ except ImportError:  # pragma: no cover - exercised only without numba
     numba = None
 
 __all__ = ["available", "layout_ok", "address", "space_step_address", "read_robots", "read_pucks", "cast_rays",
-           "substeps", "D_VT", "D_WT", "D_VR", "D_WR", "D_CW", "D_CZ"]
+           "substeps", "proprioception", "P_NAMES", "D_VT", "D_WT", "D_VR", "D_WR", "D_CW", "D_CZ"]
 
 # columns of the world's drive state array (n, 6): targets, ramped references, last angular velocity given to the
 # kinematic control body, and whether the control body is at rest (1.0) -- see World.step
 D_VT, D_WT, D_VR, D_WR, D_CW, D_CZ = range(6)
+
+# the parameter vector of proprioception(), in this order (World fills it from its config)
+P_NAMES = ("ir_max", "ir_noise_sd", "beam_below", "squeeze_force", "force_noise", "wheel_base", "wheel_speed_noise",
+           "no_load_current", "max_speed", "current_per_newton", "motor_noise_sd", "electronics_current",
+           "gripper_motor_current", "control_dt", "full_voltage", "empty_voltage", "capacity_ah",
+           "internal_resistance", "battery_noise_sd")
 
 # Chipmunk 7 struct offsets in float64 words (cpFloat = double, pointers 8 bytes), checked by layout_ok()
 B_P, B_V, B_A, B_W = 8, 10, 14, 15   # cpBody: p (x, y), v (x, y), a, w
@@ -302,5 +308,50 @@ if numba is not None:
                     if t < best:
                         best = t
                 out[row] = best
+    @numba.njit(cache=True)
+    def proprioception(par, dist, drop, z_ir, z_grip, z_wheel, z_motor, z_batt, cth, sth, kin, held, moving, used0,
+                       ir, beams, force, ws, cur, bat):
+        """World._sense_proprioception and World._sense_battery (the numpy reference) in one pass, element by
+        element with the same operations in the same order. ``par`` as P_NAMES; outputs: ir (n, 10), beams
+        (n, 2), force (n, 2), ws (n, 2), cur (n, 2), bat (n, 4: used Ah, bus current, voltage, measured current).
+        """
+        (imax, ir_sd, beam_below, squeeze, force_sd, wb, ws_sd, no_load, vmax, per_newton, motor_sd, electronics,
+         grip_motor, dt, v_full, v_empty, cap, r_int, bat_sd) = (par[0], par[1], par[2], par[3], par[4], par[5],
+                                                               par[6], par[7], par[8], par[9], par[10], par[11],
+                                                               par[12], par[13], par[14], par[15], par[16],
+                                                               par[17], par[18])
+        n, nir = ir.shape
+        for i in range(n):
+            for k in range(nir):
+                raw = dist[i, k]
+                if raw < imax and not drop[i, k]:  # a hit: noise, clipped as np.clip does
+                    x = raw + ir_sd * z_ir[i, k]
+                    x = x if x > 0.0 else 0.0
+                    ir[i, k] = x if x < imax else imax
+                else:
+                    ir[i, k] = imax
+            for k in range(2):
+                beams[i, k] = dist[i, nir + k] < beam_below
+                x = (squeeze if held[i] else 0.0) + force_sd * z_grip[i, k]
+                force[i, k] = x if x > 0.0 else 0.0
+            vf = kin[i, 0] * cth[i] + kin[i, 1] * sth[i]
+            half = kin[i, 2] * wb / 2
+            ws[i, 0] = (vf - half) + ws_sd * z_wheel[i, 0]
+            ws[i, 1] = (vf + half) + ws_sd * z_wheel[i, 1]
+            chalf = kin[i, 4] * wb / 2
+            fw = kin[i, 5] / 2 + kin[i, 6] / wb
+            c0 = no_load * abs(kin[i, 3] - chalf) / vmax + per_newton * fw + motor_sd * z_motor[i, 0]
+            c1 = no_load * abs(kin[i, 3] + chalf) / vmax + per_newton * fw + motor_sd * z_motor[i, 1]
+            cur[i, 0] = c0
+            cur[i, 1] = c1
+            ib = electronics + (abs(c0) + abs(c1)) + grip_motor * moving[i]
+            used = used0[i] + ib * dt / 3600.0
+            q = used / cap
+            drop_v = (v_full - v_empty) * (1.0 if 1.0 <= q else q)
+            v = v_full - drop_v - r_int * ib + bat_sd * z_batt[i, 0]
+            bat[i, 0] = used
+            bat[i, 1] = ib
+            bat[i, 2] = v if v > 0.0 else 0.0
+            bat[i, 3] = ib + bat_sd * z_batt[i, 1]
 else:  # pragma: no cover
-    read_robots = read_pucks = cast_rays = substeps = None
+    read_robots = read_pucks = cast_rays = substeps = proprioception = None
