@@ -92,6 +92,7 @@ MAX_ROBOTS = MAX_SENDER  # in a graph: ids 1..15, the radio header's low nibble 
 GRAVITY = 9.81  # m/s^2, for floor friction forces only (the world is seen from above)
 N_IR = 8
 N_BUMP = 8
+_BUMP_BITS = tuple(tuple(bool((bm >> k) & 1) for k in range(N_BUMP)) for bm in range(1 << N_BUMP))
 _NOISE_BLOCK = 64  # sensor ticks of noise drawn at once per stream (an implementation detail; see World._noise)
 
 # collision categories (bit masks)
@@ -624,6 +625,7 @@ class World:
         self._k_controls = np.array([_wk.address(r.control._body) for r in self._robots], dtype=u64)
         self._k_space = _wk.address(self.space._space)
         self._k_step = _wk.space_step_address()
+        self._k_activate = _wk.activate_address()
         self._k_seg_e = self._seg_b - self._seg_a
         per = self._rays_per_robot
         self._k_range = np.ascontiguousarray(self._ray_range[:per])
@@ -1130,14 +1132,17 @@ class World:
                 b = p.body
                 if not b.is_sleeping:  # a sleeping puck has not moved
                     cache[p.pid] = tuple(b.position)
-        held = np.zeros(n, dtype=bool)
-        moving = np.zeros(n)
-        for i, r in enumerate(robots):
-            held[i] = r.held is not None
-            moving[i] = r.gripper_moving
+        held = np.array([r.held is not None for r in robots], dtype=bool)
+        moving = np.array([r.gripper_moving for r in robots], dtype=float)
+        for r in robots:
             if r.contacts > 0:  # contacts that persist through the whole tick
                 r.body.each_arbiter(self._latch_arbiter, r)
-            r.body.activate()  # robots never sleep: a stalled robot keeps drawing current
+        # robots never sleep: a stalled robot keeps drawing current
+        if self._use_kernel:
+            _wk.activate(self._k_activate, self._k_bodies)
+        else:
+            for r in robots:
+                r.body.activate()
         kin[:, 3] = self._drive[:, _wk.D_VR]
         kin[:, 4] = self._drive[:, _wk.D_WR]
         return pose, kin, held, moving
@@ -1286,7 +1291,7 @@ class World:
             sensors[r.rid] = {
                 "robot": r.rid, "stamp": t, "seq": seq,
                 "ir": irl[i][:N_IR], "ir_gripper": irl[i][N_IR:],
-                "bump": [bool((bm >> k) & 1) for k in range(N_BUMP)], "break_beam": beams[i],
+                "bump": list(_BUMP_BITS[bm]), "break_beam": beams[i],
                 "gripper": {"position": min(1.0, max(0.0, r.grip_pos)), "height": min(1.0, max(0.0, r.lift_h)),
                             "force": forcel[i]},
                 "motor_current": curl[i], "wheel_speed": wsl[i],
@@ -1303,13 +1308,14 @@ class World:
             rx[dst].append((src, pkt))
             self._by_id[dst].stats["radio_rx"] += 1
         res.radio_rx = rx
-        res.ir_rx = {rid: self._pending_ir[rid] for rid in self.robot_ids}
-        res.reinforcement = {rid: self._pending_reinf[rid] for rid in self.robot_ids}
-        for rid in self.robot_ids:
-            self._by_id[rid].stats["ir_rx"] += len(res.ir_rx[rid])
-            self._by_id[rid].stats["reinforcement_rx"] += len(res.reinforcement[rid])
-        self._pending_ir = {rid: [] for rid in self.robot_ids}
-        self._pending_reinf = {rid: [] for rid in self.robot_ids}
+        res.ir_rx, self._pending_ir = self._pending_ir, {rid: [] for rid in self.robot_ids}
+        res.reinforcement, self._pending_reinf = self._pending_reinf, {rid: [] for rid in self.robot_ids}
+        for rid, codes in res.ir_rx.items():
+            if codes:
+                self._by_id[rid].stats["ir_rx"] += len(codes)
+        for rid, values in res.reinforcement.items():
+            if values:
+                self._by_id[rid].stats["reinforcement_rx"] += len(values)
 
     # Sensor noise: every robot has one stream per sensor; each stream is drawn in blocks of
     # _NOISE_BLOCK ticks (one row per tick), so a reading's noise depends only on the seed, the

@@ -30,7 +30,7 @@ except ImportError:  # pragma: no cover - exercised only without numba
     numba = None
 
 __all__ = ["available", "layout_ok", "address", "space_step_address", "read_robots", "read_pucks", "cast_rays",
-           "substeps", "proprioception", "P_NAMES", "D_VT", "D_WT", "D_VR", "D_WR", "D_CW", "D_CZ"]
+           "substeps", "proprioception", "activate", "activate_address", "P_NAMES", "D_VT", "D_WT", "D_VR", "D_WR", "D_CW", "D_CZ"]
 
 # columns of the world's drive state array (n, 6): targets, ramped references, last angular velocity given to the
 # kinematic control body, and whether the control body is at rest (1.0) -- see World.step
@@ -52,9 +52,18 @@ _WORDS = 32
 
 def space_step_address() -> int:
     """The address of Chipmunk's ``cpSpaceStep`` in pymunk's extension module."""
+    return _function_address("cpSpaceStep")
+
+
+def activate_address() -> int:
+    """The address of Chipmunk's ``cpBodyActivate``."""
+    return _function_address("cpBodyActivate")
+
+
+def _function_address(name: str) -> int:
     from pymunk._chipmunk_cffi import ffi, lib
 
-    return int(ffi.cast("uintptr_t", ffi.addressof(lib, "cpSpaceStep")))
+    return int(ffi.cast("uintptr_t", ffi.addressof(lib, name)))
 
 
 def address(cdata) -> int:
@@ -121,17 +130,26 @@ def _check_layout() -> bool:
                     np.array([address(gj._constraint)], dtype=u64), pose, kin)
         cache = np.full((2, 2), -1.0)
         read_pucks(np.array([address(b._body), address(q._body)], dtype=u64), cache)
+        asleep = q.is_sleeping
+        activate(activate_address(), np.array([address(q._body)], dtype=u64))
+        woke = asleep and not q.is_sleeping
         # compile (or load from the cache) the ray caster now, not inside a world's first tick
         cast_rays(np.zeros((1, 3)), np.ones(1), np.zeros(1), np.array([[1.0, 0.0]]), np.zeros((1, 2)), np.ones(1),
                   np.zeros(1, dtype=np.int64), np.zeros((1, 2)), np.ones((1, 2)), 0.15, np.zeros((1, 2)), 0.03,
                   np.full(1, -1, dtype=np.int64), np.zeros(1, dtype=bool), False, True, 1.0, np.empty(1))
+        # and proprioception, with the array layouts World passes (noise rows are views into (n, block, k) arrays)
+        z10, z2 = np.zeros((1, 4, 10))[:, 0, :], np.zeros((1, 4, 2))[:, 0, :]
+        proprioception(np.ones(len(P_NAMES)), np.zeros((1, 12)), np.zeros((1, 10), dtype=bool), z10, z2, z2, z2, z2,
+                       np.ones(1), np.zeros(1), np.zeros((1, 7)), np.zeros(1, dtype=bool), np.zeros(1), np.zeros(1),
+                       np.empty((1, 10)), np.empty((1, 2), dtype=bool), np.empty((1, 2)), np.empty((1, 2)),
+                       np.empty((1, 2)), np.empty((1, 4)))
     except Exception:  # pragma: no cover - a numba that cannot compile this
         return False
     want = [b.position.x, b.position.y, b.angle]
     want_kin = [b.velocity.x, b.velocity.y, b.angular_velocity, pj.impulse, gj.impulse]
     same_drive = (tuple(b.position), b.angle, tuple(b.velocity), tuple(c.velocity), c.angular_velocity) == \
         (tuple(b2.position), b2.angle, tuple(b2.velocity), tuple(c2.velocity), c2.angular_velocity)
-    return (same_drive and q.is_sleeping and not b.is_sleeping and pose[0].tolist() == want
+    return (same_drive and woke and not b.is_sleeping and pose[0].tolist() == want
             and kin[0].tolist() == want_kin and cache[0].tolist() == [b.position.x, b.position.y]
             and cache[1].tolist() == [-1.0, -1.0] and pj.impulse > 0 and gj.impulse > 0)
 
@@ -167,6 +185,27 @@ if numba is not None:
             return context.get_dummy_value()
 
         return sig, codegen
+
+    @intrinsic
+    def _call_activate(typingctx, fn, body):
+        """Call ``cpBodyActivate(body)`` through its address."""
+        sig = types.void(fn, body)
+
+        def codegen(context, builder, signature, args):
+            from llvmlite import ir
+
+            vp = ir.IntType(8).as_pointer()
+            fnty = ir.FunctionType(ir.VoidType(), [vp])
+            builder.call(builder.inttoptr(args[0], fnty.as_pointer()), [builder.inttoptr(args[1], vp)])
+            return context.get_dummy_value()
+
+        return sig, codegen
+
+    @numba.njit(cache=True)
+    def activate(fn, bodies):
+        """``cpBodyActivate`` on every body, in order (pymunk's Body.activate, without a Python call each)."""
+        for i in range(bodies.shape[0]):
+            _call_activate(fn, bodies[i])
 
     @numba.njit(cache=True)
     def substeps(step_fn, space, n_sub, dt, dv, dw, bodies, controls, d):
@@ -354,4 +393,4 @@ if numba is not None:
             bat[i, 2] = v if v > 0.0 else 0.0
             bat[i, 3] = ib + bat_sd * z_batt[i, 1]
 else:  # pragma: no cover
-    read_robots = read_pucks = cast_rays = substeps = proprioception = None
+    read_robots = read_pucks = cast_rays = substeps = proprioception = activate = None
