@@ -451,7 +451,8 @@ def test_a_long_idle_robot_still_obeys_commands():
 
 
 def test_many_robot_sensing_path_agrees_with_the_single_cast_path():
-    """With >= 8 robots the top IR ring is cast separately against robots only; same readings."""
+    """With >= 8 robots the numpy path casts the top IR ring separately against robots only; same readings,
+    and the same as the compiled caster's."""
     from sim_bridge.world import scaled_config
 
     cfg = scaled_config(9)
@@ -467,6 +468,8 @@ def test_many_robot_sensing_path_agrees_with_the_single_cast_path():
     cx, cy = w.config["arena"]["width"] / 2, w.config["arena"]["height"] / 2
     w.place_robot(1, cx, cy, 0.0)
     w.place_robot(2, cx + 0.5, cy, 0.0)
+    compiled = w._sense().sensors  # the numba kernel (sim_bridge.world_kernel), when available
+    w._use_kernel = False  # the numpy reference path, split and then single
     split = w._sense().sensors
     w._plain_rows = np.zeros(0, dtype=int)
     w._low_rows = np.arange(len(w._ray_owner))
@@ -474,6 +477,8 @@ def test_many_robot_sensing_path_agrees_with_the_single_cast_path():
     for rid in w.robot_ids:
         assert split[rid]["ir"] == single[rid]["ir"] and split[rid]["ir_gripper"] == single[rid]["ir_gripper"]
         assert split[rid]["break_beam"] == single[rid]["break_beam"]
+        assert compiled[rid]["ir"] == split[rid]["ir"] and compiled[rid]["ir_gripper"] == split[rid]["ir_gripper"]
+        assert compiled[rid]["break_beam"] == split[rid]["break_beam"]
     assert split[1]["ir"][0] <= 0.5 - 2 * R + 1e-9, "robot 2 is 0.2 m ahead of robot 1's front sensor"
 
 
