@@ -9,7 +9,12 @@ import numpy as np
 import pytest
 
 from sim_bridge import world_kernel as wk
-from sim_bridge.world import World, load_config, scaled_config
+from sim_bridge.world import World
+
+try:  # where the arena loader lives after the house restructure (issue 12)
+    from msgs_json.arena import load_config, scaled_config
+except ImportError:
+    from sim_bridge.world import load_config, scaled_config
 
 pytestmark = pytest.mark.skipif(wk.numba is None, reason="numba is not installed")
 

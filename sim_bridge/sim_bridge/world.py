@@ -54,9 +54,12 @@ many robots there are. Sensor noise is drawn in blocks of ticks (see :meth:`Worl
 Fixed physics step; :meth:`World.reset` rebuilds the pymunk Space. Same seed and same
 commands give identical trajectories and readings.
 
-Performance (``socbots bench sim``): sensing, not physics, dominated; rays are cast at the
-sensor rate in numpy, not per physics step, contacts cost Python only when they change,
-and the hot loop calls pymunk's property setters directly.
+Performance (``socbots bench sim``, ``socbots bench floor``): no Python per physics step. A tick's
+physics steps run in one compiled call (:mod:`sim_bridge.world_kernel`: the drive ramp and the
+control bodies' velocities written before each ``cpSpaceStep``); body state is read from
+Chipmunk's structs, and all rays, proprioception and battery of all robots are computed in
+compiled loops at the sensor rate, with the numpy/Python steps as the bit-identical reference
+and fallback; contacts cost Python only when they change; grippers at rest are skipped.
 
 Bad input never raises from the command methods: they return False and count it in
 :attr:`World.stats`, logging once per second per cause.
@@ -80,8 +83,8 @@ import pymunk
 
 from msgs_json import codec
 from msgs_json.radio import MAX_SENDER, RadioPacketError, check_packet
-from sim_bridge import world_kernel as _wk
 from sim_bridge.raycast import cast
+from sim_bridge import world_kernel as _wk  # compiled sensing and stepping (numba)
 
 __all__ = ["World", "TickResult", "ConfigError", "load_config", "default_config", "scaled_config", "STAT_KEYS",
            "MAX_ROBOTS", "graph_robot_count_problem"]
