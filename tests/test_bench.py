@@ -69,3 +69,8 @@ def test_bench_language_profile_writes_a_file(capsys, tmp_path, monkeypatch):
     assert out["impls"] == ["plain", "batched"] and "2" in out["sizes"]
     text = prof.read_text()
     assert "Samples:" in text and "cmd_bench" in text, "a pyinstrument profile of the benchmark"
+
+
+def test_bench_sim_ros_refuses_a_graph_size_beyond_the_radio_ids_before_starting(capsys):
+    assert main(["bench", "sim", "--ros", "--robots", "4,16", "--seconds", "1"]) == 2
+    assert "robot ids stop at 15" in capsys.readouterr().err

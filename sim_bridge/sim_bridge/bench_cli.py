@@ -147,6 +147,13 @@ def _run(args: argparse.Namespace) -> int:
             print("bench sim --ros: sim_bridge.graph_bench is not available in this build", file=sys.stderr)
             return 2
         sizes = args.robots
+        from sim_bridge.world import graph_robot_count_problem
+
+        for n in sizes:  # say so before starting anything, not after the first sizes ran
+            why = graph_robot_count_problem(n, args.config or _world_config(n))
+            if why:
+                print(f"bench sim --ros: {why}", file=sys.stderr)
+                return 2
         if len(sizes) == 1:
             args.robots = sizes[0]
             return int(graph_bench.run(args) or 0)
@@ -202,8 +209,11 @@ def _emit_runs(args, runs: list[dict]) -> int:
     obj = {"bench": "sim", "mode": "ros" if args.ros else "headless", "lockstep": bool(getattr(args, "lockstep", False)),
            "seconds": args.seconds, "seed": args.seed, "sizes": [r["robots"] for r in runs],
            "real_time_factor": [r["real_time_factor"] for r in runs], "runs": runs}
+    if all("cpu_real_time_factor" in r for r in runs):
+        obj["cpu_real_time_factor"] = [r["cpu_real_time_factor"] for r in runs]
     if all("vs_floor" in r for r in runs):
         obj["vs_floor"] = [r["vs_floor"] for r in runs]
+        obj["vs_floor_cpu"] = [r["vs_floor_cpu"] for r in runs]
     if args.plot:
         _plot(obj, args.plot)
         obj["plot"] = args.plot
@@ -216,7 +226,8 @@ def _emit_runs(args, runs: list[dict]) -> int:
 
 
 def _plot(obj: dict, path: str) -> None:
-    """Real-time factor (and the floor's, when measured) against robot count, log-log."""
+    """Real-time factor against robot count, log-log: per CPU second (steady on a shared machine) and per wall
+    second, with the floor's when it was measured, each world point labelled with its CPU ratio to the floor."""
     from pathlib import Path
 
     import matplotlib
@@ -224,24 +235,34 @@ def _plot(obj: dict, path: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6, 4))
-    sizes = obj["sizes"]
-    label = "ROS graph" + (", lockstep" if obj["lockstep"] else "") if obj["mode"] == "ros" else "headless world"
-    ax.plot(sizes, obj["real_time_factor"], "o-", label=label)
-    if "vs_floor" in obj:
-        ax.plot(sizes, [r["floor"]["real_time_factor"] for r in obj["runs"]], "s--", label="bare pymunk floor")
-        for n, r in zip(sizes, obj["runs"]):
-            ax.annotate(f"{r['vs_floor']:.2f}", (n, r["real_time_factor"]), textcoords="offset points", xytext=(4, -12),
-                        fontsize=8)
-    ax.axhline(1.0, color="grey", lw=0.8, ls=":")
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    sizes, runs = obj["sizes"], obj["runs"]
+    if obj["mode"] == "ros":
+        label = "ROS graph" + (", lockstep" if obj["lockstep"] else ", free-running")
+        ax.plot(sizes, obj["real_time_factor"], "o-", color="C0", label=f"{label} (per wall s)")
+    else:
+        ax.plot(sizes, obj["cpu_real_time_factor"], "o-", color="C0", label="headless world (per CPU s; labels: CPU ratio to the floor)")
+        ax.plot(sizes, obj["real_time_factor"], "o:", color="C0", alpha=0.5, label="headless world (per wall s)")
+        if "vs_floor" in obj:
+            ax.plot(sizes, [r["floor"]["cpu_real_time_factor"] for r in runs], "s-", color="C1",
+                    label="bare-pymunk floor (per CPU s)")
+            ax.plot(sizes, [r["floor"]["real_time_factor"] for r in runs], "s:", color="C1", alpha=0.5,
+                    label="bare-pymunk floor (per wall s)")
+            for n, r in zip(sizes, runs):
+                ax.annotate(f"{r['vs_floor_cpu']:.2f}", (n, r["cpu_real_time_factor"]), textcoords="offset points",
+                            xytext=(-6, -14), fontsize=8, color="C0")
+    ax.axhline(1.0, color="grey", lw=0.8, ls="--")
+    ax.text(sizes[0], 1.05, "real time", fontsize=7, color="grey")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xticks(sizes)
     ax.set_xticklabels([str(n) for n in sizes])
-    ax.set_xlabel("robots")
-    ax.set_ylabel("simulated s per wall s")
-    ax.set_title(f"socbots bench sim: {obj['seconds']:g} s simulated per size, one run")
-    ax.legend()
+    ax.minorticks_off()
+    ax.set_xlabel("robots (arena and pucks scaled with them)" if obj["mode"] != "ros" else "robot processes")
+    ax.set_ylabel("simulated s per second")
+    ax.set_title(f"socbots bench sim{' --ros' if obj['mode'] == 'ros' else ''}: {obj['seconds']:g} s simulated "
+                 "per size, one run", fontsize=10)
+    ax.legend(fontsize=7)
     fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)

@@ -4,7 +4,8 @@ Every robot process runs the test-pattern driver, which answers every sensor bun
 cmd_vel (and beacons over the radio), so the graph carries the full sensor and command load.
 The simulator runs as fast as it can (``--rtf max``), free-running or ``--lockstep``; the figure
 is the simulator's own count of simulated seconds per wall second, measured from its first tick
-after every robot is up.
+after every robot is up. Without ``--config``, more than 4 robots get the arena the headless bench
+uses (:func:`sim_bridge.world.scaled_config`), so the two scale alike.
 """
 from __future__ import annotations
 
@@ -36,8 +37,14 @@ def measure(args) -> dict | None:
         out = Path(tmp)
         summary = out / "sim.json"
         graph = Graph(out / "logs")
+        config = args.config or ""
+        if not config and args.robots > 4:  # as the headless bench: arena, home and pucks scaled with the robots
+            from sim_bridge.world import scaled_config
+
+            config = str(out / "arena.json")
+            Path(config).write_text(json.dumps(scaled_config(args.robots)), encoding="utf-8")
         sim = graph.add("sim", sim_argv(args.robots, args.seed, "max", args.lockstep, args.seconds, summary,
-                                        config=args.config or ""))
+                                        config=config))
         for rid in range(1, args.robots + 1):
             graph.add(f"robot_{rid}", socbots_argv("robot", "--id", str(rid), "--behaviour", "pattern",
                                                    "--ros-args", "-p", "v:=0.05", "-p", "w:=0.2",

@@ -137,12 +137,14 @@ def _check_layout() -> bool:
         cast_rays(np.zeros((1, 3)), np.ones(1), np.zeros(1), np.array([[1.0, 0.0]]), np.zeros((1, 2)), np.ones(1),
                   np.zeros(1, dtype=np.int64), np.zeros((1, 2)), np.ones((1, 2)), 0.15, np.zeros((1, 2)), 0.03,
                   np.full(1, -1, dtype=np.int64), np.zeros(1, dtype=bool), False, True, 1.0, np.empty(1))
-        # and proprioception, with the array layouts World passes (noise rows are views into (n, block, k) arrays)
-        z10, z2 = np.zeros((1, 4, 10))[:, 0, :], np.zeros((1, 4, 2))[:, 0, :]
-        proprioception(np.ones(len(P_NAMES)), np.zeros((1, 12)), np.zeros((1, 10), dtype=bool), z10, z2, z2, z2, z2,
-                       np.ones(1), np.zeros(1), np.zeros((1, 7)), np.zeros(1, dtype=bool), np.zeros(1), np.zeros(1),
-                       np.empty((1, 10)), np.empty((1, 2), dtype=bool), np.empty((1, 2)), np.empty((1, 2)),
-                       np.empty((1, 2)), np.empty((1, 4)))
+        # and proprioception, with the array layouts World passes: noise rows are views into (n, block, k) arrays,
+        # strided for n > 1 and contiguous for n == 1 (numpy ignores the stride of a length-1 axis)
+        for n in (1, 2):
+            z10, z2 = np.zeros((n, 4, 10))[:, 0, :], np.zeros((n, 4, 2))[:, 0, :]
+            proprioception(np.ones(len(P_NAMES)), np.zeros((n, 12)), np.zeros((n, 10), dtype=bool), z10, z2, z2, z2,
+                           z2, np.ones(n), np.zeros(n), np.zeros((n, 7)), np.zeros(n, dtype=bool), np.zeros(n),
+                           np.zeros(n), np.empty((n, 10)), np.empty((n, 2), dtype=bool), np.empty((n, 2)),
+                           np.empty((n, 2)), np.empty((n, 2)), np.empty((n, 4)))
     except Exception:  # pragma: no cover - a numba that cannot compile this
         return False
     want = [b.position.x, b.position.y, b.angle]
