@@ -629,6 +629,8 @@ class World:
         self._k_space = _wk.address(self.space._space)
         self._k_step = _wk.space_step_address()
         self._k_activate = _wk.activate_address()
+        self._k_bases = np.array([_wk.address(r.base._shape) for r in self._robots], dtype=u64)
+        self._k_bits = np.zeros(self.n_robots, dtype=np.int64)
         self._k_seg_e = self._seg_b - self._seg_a
         per = self._rays_per_robot
         self._k_range = np.ascontiguousarray(self._ray_range[:per])
@@ -1137,9 +1139,20 @@ class World:
                     cache[p.pid] = tuple(b.position)
         held = np.array([r.held is not None for r in robots], dtype=bool)
         moving = np.array([r.gripper_moving for r in robots], dtype=float)
-        for r in robots:
-            if r.contacts > 0:  # contacts that persist through the whole tick
-                r.body.each_arbiter(self._latch_arbiter, r)
+        # contacts that persist through the whole tick
+        if self._use_kernel:
+            which = [i for i, r in enumerate(robots) if r.contacts > 0]
+            if which:
+                bits = self._k_bits
+                bits[:] = 0
+                _wk.latch_contacts(self._k_bodies, self._k_bases, np.array(which, dtype=np.int64), pose,
+                                   2 * math.pi / N_BUMP, N_BUMP, not self._bump_pucks, _CT_PUCK, bits)
+                for i in which:
+                    robots[i].bump |= int(bits[i])
+        else:
+            for r in robots:
+                if r.contacts > 0:
+                    r.body.each_arbiter(self._latch_arbiter, r)
         # robots never sleep: a stalled robot keeps drawing current
         if self._use_kernel:
             _wk.activate(self._k_activate, self._k_bodies)

@@ -30,7 +30,7 @@ except ImportError:  # pragma: no cover - exercised only without numba
     numba = None
 
 __all__ = ["available", "layout_ok", "address", "space_step_address", "read_robots", "read_pucks", "cast_rays",
-           "substeps", "proprioception", "activate", "activate_address", "P_NAMES", "D_VT", "D_WT", "D_VR", "D_WR", "D_CW", "D_CZ"]
+           "substeps", "proprioception", "activate", "activate_address", "latch_contacts", "P_NAMES", "D_VT", "D_WT", "D_VR", "D_WR", "D_CW", "D_CZ"]
 
 # columns of the world's drive state array (n, 6): targets, ramped references, last angular velocity given to the
 # kinematic control body, and whether the control body is at rest (1.0) -- see World.step
@@ -45,6 +45,10 @@ P_NAMES = ("ir_max", "ir_noise_sd", "beam_below", "squeeze_force", "force_noise"
 # Chipmunk 7 struct offsets in float64 words (cpFloat = double, pointers 8 bytes), checked by layout_ok()
 B_P, B_V, B_A, B_W = 8, 10, 14, 15   # cpBody: p (x, y), v (x, y), a, w
 B_ROOT = 31                          # cpBody: sleeping.root (NULL when awake)
+B_ARBITERS = 29                      # cpBody: arbiterList
+A_A, A_B, A_BODY_A, A_BODY_B = 5, 6, 7, 8   # cpArbiter: shapes a, b; bodies a, b
+A_NEXT_A, A_NEXT_B, A_N = 9, 11, 15  # cpArbiter: thread_a.next, thread_b.next, n (x, y)
+S_TYPE = 18                          # cpShape: collision type
 PIVOT_JACC = 25                      # cpPivotJoint: jAcc (x, y)
 GEAR_JACC = 18                       # cpGearJoint: jAcc
 _WORDS = 32
@@ -108,6 +112,42 @@ def _scratch():
     return s, b, c, pj, gj, q
 
 
+def _latch_scene():
+    """A disc touching three others (one of collision type 3, the 'puck') at different bearings, stepped once."""
+    import pymunk
+
+    s = pymunk.Space()
+    hub = pymunk.Body(1.0, 1.0)
+    hub.angle = 0.3
+    base = pymunk.Circle(hub, 1.0)
+    s.add(hub, base)
+    others = []
+    for k, (x, y) in enumerate(((1.9, 0.1), (-0.4, 1.85), (-1.2, -1.4))):
+        b = pymunk.Body(1.0, 1.0)
+        b.position = (x, y)
+        c = pymunk.Circle(b, 1.0)
+        c.collision_type = 3 if k == 2 else 1
+        s.add(b, c)
+        others.append((b, c))
+    s.step(0.001)
+    return s, hub, base, others
+
+
+def _latch_python(hub, base, sector: float, skip_type: int) -> int:
+    """The bump bits World._latch_arbiter would set for ``hub``, through pymunk's own each_arbiter."""
+    bits = [0]
+
+    def one(arb):
+        a, b = arb.shapes
+        if b.collision_type == skip_type or a is not base:
+            return
+        n = arb.normal
+        bits[0] |= 1 << (int(round((math.atan2(n.y, n.x) - hub.angle) / sector)) % 8)
+
+    hub.each_arbiter(one)
+    return bits[0]
+
+
 def _check_layout() -> bool:
     import math as m
 
@@ -145,13 +185,19 @@ def _check_layout() -> bool:
                            z2, np.ones(n), np.zeros(n), np.zeros((n, 7)), np.zeros(n, dtype=bool), np.zeros(n),
                            np.zeros(n), np.empty((n, 10)), np.empty((n, 2), dtype=bool), np.empty((n, 2)),
                            np.empty((n, 2)), np.empty((n, 2)), np.empty((n, 4)))
+        ls, hub, base, _ = _latch_scene()
+        want_bits = _latch_python(hub, base, 2 * m.pi / 8, 3)
+        got = np.zeros(1, dtype=np.int64)
+        latch_contacts(np.array([address(hub._body)], dtype=u64), np.array([address(base._shape)], dtype=u64),
+                       np.zeros(1, dtype=np.int64), np.array([[0.0, 0.0, hub.angle]]), 2 * m.pi / 8, 8, True, 3, got)
+        latch_ok = int(got[0]) == want_bits and bin(want_bits).count("1") == 2
     except Exception:  # pragma: no cover - a numba that cannot compile this
         return False
     want = [b.position.x, b.position.y, b.angle]
     want_kin = [b.velocity.x, b.velocity.y, b.angular_velocity, pj.impulse, gj.impulse]
     same_drive = (tuple(b.position), b.angle, tuple(b.velocity), tuple(c.velocity), c.angular_velocity) == \
         (tuple(b2.position), b2.angle, tuple(b2.velocity), tuple(c2.velocity), c2.angular_velocity)
-    return (same_drive and woke and not b.is_sleeping and pose[0].tolist() == want
+    return (latch_ok and same_drive and woke and not b.is_sleeping and pose[0].tolist() == want
             and kin[0].tolist() == want_kin and cache[0].tolist() == [b.position.x, b.position.y]
             and cache[1].tolist() == [-1.0, -1.0] and pj.impulse > 0 and gj.impulse > 0)
 
@@ -208,6 +254,30 @@ if numba is not None:
         """``cpBodyActivate`` on every body, in order (pymunk's Body.activate, without a Python call each)."""
         for i in range(bodies.shape[0]):
             _call_activate(fn, bodies[i])
+
+    @numba.njit(cache=True)
+    def latch_contacts(bodies, bases, which, pose, sector, n_bump, skip_pucks, ct_puck, bits):
+        """Bump bits of the contacts that persist through a tick, for robots ``which``: World._latch_arbiter over
+        pymunk's Body.each_arbiter, from the structs. Walks the body's arbiter list as cpBodyEachArbiter does
+        (the body's own shape first, the normal pointing away from it); a contact of the robot's base, unless the
+        other shape is a puck and ``skip_pucks``, sets the bit of the segment it bears on."""
+        for w in range(which.shape[0]):
+            i = which[w]
+            body = bodies[i]
+            arb = numba.carray(_u64ptr(body), (_WORDS,))[B_ARBITERS]
+            while arb != 0:
+                au = numba.carray(_u64ptr(arb), (A_N + 2,))
+                swapped = au[A_BODY_B] == body
+                nxt = au[A_NEXT_A] if au[A_BODY_A] == body else au[A_NEXT_B]
+                own, other = (au[A_B], au[A_A]) if swapped else (au[A_A], au[A_B])
+                if own == bases[i] and not (skip_pucks and numba.carray(_u64ptr(other), (S_TYPE + 1,))[S_TYPE] == ct_puck):
+                    af = numba.carray(_f64ptr(arb), (A_N + 2,))
+                    nx, ny = af[A_N], af[A_N + 1]
+                    if swapped:
+                        nx, ny = nx * -1.0, ny * -1.0
+                    k = int(round((math.atan2(ny, nx) - pose[i, 2]) / sector)) % n_bump
+                    bits[i] |= 1 << k
+                arb = nxt
 
     @numba.njit(cache=True)
     def substeps(step_fn, space, n_sub, dt, dv, dw, bodies, controls, d):
@@ -395,4 +465,4 @@ if numba is not None:
             bat[i, 2] = v if v > 0.0 else 0.0
             bat[i, 3] = ib + bat_sd * z_batt[i, 1]
 else:  # pragma: no cover
-    read_robots = read_pucks = cast_rays = substeps = proprioception = activate = None
+    read_robots = read_pucks = cast_rays = substeps = proprioception = activate = latch_contacts = None
