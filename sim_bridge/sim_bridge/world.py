@@ -632,6 +632,8 @@ class World:
         self._k_bases = np.array([_wk.address(r.base._shape) for r in self._robots], dtype=u64)
         self._k_bits = np.zeros(self.n_robots, dtype=np.int64)
         self._k_seg_e = self._seg_b - self._seg_a
+        ir = self.config["ir"]
+        self._k_vis = (bool(ir["top_sees_pucks"]), bool(ir["tip_sees_pucks"]), float(self.config["pucks"]["radius"]))
         per = self._rays_per_robot
         self._k_range = np.ascontiguousarray(self._ray_range[:per])
         self._k_kind = np.ascontiguousarray(self._ray_kind[:per])
@@ -1169,20 +1171,18 @@ class World:
         n = len(robots)
         th = pose[:, 2:3]
         ang = (th + self._ray_ang[None, :]).reshape(-1)
-        dirs = np.stack([np.cos(ang), np.sin(ang)], axis=-1)
         if not self._use_kernel:
-            return self._sense_rays_numpy(pose, dirs)
+            return self._sense_rays_numpy(pose, np.stack([np.cos(ang), np.sin(ang)], axis=-1))
         holder = np.full(len(self._pucks), -1, dtype=np.int64)
-        lifted = np.zeros(n, dtype=bool)
         for i, r in enumerate(robots):
-            lifted[i] = r.lift_h > 0.5
             if r.held is not None:
                 holder[r.held] = i
-        ir = self.config["ir"]
+        lifted = np.array([r.lift_h > 0.5 for r in robots], dtype=bool)
         out = self._k_dist
-        _wk.cast_rays(pose, np.cos(pose[:, 2]), np.sin(pose[:, 2]), dirs, self._ray_off, self._k_range, self._k_kind,
-                      self._seg_a, self._k_seg_e, self._R, self._puck_xy, self.config["pucks"]["radius"], holder,
-                      lifted, bool(ir["top_sees_pucks"]), bool(ir["tip_sees_pucks"]), self._reach2, out)
+        top_sees, tip_sees, pr = self._k_vis
+        _wk.cast_rays(pose, np.cos(pose[:, 2]), np.sin(pose[:, 2]), np.cos(ang), np.sin(ang), self._ray_off,
+                      self._k_range, self._k_kind, self._seg_a, self._k_seg_e, self._R, self._puck_xy, pr, holder,
+                      lifted, top_sees, tip_sees, self._reach2, out)
         return out.copy()
 
     def _sense_rays_numpy(self, pose: np.ndarray, dirs: np.ndarray) -> np.ndarray:

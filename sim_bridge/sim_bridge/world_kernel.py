@@ -174,7 +174,7 @@ def _check_layout() -> bool:
         activate(activate_address(), np.array([address(q._body)], dtype=u64))
         woke = asleep and not q.is_sleeping
         # compile (or load from the cache) the ray caster now, not inside a world's first tick
-        cast_rays(np.zeros((1, 3)), np.ones(1), np.zeros(1), np.array([[1.0, 0.0]]), np.zeros((1, 2)), np.ones(1),
+        cast_rays(np.zeros((1, 3)), np.ones(1), np.zeros(1), np.ones(1), np.zeros(1), np.zeros((1, 2)), np.ones(1),
                   np.zeros(1, dtype=np.int64), np.zeros((1, 2)), np.ones((1, 2)), 0.15, np.zeros((1, 2)), 0.03,
                   np.full(1, -1, dtype=np.int64), np.zeros(1, dtype=bool), False, True, 1.0, np.empty(1))
         # and proprioception, with the array layouts World passes: noise rows are views into (n, block, k) arrays,
@@ -340,11 +340,11 @@ if numba is not None:
                 cache[k, 1] = b[B_P + 1]
 
     @numba.njit(cache=True)
-    def cast_rays(pose, cth, sth, dirs, ray_off, ray_range, ray_kind, seg_a, seg_e, robot_r,
+    def cast_rays(pose, cth, sth, dir_x, dir_y, ray_off, ray_range, ray_kind, seg_a, seg_e, robot_r,
                   pucks, puck_r, holder, lifted, top_sees, tip_sees, reach2, out):
         """Distances of every robot's rays (n * per, robot-major) into ``out``; see the module docstring.
 
-        pose (n, 3); cth, sth (n,) cos/sin of the headings; dirs (n * per, 2) unit directions; ray_off (per, 2),
+        pose (n, 3); cth, sth (n,) cos/sin of the headings; dir_x, dir_y (n * per,) unit directions; ray_off (per, 2),
         ray_range (per,), ray_kind (per,) 0 top / 1 tip / 2 beam; seg_a, seg_e (S, 2) wall start points and
         end - start; pucks (m, 2); holder (m,) index of the robot holding each puck or -1; lifted (n,) fingers up.
         """
@@ -376,7 +376,7 @@ if numba is not None:
                 ox_, oy_ = ray_off[k, 0], ray_off[k, 1]
                 ox = px + c * ox_ - s * oy_
                 oy = py + s * ox_ + c * oy_
-                dx, dy = dirs[row, 0], dirs[row, 1]
+                dx, dy = dir_x[row], dir_y[row]
                 best = ray_range[k]
                 for g in range(S):
                     ax, ay = seg_a[g, 0], seg_a[g, 1]
