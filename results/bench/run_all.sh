@@ -15,3 +15,6 @@ nice -n 10 socbots bench language --sizes 3,5,10 --json --profile $R/profile_lan
 # scaling: headless world and floor per size, one run; the node graph in lockstep, one run
 nice -n 10 socbots bench sim --robots 4,8,16,32,64,100 --seconds 60 --json --quiet --plot $R/scaling_headless.png > $R/scaling_headless.json
 nice -n 10 socbots bench sim --ros --lockstep --robots 4,8,12,15 --seconds 60 --json --quiet --plot $R/scaling_ros.png > $R/scaling_ros.json
+# before/after of issue 13 in one alternated run (OLD_CHECKOUT: `git worktree add /tmp/old 97e94c3`, with this tree's
+# sim_bridge/sim_bridge/bench_cli.py and graph_bench.py copied in)
+# python results/bench/before_after.py /tmp/old > $R/before_after.json
