@@ -234,6 +234,7 @@ def _plot(obj: dict, path: str) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     sizes, runs = obj["sizes"], obj["runs"]
@@ -257,7 +258,10 @@ def _plot(obj: dict, path: str) -> None:
     ax.set_yscale("log")
     ax.set_xticks(sizes)
     ax.set_xticklabels([str(n) for n in sizes])
-    ax.minorticks_off()
+    ax.xaxis.set_minor_locator(matplotlib.ticker.NullLocator())
+    ax.yaxis.set_major_locator(matplotlib.ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
+    ax.yaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+    ax.yaxis.set_minor_locator(matplotlib.ticker.NullLocator())
     ax.set_xlabel("robots (arena and pucks scaled with them)" if obj["mode"] != "ros" else "robot processes")
     ax.set_ylabel("simulated s per second")
     ax.set_title(f"socbots bench sim{' --ros' if obj['mode'] == 'ros' else ''}: {obj['seconds']:g} s simulated "
