@@ -616,31 +616,35 @@ class World:
         self._reach2 = (reach + 0.01) ** 2
 
     def _build_kernel_tables(self) -> None:
-        """Struct addresses and constant arrays for :mod:`sim_bridge.world_kernel` (compiled sensing)."""
+        """Struct addresses and constant arrays for :mod:`sim_bridge.world_kernel` (compiled stepping and sensing).
+
+        The addresses are those of this Space's Chipmunk structs, valid while these bodies, shapes and joints
+        live: :meth:`reset` rebuilds them; code that adds or removes robots or pucks must call this again."""
         self._use_kernel = _wk.available()
         if not self._use_kernel:
             return
-        u64 = np.uint64
-        self._k_bodies = np.array([_wk.address(r.body._body) for r in self._robots], dtype=u64)
-        self._k_pivots = np.array([_wk.address(r.pivot._constraint) for r in self._robots], dtype=u64)
-        self._k_gears = np.array([_wk.address(r.gear._constraint) for r in self._robots], dtype=u64)
-        self._k_pucks = np.array([_wk.address(p.body._body) for p in self._pucks], dtype=u64)
-        self._k_controls = np.array([_wk.address(r.control._body) for r in self._robots], dtype=u64)
+        cfg, n, u64 = self.config, self.n_robots, np.uint64
+        robots = self._robots
         self._k_space = _wk.address(self.space._space)
         self._k_step = _wk.space_step_address()
         self._k_activate = _wk.activate_address()
-        self._k_bases = np.array([_wk.address(r.base._shape) for r in self._robots], dtype=u64)
-        self._k_bits = np.zeros(self.n_robots, dtype=np.int64)
-        self._k_seg_e = self._seg_b - self._seg_a
-        ir = self.config["ir"]
-        self._k_vis = (bool(ir["top_sees_pucks"]), bool(ir["tip_sees_pucks"]), float(self.config["pucks"]["radius"]))
+        self._k_bodies = np.array([_wk.address(r.body._body) for r in robots], dtype=u64)
+        self._k_controls = np.array([_wk.address(r.control._body) for r in robots], dtype=u64)
+        self._k_pivots = np.array([_wk.address(r.pivot._constraint) for r in robots], dtype=u64)
+        self._k_gears = np.array([_wk.address(r.gear._constraint) for r in robots], dtype=u64)
+        self._k_bases = np.array([_wk.address(r.base._shape) for r in robots], dtype=u64)
+        self._k_pucks = np.array([_wk.address(p.body._body) for p in self._pucks], dtype=u64)
+        self._k_bits = np.zeros(n, dtype=np.int64)
+        self._k_kin = np.empty((n, 5))
+        # rays
         per = self._rays_per_robot
+        ir, gr, mo, rb, bt = cfg["ir"], cfg["gripper"], cfg["motor"], cfg["robot"], cfg["battery"]
+        self._k_seg_e = self._seg_b - self._seg_a
+        self._k_vis = (bool(ir["top_sees_pucks"]), bool(ir["tip_sees_pucks"]), float(cfg["pucks"]["radius"]))
         self._k_range = np.ascontiguousarray(self._ray_range[:per])
         self._k_kind = np.ascontiguousarray(self._ray_kind[:per])
-        self._k_kin = np.empty((self.n_robots, 5))
-        n = self.n_robots
-        cfg = self.config
-        ir, gr, mo, rb, bt = cfg["ir"], cfg["gripper"], cfg["motor"], cfg["robot"], cfg["battery"]
+        self._k_dist = np.empty(n * per)
+        # proprioception and battery
         par = {"ir_max": ir["max_range"], "ir_noise_sd": ir["noise_sd"], "beam_below": self._gap - 1e-9,
                "squeeze_force": gr["squeeze_force"], "force_noise": gr["force_noise"], "wheel_base": rb["wheel_base"],
                "wheel_speed_noise": rb["wheel_speed_noise"], "no_load_current": mo["no_load_current"],
@@ -655,7 +659,6 @@ class World:
         self._k_out = {"ir": np.empty((n, N_IR + 2)), "break_beam": np.empty((n, 2), dtype=bool),
                        "force": np.empty((n, 2)), "wheel_speed": np.empty((n, 2)), "motor_current": np.empty((n, 2)),
                        "battery": np.empty((n, 4))}
-        self._k_dist = np.empty(self.n_robots * per)
 
     # ------------------------------------------------------------------ properties
     @property
