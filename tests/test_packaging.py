@@ -23,7 +23,9 @@ IMPORT_KEYS = {
 }
 # sim_bridge.graph_bench (socbots bench sim --ros) starts robot processes through robot_nodes.launcher; it is
 # reached only through the socbots command, which robot_nodes owns (an exec_depend would be a cycle)
-ALLOWED_UNDECLARED = {("sim_bridge", "robot_nodes")}
+ALLOWED_UNDECLARED = {("sim_bridge", "robot_nodes"),
+                      # `socbots bench --profile` only: a test/dev extra (pyproject), and the command says so if missing
+                      ("sim_bridge", "pyinstrument")}
 
 
 def rosdistro_keys() -> set[str]:

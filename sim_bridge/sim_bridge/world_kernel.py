@@ -25,6 +25,7 @@ import numpy as np
 try:  # numba is a dependency; without it (or with an unknown struct layout) the world uses its numpy path
     import numba
     from numba import types
+    from numba.core import cgutils
     from numba.extending import intrinsic
 except ImportError:  # pragma: no cover - exercised only without numba
     numba = None
@@ -225,7 +226,7 @@ if numba is not None:
         sig = types.void(fn, space, dt)
 
         def codegen(context, builder, signature, args):
-            from llvmlite import ir
+            ir = cgutils.ir  # llvmlite.ir, as numba's own code generators use it
 
             vp = ir.IntType(8).as_pointer()
             fnty = ir.FunctionType(ir.VoidType(), [vp, ir.DoubleType()])
@@ -240,7 +241,7 @@ if numba is not None:
         sig = types.void(fn, body)
 
         def codegen(context, builder, signature, args):
-            from llvmlite import ir
+            ir = cgutils.ir  # llvmlite.ir, as numba's own code generators use it
 
             vp = ir.IntType(8).as_pointer()
             fnty = ir.FunctionType(ir.VoidType(), [vp])
