@@ -54,6 +54,7 @@ import numpy as np
 from learner_nodes.social import CONDITIONS, Policy
 from msgs_json.radio import RadioPacketError
 from msgs_json import forage_radio as sr
+from msgs_json.geometry import wrap_angle
 
 #: what the interference time (``stats["interference_s"]``) is made of: IR avoidance, dispersion from a peer,
 #: backing off after a bump or a stall, stopped to yield, and ticks with the bump strip pressed
@@ -208,9 +209,6 @@ class Action:
     events: list = field(default_factory=list)  # experiment_event dicts
     behaviour: str = "search"      # FSM state (plus ":<social>" while a social behaviour acts)
 
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 class ForagingController:
@@ -374,7 +372,7 @@ class ForagingController:
             v, w = (vl + vr) / 2.0, (vr - vl) / self.p.wheel_base_m
             self.x += v * math.cos(self.th) * dt
             self.y += v * math.sin(self.th) * dt
-            self.th = _wrap(self.th + w * dt)
+            self.th = wrap_angle(self.th + w * dt)
             self.v_est = v
         self.t_prev = t
         if position is not None:
@@ -929,7 +927,7 @@ class ForagingController:
         if best is None:
             return None
         away = math.atan2(self.y - best[1]["y"], self.x - best[1]["x"])
-        err = _wrap(away - self.th)
+        err = wrap_angle(away - self.th)
         if abs(err) > math.pi / 2:
             self._imode = "disperse"
             return self.p.v_slow * 0.5, math.copysign(self.p.w_max, err)
@@ -964,14 +962,14 @@ class ForagingController:
                 self.local_search = None
                 self._info_outcome(t, -1)
             elif math.hypot(ls[0] - self.x, ls[1] - self.y) > p.local_search_radius_m:  # steer back
-                err = _wrap(math.atan2(ls[1] - self.y, ls[0] - self.x) - self.th)
+                err = wrap_angle(math.atan2(ls[1] - self.y, ls[0] - self.x) - self.th)
                 w = max(-p.w_max, min(p.w_max, p.k_heading * err))
                 return p.v_cruise * max(0.2, math.cos(err)), w
             else:  # inside the area: slower, with tighter random turns, to cover it
                 v, w = p.v_cruise * p.local_search_speed, w * p.local_search_turn_gain
         if self.at_home() and self.has_pose:  # leave home: steer away from its centre
             away = math.atan2(self.y - self.home_c[1], self.x - self.home_c[0])
-            w = max(-p.w_max, min(p.w_max, p.k_heading * _wrap(away - self.th)))
+            w = max(-p.w_max, min(p.w_max, p.k_heading * wrap_angle(away - self.th)))
         return v, w
 
     def _approach(self, t: float, s: dict, bump: bool) -> tuple[float, float]:
@@ -998,7 +996,7 @@ class ForagingController:
             return a
         if not self.has_pose:
             return p.v_slow, 0.0
-        err = _wrap(math.atan2(goal[1] - self.y, goal[0] - self.x) - self.th)
+        err = wrap_angle(math.atan2(goal[1] - self.y, goal[0] - self.x) - self.th)
         w = max(-p.w_max, min(p.w_max, p.k_heading * err))
         v = p.v_cruise * max(0.0, math.cos(err)) if abs(err) < math.pi / 2 else 0.0
         return v, w
