@@ -18,6 +18,7 @@
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-pymunk-pip</exec_depend>
   <!-- learner_nodes: socbots bench language. The ROS graph bench also starts robot_nodes processes; robot_nodes owns the socbots command that runs it -->
 

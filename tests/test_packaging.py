@@ -22,6 +22,8 @@ IMPORT_KEYS = {
     "yaml": "python3-yaml", "imageio_ffmpeg": "python3-imageio-ffmpeg-pip", "foxglove": "python3-foxglove-sdk-pip",
     "numba": "python3-numba", "ray": "python3-ray-pip",
 }
+# `socbots bench --profile` only: a test/dev extra (pyproject), and the command says so if it is missing
+ALLOWED_UNDECLARED = {("socbots_tools", "pyinstrument")}
 
 
 def rosdistro_keys() -> set[str]:
@@ -73,6 +75,8 @@ def test_every_import_is_declared_in_the_package_xml():
         declared = package_deps(pkg)["exec_depend"] | package_deps(pkg)["depend"]
         for mod in sorted(imports_of(pkg) - {pkg}):
             key = IMPORT_KEYS.get(mod, mod)
+            if (pkg, mod) in ALLOWED_UNDECLARED:
+                continue
             assert key in declared, f"{pkg} imports {mod} but its package.xml has no <exec_depend>{key}</exec_depend>"
 
 

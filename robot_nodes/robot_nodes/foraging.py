@@ -46,18 +46,32 @@ shrinks by more than ``progress_eps_m``, - when it grows by more).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 
 from learner_nodes.social import CONDITIONS, Policy
 from msgs_json.radio import RadioPacketError
 from msgs_json import forage_radio as sr
+from msgs_json.geometry import wrap_angle
 
 #: what the interference time (``stats["interference_s"]``) is made of: IR avoidance, dispersion from a peer,
 #: backing off after a bump or a stall, stopped to yield, and ticks with the bump strip pressed
 INTERFERENCE = ("avoid", "disperse", "backoff", "yield", "contact")
-FSM_STATES = ("search", "approach", "pickup", "home", "drop", "backoff", "goto", "night_home", "sleep")
+
+
+class State(StrEnum):
+    """The foraging FSM's states (a str: they travel in events and compare equal to their names)."""
+    SEARCH = "search"
+    APPROACH = "approach"
+    PICKUP = "pickup"
+    HOME = "home"
+    DROP = "drop"
+    BACKOFF = "backoff"
+    GOTO = "goto"
+    NIGHT_HOME = "night_home"
+    SLEEP = "sleep"
 
 
 @dataclass
@@ -79,8 +93,16 @@ class ForagingParams:
     wander_change_s: float = 2.0              # how often the wander turn is redrawn, s
     ir_avoid_m: float = 0.22                  # top-IR range that triggers avoidance, m
     ir_slow_m: float = 0.32                   # top-IR range that slows the robot, m
-    bump_backoff_s: float = 0.8               # backing up after a bump, s
+    bump_backoff_s: float = 0.8               # backing up after a bump (unless bump_backoff_m), a failed grasp, 2x a stall, s
+    bump_backoff_m: float = 0.0               # if > 0: a front bump backs the robot up this far instead, m
+    #                                           (0.22, clearing the IR avoid range, was measured: no gain; README)
     stuck_s: float = 6.0                      # no displacement for this long while driving: escape, s
+    avoid_commit_s: float = 0.0               # after an IR avoidance turn, drive straight on this long (go round), s
+    #                                           (0: the goal or the wander steers the robot back at once; preset
+    #                                           "interference": 1.5)
+    ir_latency_s: float = 0.0                 # reaction latency: IR avoidance acts on the top ring as read this long ago, s
+    #                                           (IR sampling + control loop of the R2; the paper gives no figure;
+    #                                           preset "interference": 0.3)
     # pucks
     puck_detect_m: float = 0.16               # tip-IR range that signals a puck ahead, m
     finger_length_m: float = 0.11             # gripper tips ahead of the base front (top IR ring), m
@@ -90,6 +112,8 @@ class ForagingParams:
     approach_timeout_s: float = 6.0           # give up an approach after, s
     hold_force_n: float = 1.0                 # finger force above which a puck is held, N
     drop_backoff_s: float = 2.0               # reverse after a drop, s
+    drop_timeout_s: float = 4.0               # give up a drop that the gripper does not confirm after, s
+    backoff_speed_factor: float = 1.5         # reverse at this times v_slow while backing off
     drop_turn_s: float = 2.0                  # turn after backing off, s
     home_margin_m: float = 0.25               # drop/sleep this far inside the home region, m
     goto_radius_m: float = 0.35               # a stored location is reached within this, m
@@ -153,18 +177,6 @@ class ForagingParams:
         if self.radio_period_s < 1.0:
             raise ValueError("the R2 radio allows at most 1 packet/s: radio_period_s >= 1")
 
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "ForagingParams":
-        known = {f.name: f for f in fields(cls)}
-        kw = {}
-        for k, v in d.items():
-            if k in known:
-                kw[k] = tuple(v) if isinstance(v, list) else v
-        return cls(**kw)
-
     @classmethod
     def from_arena_config(cls, cfg: dict, **overrides) -> "ForagingParams":
         """What a robot is told at start: home, arena size, day/night lengths, wheel base."""
@@ -197,9 +209,6 @@ class Action:
     events: list = field(default_factory=list)  # experiment_event dicts
     behaviour: str = "search"      # FSM state (plus ":<social>" while a social behaviour acts)
 
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 class ForagingController:
@@ -240,7 +249,10 @@ class ForagingController:
         self.t_wander = -1e9
         self.backoff_until = -1e9
         self.backoff_w = 0.0
+        self.avoid_until = -1e9
         self.stuck_ref: tuple[float, float, float] | None = None
+        self._ir_hist: list[tuple[float, list]] = []  # (t, top IR ring) not yet older than ir_latency_s
+        self._ir_seen: list | None = None  # the top IR ring the avoidance reflex acts on this tick
         # peers: id -> dict(x, y, moving, carrying, at_home, asleep, behaviour, t)
         self.peers: dict[int, dict] = {}
         self.last_msg: dict[int, tuple] = {}
@@ -282,6 +294,7 @@ class ForagingController:
         self._events = []
         self._imode = None
         self._update_pose(t, sensors, position)
+        self._ir_delay(t, sensors)
         for sender, data in radio_rx or ():
             self._on_packet(t, sender, data)
         for pid in [k for k, v in self.peers.items() if t - v["t"] > self.p.peer_timeout_s]:
@@ -320,7 +333,7 @@ class ForagingController:
         self.t = t
         self.t_prev = None
         self.t_state = self.t_progress = t
-        self.t_wander = self.t_tx = self.no_approach_until = self.backoff_until = -1e9
+        self.t_wander = self.t_tx = self.no_approach_until = self.backoff_until = self.avoid_until = -1e9
         self.stuck_ref = self.local_search = self.food_seen = self.goal_dist = None
         self.episode = self.goto_meta = self.last_broadcast = self.stored_msg = None
         self.stored_meta = None  # the stored place's credit belongs to the old clock
@@ -329,7 +342,19 @@ class ForagingController:
             d.clear()
         self.recent_eps = []
         self.tx_queue = []
+        self._ir_hist = []
         self.r_since = 0
+
+    def _ir_delay(self, t: float, sensors: dict) -> None:
+        """The avoidance reflex's reaction latency: it acts on the top IR ring as read ``ir_latency_s`` ago."""
+        if self.p.ir_latency_s <= 0:
+            self._ir_seen = None
+            return
+        h = self._ir_hist
+        h.append((t, sensors.get("ir") or [9.0] * 8))
+        while len(h) > 1 and h[1][0] <= t - self.p.ir_latency_s + 1e-9:
+            h.pop(0)
+        self._ir_seen = h[0][1]
 
     def is_day(self, t: float) -> bool:
         """Day from the clock and the known day/night lengths (day first, from t = 0)."""
@@ -347,7 +372,7 @@ class ForagingController:
             v, w = (vl + vr) / 2.0, (vr - vl) / self.p.wheel_base_m
             self.x += v * math.cos(self.th) * dt
             self.y += v * math.sin(self.th) * dt
-            self.th = _wrap(self.th + w * dt)
+            self.th = wrap_angle(self.th + w * dt)
             self.v_est = v
         self.t_prev = t
         if position is not None:
@@ -683,130 +708,165 @@ class ForagingController:
         return min(force) > self.p.hold_force_n or (s.get("break_beam") or (False, False))[0] and g.get("position", 1) < 0.6
 
     def _fsm(self, t: float, s: dict, night: bool, bump: bool) -> tuple[float, float]:
-        p = self.p
-        st = self.state
-        # carrying bookkeeping: a puck lost on the way
-        if self.carrying and st not in ("pickup", "drop") and not self._holding(s):
+        """One tick of the foraging FSM: the checks every state shares, then the current state's step."""
+        self._check_carrying(t, s)
+        self._day_and_night(t, night)
+        held = self._hold_for_yield(t)
+        if held is not None:
+            return held
+        step = self._STEPS.get(self.state)
+        if step is None:
+            self._set_state(t, State.SEARCH)
+            return 0.0, 0.0
+        return step(self, t, s, night, bump)
+
+    def _check_carrying(self, t: float, s: dict) -> None:
+        """A puck lost on the way."""
+        if self.carrying and self.state not in (State.PICKUP, State.DROP) and not self._holding(s):
             self.carrying = False
             self.stats["lost"] += 1
-            self._event(t, "puck_lost", None, st)
+            self._event(t, "puck_lost", None, self.state)
             if not self.at_home():
                 self._direct(t, -1, "lost")
-            if st in ("home",):
-                self._set_state(t, "search")
-        # night
-        if night and st not in ("night_home", "sleep", "drop", "backoff", "pickup"):
-            self._set_state(t, "night_home")
+            if self.state == State.HOME:
+                self._set_state(t, State.SEARCH)
+
+    def _day_and_night(self, t: float, night: bool) -> None:
+        p = self.p
+        if night and self.state not in (State.NIGHT_HOME, State.SLEEP, State.DROP, State.BACKOFF, State.PICKUP):
+            self._set_state(t, State.NIGHT_HOME)
             self.goto_meta = None  # a trip cut short by the night says nothing about the location
         if self.goto_meta is not None and t - self.goto_meta[2] > p.goto_timeout_s + p.local_search_s:
             self._info_outcome(t, -1)
-        if not night and st in ("night_home", "sleep"):
-            self._set_state(t, "home" if self.carrying else "search")
-        st = self.state
-        if self._acting(t) and self.episode["b"] == "yield" and st not in ("pickup", "drop", "sleep"):
-            peer = self.peers.get(self.episode["peer"]) if self.episode["peer"] is not None else None
-            d = self._dist_to(peer) if peer is not None else None
-            if t - self.episode["t0"] < p.yield_min_s:
-                self._imode = "yield"
-                return 0.0, 0.0
-            # give way until the peer has left the range it was in when the condition fired
-            near = self.episode["c"] in ("near_stopped", "near_moving") and p.yield_until == "range"
-            rng = p.sigma_observe if near else p.sigma_interfere
-            if d is None or d > rng:
-                self.episode["act_until"] = t  # the way is clear
-            else:
-                self._imode = "yield"
-                return 0.0, 0.0
-        if st == "search":
-            return self._search(t, s, bump)
-        if st == "approach":
-            return self._approach(t, s, bump)
-        if st == "pickup":
-            if self._holding(s) and (s.get("gripper") or {}).get("height", 0) > 0.8:
-                self.carrying = True
-                self.stats["grasps"] += 1
-                self._event(t, "puck_grasped", None, "pickup")
-                self._set_state(t, "home")
-                if not self.at_home():
-                    self._info_outcome(t, +1)
-                    self.food_seen = (self.x, self.y, t) if self.has_pose else None
-                    self._direct(t, +1, "grasp")
-                    self._fire(t, "finding_food", None)
-            elif t - self.t_state > p.pickup_timeout_s:
-                self._set_state(t, "backoff")
-                self.backoff_until = t + p.bump_backoff_s
-                self.backoff_w = float(self.rng.choice((-1.0, 1.0))) * p.w_max
+        if not night and self.state in (State.NIGHT_HOME, State.SLEEP):
+            self._set_state(t, State.HOME if self.carrying else State.SEARCH)
+
+    def _hold_for_yield(self, t: float) -> tuple[float, float] | None:
+        """While yielding: stopped (0, 0) at least ``yield_min_s`` and until the peer has left the range it
+        was in when the condition fired; None when the robot is not yielding (any more)."""
+        p = self.p
+        if not (self._acting(t) and self.episode["b"] == "yield"
+                and self.state not in (State.PICKUP, State.DROP, State.SLEEP)):
+            return None
+        peer = self.peers.get(self.episode["peer"]) if self.episode["peer"] is not None else None
+        d = self._dist_to(peer) if peer is not None else None
+        if t - self.episode["t0"] < p.yield_min_s:
+            self._imode = "yield"
             return 0.0, 0.0
-        if st in ("home", "night_home"):
-            if self.at_home(p.home_margin_m):
-                if self.carrying:
-                    self._set_state(t, "drop")
-                    return 0.0, 0.0
-                if st == "night_home":
-                    self._set_state(t, "sleep")
-                    return 0.0, 0.0
-                self._set_state(t, "search")
-            return self._drive_to(t, s, self.home_c, bump)
-        if st == "drop":
-            g = s.get("gripper") or {}
-            if g.get("position", 0) > 0.8 and g.get("height", 1) < 0.2:
-                if self.carrying:
-                    self.carrying = False
-                    self.delivered += 1
-                    self.stats["drops"] += 1
-                    self._event(t, "puck_dropped", None, "drop", detail={"delivered": self.delivered})
-                    self._direct(t, +1, "drop")
-                self._set_state(t, "backoff")
-                self.backoff_until = t + p.drop_backoff_s
-                self.backoff_w = float(self.rng.choice((-1.0, 1.0))) * p.w_max
-            elif t - self.t_state > 4.0:
-                self._set_state(t, "backoff")
-                self.backoff_until = t + p.drop_backoff_s
-            return 0.0, 0.0
-        if st == "backoff":
-            if t < self.backoff_until:
-                return -p.v_slow * 1.5, 0.0
-            if t < self.backoff_until + p.drop_turn_s:
-                return 0.0, self.backoff_w or p.w_max
-            if night:
-                self._set_state(t, "night_home")
-            elif self.carrying:
-                self._set_state(t, "home")
-            elif self.stored_target is not None:
-                self.goto_target, self.stored_target = self.stored_target, None
-                self.goto_meta = (*self.stored_meta, t, self.goto_target) if self.stored_meta else None
-                self.stored_meta = None
-                if self.goto_meta:
-                    self.stats["info_used"] += 1
-                self._set_state(t, "goto")
-            else:
-                self._set_state(t, "search")
-            return 0.0, 0.0
-        if st == "goto":
-            if self.goto_target is None or not self.has_pose:
-                self._set_state(t, "search")
-                return 0.0, 0.0
-            if math.hypot(self.goto_target[0] - self.x, self.goto_target[1] - self.y) < p.goto_radius_m:
-                # arrived: search around the stored location for a while
-                self.local_search = (self.goto_target[0], self.goto_target[1], t + p.local_search_s)
-                self.goto_target = None
-                self._set_state(t, "search")
-                return 0.0, 0.0
-            if t - self.t_state > p.goto_timeout_s:
-                self.goto_target = None
-                self._info_outcome(t, -1)
-                self._set_state(t, "search")
-                return 0.0, 0.0
-            if self._puck_ahead(s):  # food on the way: search around the stored location after this puck
-                if p.local_search_on_goto_approach:
-                    self.local_search = (self.goto_target[0], self.goto_target[1], t + p.local_search_s)
-                self._set_state(t, "approach")
-                return 0.0, 0.0
-            return self._drive_to(t, s, self.goto_target, bump)
-        if st == "sleep":
-            return 0.0, 0.0
-        self._set_state(t, "search")
+        near = self.episode["c"] in ("near_stopped", "near_moving") and p.yield_until == "range"
+        rng = p.sigma_observe if near else p.sigma_interfere
+        if d is None or d > rng:
+            self.episode["act_until"] = t  # the way is clear
+            return None
+        self._imode = "yield"
         return 0.0, 0.0
+
+    def _step_search(self, t: float, s: dict, night: bool, bump: bool) -> tuple[float, float]:
+        return self._search(t, s, bump)
+
+    def _step_approach(self, t: float, s: dict, night: bool, bump: bool) -> tuple[float, float]:
+        return self._approach(t, s, bump)
+
+    def _step_pickup(self, t: float, s: dict, night: bool, bump: bool) -> tuple[float, float]:
+        p = self.p
+        if self._holding(s) and (s.get("gripper") or {}).get("height", 0) > 0.8:
+            self.carrying = True
+            self.stats["grasps"] += 1
+            self._event(t, "puck_grasped", None, "pickup")
+            self._set_state(t, State.HOME)
+            if not self.at_home():
+                self._info_outcome(t, +1)
+                self.food_seen = (self.x, self.y, t) if self.has_pose else None
+                self._direct(t, +1, "grasp")
+                self._fire(t, "finding_food", None)
+        elif t - self.t_state > p.pickup_timeout_s:
+            self._set_state(t, State.BACKOFF)
+            self.backoff_until = t + p.bump_backoff_s
+            self.backoff_w = float(self.rng.choice((-1.0, 1.0))) * p.w_max
+        return 0.0, 0.0
+
+    def _step_home(self, t: float, s: dict, night: bool, bump: bool) -> tuple[float, float]:
+        """Homing, by day with a puck or at night to sleep."""
+        if self.at_home(self.p.home_margin_m):
+            if self.carrying:
+                self._set_state(t, State.DROP)
+                return 0.0, 0.0
+            if self.state == State.NIGHT_HOME:
+                self._set_state(t, State.SLEEP)
+                return 0.0, 0.0
+            self._set_state(t, State.SEARCH)
+        return self._drive_to(t, s, self.home_c, bump)
+
+    def _step_drop(self, t: float, s: dict, night: bool, bump: bool) -> tuple[float, float]:
+        p = self.p
+        g = s.get("gripper") or {}
+        if g.get("position", 0) > 0.8 and g.get("height", 1) < 0.2:
+            if self.carrying:
+                self.carrying = False
+                self.delivered += 1
+                self.stats["drops"] += 1
+                self._event(t, "puck_dropped", None, "drop", detail={"delivered": self.delivered})
+                self._direct(t, +1, "drop")
+            self._set_state(t, State.BACKOFF)
+            self.backoff_until = t + p.drop_backoff_s
+            self.backoff_w = float(self.rng.choice((-1.0, 1.0))) * p.w_max
+        elif t - self.t_state > p.drop_timeout_s:
+            self._set_state(t, State.BACKOFF)
+            self.backoff_until = t + p.drop_backoff_s
+        return 0.0, 0.0
+
+    def _step_backoff(self, t: float, s: dict, night: bool, bump: bool) -> tuple[float, float]:
+        p = self.p
+        if t < self.backoff_until:
+            return -p.v_slow * p.backoff_speed_factor, 0.0
+        if t < self.backoff_until + p.drop_turn_s:
+            return 0.0, self.backoff_w or p.w_max
+        if night:
+            self._set_state(t, State.NIGHT_HOME)
+        elif self.carrying:
+            self._set_state(t, State.HOME)
+        elif self.stored_target is not None:
+            self.goto_target, self.stored_target = self.stored_target, None
+            self.goto_meta = (*self.stored_meta, t, self.goto_target) if self.stored_meta else None
+            self.stored_meta = None
+            if self.goto_meta:
+                self.stats["info_used"] += 1
+            self._set_state(t, State.GOTO)
+        else:
+            self._set_state(t, State.SEARCH)
+        return 0.0, 0.0
+
+    def _step_goto(self, t: float, s: dict, night: bool, bump: bool) -> tuple[float, float]:
+        """To a stored puck location (after a drop-off), then a local search around it."""
+        p = self.p
+        if self.goto_target is None or not self.has_pose:
+            self._set_state(t, State.SEARCH)
+            return 0.0, 0.0
+        if math.hypot(self.goto_target[0] - self.x, self.goto_target[1] - self.y) < p.goto_radius_m:
+            # arrived: search around the stored location for a while
+            self.local_search = (self.goto_target[0], self.goto_target[1], t + p.local_search_s)
+            self.goto_target = None
+            self._set_state(t, State.SEARCH)
+            return 0.0, 0.0
+        if t - self.t_state > p.goto_timeout_s:
+            self.goto_target = None
+            self._info_outcome(t, -1)
+            self._set_state(t, State.SEARCH)
+            return 0.0, 0.0
+        if self._puck_ahead(s):  # food on the way: search around the stored location after this puck
+            if p.local_search_on_goto_approach:
+                self.local_search = (self.goto_target[0], self.goto_target[1], t + p.local_search_s)
+            self._set_state(t, State.APPROACH)
+            return 0.0, 0.0
+        return self._drive_to(t, s, self.goto_target, bump)
+
+    def _step_sleep(self, t: float, s: dict, night: bool, bump: bool) -> tuple[float, float]:
+        return 0.0, 0.0
+
+    #: the FSM as a table: state -> its step
+    _STEPS = {State.SEARCH: _step_search, State.APPROACH: _step_approach, State.PICKUP: _step_pickup,
+              State.HOME: _step_home, State.NIGHT_HOME: _step_home, State.DROP: _step_drop,
+              State.BACKOFF: _step_backoff, State.GOTO: _step_goto, State.SLEEP: _step_sleep}
 
     # ----------------------------------------------------------- behaviours
     def _puck_ahead(self, s: dict) -> bool:
@@ -826,7 +886,7 @@ class ForagingController:
         if bump:
             b = s.get("bump")
             front = b[0] or b[1] or b[7]
-            self.backoff_until = t + p.bump_backoff_s
+            self.backoff_until = t + self._bump_backoff_time()
             left = b[1] or b[2] or b[3]
             self.backoff_w = -p.w_max if left else p.w_max
             if not front:
@@ -834,17 +894,26 @@ class ForagingController:
         if t < self.backoff_until:
             self._imode = "backoff"
             return -p.v_slow * 1.5, self.backoff_w * 0.5
-        ir = s.get("ir") or [9.0] * 8
+        ir = self._ir_seen or s.get("ir") or [9.0] * 8
         front = min(ir[0], ir[1], ir[7])
         if front < p.ir_avoid_m:
             left, right = min(ir[1], ir[2]), min(ir[7], ir[6])
             turn = -p.w_max if left < right else p.w_max
             self._imode = "avoid"
+            self.avoid_until = t + p.avoid_commit_s
             return 0.0, turn
+        if t < self.avoid_until:  # go around: clear the obstacle before the goal or the wander steers back
+            self._imode = "avoid"
+            return p.v_cruise * 0.5, 0.0
         if min(ir[1], ir[7]) < p.ir_slow_m * 0.8:
             self._imode = "avoid"
             return p.v_slow, (-0.8 if ir[1] < ir[7] else 0.8)
         return None
+
+    def _bump_backoff_time(self) -> float:
+        """How long the bump reflex reverses: ``bump_backoff_m`` at the back-off speed, else ``bump_backoff_s``."""
+        p = self.p
+        return p.bump_backoff_m / (1.5 * p.v_slow) if p.bump_backoff_m > 0 else p.bump_backoff_s
 
     def _peer_avoid(self, t: float) -> tuple[float, float] | None:
         """Dispersion: turn away from the nearest peer within sigma_interfere (base behaviour)."""
@@ -858,7 +927,7 @@ class ForagingController:
         if best is None:
             return None
         away = math.atan2(self.y - best[1]["y"], self.x - best[1]["x"])
-        err = _wrap(away - self.th)
+        err = wrap_angle(away - self.th)
         if abs(err) > math.pi / 2:
             self._imode = "disperse"
             return self.p.v_slow * 0.5, math.copysign(self.p.w_max, err)
@@ -893,14 +962,14 @@ class ForagingController:
                 self.local_search = None
                 self._info_outcome(t, -1)
             elif math.hypot(ls[0] - self.x, ls[1] - self.y) > p.local_search_radius_m:  # steer back
-                err = _wrap(math.atan2(ls[1] - self.y, ls[0] - self.x) - self.th)
+                err = wrap_angle(math.atan2(ls[1] - self.y, ls[0] - self.x) - self.th)
                 w = max(-p.w_max, min(p.w_max, p.k_heading * err))
                 return p.v_cruise * max(0.2, math.cos(err)), w
             else:  # inside the area: slower, with tighter random turns, to cover it
                 v, w = p.v_cruise * p.local_search_speed, w * p.local_search_turn_gain
         if self.at_home() and self.has_pose:  # leave home: steer away from its centre
             away = math.atan2(self.y - self.home_c[1], self.x - self.home_c[0])
-            w = max(-p.w_max, min(p.w_max, p.k_heading * _wrap(away - self.th)))
+            w = max(-p.w_max, min(p.w_max, p.k_heading * wrap_angle(away - self.th)))
         return v, w
 
     def _approach(self, t: float, s: dict, bump: bool) -> tuple[float, float]:
@@ -927,7 +996,7 @@ class ForagingController:
             return a
         if not self.has_pose:
             return p.v_slow, 0.0
-        err = _wrap(math.atan2(goal[1] - self.y, goal[0] - self.x) - self.th)
+        err = wrap_angle(math.atan2(goal[1] - self.y, goal[0] - self.x) - self.th)
         w = max(-p.w_max, min(p.w_max, p.k_heading * err))
         v = p.v_cruise * max(0.0, math.cos(err)) if abs(err) < math.pi / 2 else 0.0
         return v, w

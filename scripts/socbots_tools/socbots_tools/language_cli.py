@@ -1,4 +1,5 @@
-"""``socbots language trace|table|adapt|bench|sweep|plot``: the headless Yanco & Stein experiments.
+"""``socbots language trace|table|adapt|bench|sweep|plot|bootstrap|compose``: the headless Yanco & Stein
+experiments (``bootstrap`` and ``compose``: the paper's future work, sections 6.5 and 7).
 
 Every command takes ``--seed`` and ``--json`` (one JSON object on stdout) and the variant flags
 (``--variant`` preset, then individual flags override it; see ``language.Config``).
@@ -106,6 +107,13 @@ IMPL_HELP = ("implementation: numba (the compiled kernel), batched (numpy), plai
              "all give the same results. auto (default) = numba if it is installed, else batched")
 
 
+def _impl_kernel_or_plain(p: argparse.ArgumentParser) -> None:
+    """``--impl`` of the commands whose only fast implementation is the numba kernel."""
+    p.add_argument("--impl", choices=("auto", "numba", "plain"), default="auto",
+                   help="numba (the compiled kernel) or plain (the reference loop), same results; "
+                        "auto (default) = numba if it is installed, else plain")
+
+
 def resolve_impl(impl: str, fallback: str = "batched") -> str:
     """The implementation that will run: ``auto``/``numba`` become ``fallback`` (saying so on
     stderr when numba was asked for) if the kernel cannot run here."""
@@ -177,13 +185,13 @@ def register(subparsers) -> None:
     a.add_argument("--runs", type=int, default=100, help="runs (default 100)")
     a.add_argument("--change", choices=("leader", "follower", "all"), default="leader",
                    help="what changes on the last input (default leader: for k=2, leader spins, follower straight)")
-    a.add_argument("--impl", choices=("auto", "numba", "plain"), default="auto",
-                   help="numba (the compiled kernel) or plain (the reference loop), same results; "
-                        "auto (default) = numba if it is installed, else plain")
+    _impl_kernel_or_plain(a)
     _common(a)
     a.set_defaults(func=cmd_adapt)
 
     register_bench(sub, "bench")
+    register_bootstrap(sub)
+    register_compose(sub)
 
     sw = sub.add_parser("sweep", help="the variant comparison of the report: many variants x sizes",
                         description="Runs every variant of a fixed list (--list named: one change from the "
@@ -470,5 +478,210 @@ def cmd_sweep(args) -> int:
         lines.append(f"{name:28s} " + " | ".join(txt))
     obj = {"command": "sweep", "list": args.which, "seed": args.seed, "members": args.members,
            "runs": args.runs, "impl": impl, "variants": out}
+    _emit(args, obj, "\n".join(lines))
+    return 0
+
+
+# ---------------------------------------------------------------- beyond the paper (issue 15)
+def register_bootstrap(sub) -> None:
+    """``bootstrap``: the first of the two experiments the paper leaves for future work (``compose``: the second)."""
+    bs = sub.add_parser("bootstrap", help="two members agree on a dialect first, then the others join (section 6.5)",
+                        description="Per size: the M-member troupe from scratch (the same runs as `language table "
+                                    "--members M`), then a newcomer replacing a follower (and then the leader) of "
+                                    "the converged troupe; and the bootstrapped troupe: --pairs-first members "
+                                    "converge first, the others join one at a time or all at once while everybody "
+                                    "keeps learning. Speedup = scratch mean / bootstrapped mean, with a 95 %% "
+                                    "resampling interval. See learner_nodes/language_bootstrap.py.")
+    bs.add_argument("--members", type=int, default=3, help="troupe size M (default 3)")
+    bs.add_argument("--sizes", type=_sizes, default=[2, 3, 4, 5], help="comma-separated language sizes (default 2,3,4,5)")
+    bs.add_argument("--runs", type=int, default=100, help="runs per size and schedule (default 100)")
+    bs.add_argument("--pairs-first", type=int, default=2, dest="pairs_first",
+                    help="members (leader included) that learn first (default 2)")
+    bs.add_argument("--schedule", choices=("one-at-a-time", "all-at-once", "both"), default="both",
+                    help="how the others join (default both)")
+    bs.add_argument("--plot", default=None, help="also write the iterations plot (PNG) to this file")
+    _impl_kernel_or_plain(bs)
+    _common(bs)
+    bs.set_defaults(func=cmd_bootstrap)
+
+
+def _bar(args, total: int, desc: str):
+    from tqdm import tqdm
+    return tqdm(total=total, desc=desc, unit="run", file=sys.stderr, disable=args.quiet or not sys.stderr.isatty())
+
+
+def cmd_bootstrap(args) -> int:
+    from learner_nodes import language_bootstrap as lb
+    cfg = config_from_args(args)
+    m, p = args.members, args.pairs_first
+    if args.runs < 1:
+        print("error: --runs must be >= 1", file=sys.stderr)
+        return 2
+    try:
+        lb.check_args(2, m, p)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    impl = resolve_impl(args.impl, fallback="plain")
+    schedules = list(lb.SCHEDULES) if args.schedule == "both" else [args.schedule]
+    bar = _bar(args, len(args.sizes) * args.runs * (1 + len(schedules)), f"language bootstrap M={m}")
+    sizes, lines = {}, [f"members={m} pairs_first={p} runs={args.runs} impl={impl}",
+                        f"{'size':>4} {'case':16} {'mean':>10} {'min':>7} {'max':>7} {'nc':>4} speedup (95% interval)"]
+    for k in args.sizes:
+        sc = lb.scratch_cell(k, m, args.runs, args.seed, cfg, impl, progress=bar.update)
+        scratch_its = [r.scratch.iterations for r in sc]
+        cell = {"scratch": {**lb.stats(scratch_its), "iterations": scratch_its},
+                "replace_follower": {**lb.stats([r.replace_follower for r in sc]),
+                                     "iterations": [r.replace_follower for r in sc]},
+                "replace_leader": {**lb.stats([r.replace_leader for r in sc]),
+                                   "iterations": [r.replace_leader for r in sc]}}
+        for sch in schedules:
+            res = lb.bootstrap_cell(k, m, args.runs, args.seed, cfg, p, sch, impl, progress=bar.update)
+            its = [r.iterations for r in res]
+            names = ["pair"] + [f"join_{i + 1}" for i in range(len(res[0].phases) - 1)]
+            cell[sch] = {**lb.stats(its), "iterations": its,
+                         "phases": {n: lb.stats([r.phases[i] for r in res]) for i, n in enumerate(names)},
+                         "speedup": lb.speedup(scratch_its, its)}
+        sizes[str(k)] = cell
+        for case in ["scratch", *schedules, "replace_follower", "replace_leader"]:
+            s = cell[case]
+            sp = s.get("speedup")
+            sp_txt = f"{sp['ratio_of_means']:.2f} ({sp['ci95'][0]:.2f}-{sp['ci95'][1]:.2f})" if sp else ""
+            mean = f"{s['mean']:.1f}" if s["mean"] is not None else "-"
+            lines.append(f"{k:>4} {case:16} {mean:>10} {s['min'] if s['min'] is not None else '-':>7} "
+                         f"{s['max'] if s['max'] is not None else '-':>7} {s['not_converged']:>4} {sp_txt}")
+    bar.close()
+    obj = {"command": "bootstrap", "seed": args.seed, "members": m, "pairs_first": p, "runs": args.runs,
+           "schedules": schedules, "impl": impl, "config": cfg.as_dict(), "sizes": sizes}
+    if args.plot:
+        from socbots_tools.language_beyond_plots import plot_bootstrap
+        plot_bootstrap(obj, args.plot)
+        lines.append(f"plot: {args.plot}")
+    _emit(args, obj, "\n".join(lines))
+    return 0
+
+
+def _grid_specs(s: str) -> list[tuple[int, int]]:
+    try:
+        out = [tuple(int(v) for v in item.lower().split("x")) for item in s.split(",") if item.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--scale takes DxS items, comma-separated (e.g. 2x2,4x3), got {s!r}")
+    if not out or any(len(t) != 2 or min(t) < 1 or max(t) < 2 for t in out):
+        raise argparse.ArgumentTypeError(f"--scale takes DxS items with D, S >= 1 and D*S >= 2, got {s!r}")
+    return out
+
+
+def register_compose(sub) -> None:
+    c = sub.add_parser("compose", help="a compositional (direction, speed) language learned per word (section 7)",
+                       description="Actions are (direction, speed) pairs; an utterance is one direction word and "
+                                   "one speed word (radio layout 'words'); the leader and the followers learn per "
+                                   "word, the reward is task based on the whole action. Compared with the flat "
+                                   "language of D*S single signals (the `language table` troupe at k = D*S): "
+                                   "iterations to convergence and learned table entries. --holdout H combinations "
+                                   "are never taught; after convergence each is tried once (no reinforcement): "
+                                   "unseen_understood_fraction. --scale adds the comparison over several D x S. "
+                                   "See learner_nodes/language_compose.py.")
+    c.add_argument("--directions", type=int, default=4, help="direction vocabulary = directions D (default 4)")
+    c.add_argument("--speeds", type=int, default=3, help="speed vocabulary = speed bands S (default 3)")
+    c.add_argument("--members", type=int, default=2, help="troupe size (default 2)")
+    c.add_argument("--runs", type=int, default=100, help="runs per language (default 100)")
+    c.add_argument("--holdout", type=int, default=None,
+                   help="combinations held out for the generalisation test, along the wrapped diagonal "
+                        "(default D; 0 = no test)")
+    c.add_argument("--scale", type=_grid_specs, default=None,
+                   help="also run these D x S grids, e.g. 2x2,3x2,3x3,4x3,4x4,5x4 (no hold-out)")
+    c.add_argument("--plot", default=None, help="with --scale: write the scaling plot (PNG) to this file")
+    c.add_argument("--follower-cue", choices=("none", "direction", "speed"), default="none", dest="follower_cue",
+                   help="the followers also see this part of the instructor's input (section 3's future work) and "
+                        "read the leader's words in its light: their tables are indexed by (word, cue); the same "
+                        "for the flat language (default none)")
+    _impl_kernel_or_plain(c)
+    _common(c)
+    c.set_defaults(func=cmd_compose)
+
+
+def _compose_pair(d: int, s: int, args, cfg, impl, bar, held=None) -> dict:
+    """The compositional (d, s) language and the flat d*s one, optionally with held-out combinations."""
+    from learner_nodes import language_bootstrap as lb
+    from learner_nodes import language_compose as lc
+    out = {}
+    cue = {"none": None, "direction": 0, "speed": 1}[getattr(args, "follower_cue", "none")]
+    cues = None if cue is None else [c[cue] for c in lc.combinations((d, s))]  # same for both: flat index = (d, s)'s
+    for name, comps in (("compositional", (d, s)), ("flat", (d * s,))):
+        idx = [] if held is None else [lc.flat_index(h, (d, s)) for h in held]
+        res = lc.compose_cell(comps, args.members, args.runs, args.seed, cfg, idx, impl, progress=bar.update, cues=cues)
+        its = [r.iterations for r in res]
+        cell = {**lb.stats(its), "table_entries": lc.table_entries(comps, args.members, lc.n_cues(cues)),
+                "iterations": its}
+        if held is not None:
+            probes = [r.probes for r in res if r.probes is not None]
+            n = sum(len(p) for p in probes)
+            cell["unseen_understood_fraction"] = sum(map(sum, probes)) / n if n else None
+            cell["unseen_understood_per_combination"] = {
+                f"{h[0]},{h[1]}": sum(p[i] for p in probes) / len(probes) if probes else None for i, h in enumerate(held)}
+            cell["runs_understanding_every_unseen"] = sum(all(p) for p in probes)
+        out[name] = cell
+    sp = lb.speedup(out["flat"]["iterations"], out["compositional"]["iterations"])
+    out["speedup_flat_over_compositional"] = sp
+    return out
+
+
+def cmd_compose(args) -> int:
+    from learner_nodes import language_compose as lc
+    cfg = config_from_args(args)
+    d, s = args.directions, args.speeds
+    h = d if args.holdout is None else args.holdout
+    try:
+        lc.check((d, s), args.members, cfg)
+        held = lc.diagonal_holdout((d, s), h) if h else None
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if args.runs < 1:
+        print("error: --runs must be >= 1", file=sys.stderr)
+        return 2
+    if args.plot and not args.scale:
+        print("error: --plot needs --scale", file=sys.stderr)
+        return 2
+    impl = resolve_impl(args.impl, fallback="plain")
+    grids = args.scale or []
+    bar = _bar(args, 2 * args.runs * (1 + (held is not None) + len(grids)), "language compose")
+    main = _compose_pair(d, s, args, cfg, impl, bar)
+    obj = {"command": "compose", "seed": args.seed, "directions": d, "speeds": s, "members": args.members,
+           "runs": args.runs, "impl": impl, "follower_cue": args.follower_cue, "config": cfg.as_dict(), **main}
+    lines = [f"directions={d} speeds={s} members={args.members} runs={args.runs} impl={impl}",
+             f"{'language':14} {'mean':>10} {'min':>7} {'max':>8} {'nc':>4} {'entries':>8}"]
+
+    def row(name, c):
+        mean = f"{c['mean']:.1f}" if c["mean"] is not None else "-"
+        return (f"{name:14} {mean:>10} {c['min'] if c['min'] is not None else '-':>7} "
+                f"{c['max'] if c['max'] is not None else '-':>8} {c['not_converged']:>4} {c['table_entries']['total']:>8}")
+    lines += [row("compositional", main["compositional"]), row(f"flat ({d * s})", main["flat"])]
+    if main["speedup_flat_over_compositional"]:
+        sp = main["speedup_flat_over_compositional"]
+        lines.append(f"flat / compositional mean: {sp['ratio_of_means']:.1f} ({sp['ci95'][0]:.1f}-{sp['ci95'][1]:.1f})")
+    if held is not None:
+        ho = _compose_pair(d, s, args, cfg, impl, bar, held)
+        obj["holdout"] = {"combinations": [list(c) for c in held], **ho}
+        obj["unseen_understood_fraction"] = ho["compositional"]["unseen_understood_fraction"]
+        fl = ho["flat"]["unseen_understood_fraction"]
+        lines.append(f"held out {len(held)} of {d * s} combinations {[tuple(c) for c in held]}: learning on the rest "
+                     f"{ho['compositional']['mean'] or float('nan'):.1f} (nc {ho['compositional']['not_converged']}); "
+                     f"unseen understood on first use: compositional {obj['unseen_understood_fraction']}, "
+                     f"flat {fl}")
+    else:
+        obj["unseen_understood_fraction"] = None
+    if grids:
+        obj["scaling"] = {}
+        for gd, gs in grids:
+            p = _compose_pair(gd, gs, args, cfg, impl, bar)
+            obj["scaling"][f"{gd}x{gs}"] = {"directions": gd, "speeds": gs, "actions": gd * gs, **p}
+            lines += [f"scale {gd}x{gs}:", "  " + row("compositional", p["compositional"]),
+                      "  " + row(f"flat ({gd * gs})", p["flat"])]
+        if args.plot:
+            from socbots_tools.language_beyond_plots import plot_compose_scaling
+            plot_compose_scaling(obj, args.plot)
+            lines.append(f"plot: {args.plot}")
+    bar.close()
     _emit(args, obj, "\n".join(lines))
     return 0
