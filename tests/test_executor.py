@@ -213,7 +213,8 @@ def test_ray_sweep_survives_a_killed_worker_and_an_interruption_and_equals_the_l
     assert local.returncode == 0, local.stderr[-3000:]
 
     cache = tmp_path / "ray" / "trials"
-    ray_cmd = base + ["--out", str(tmp_path / "ray"), "--executor", "ray", "--ray-address", address]
+    ray_cmd = base + ["--out", str(tmp_path / "ray"), "--executor", "ray", "--ray-address", address,
+                      "--cache", str(cache)]
     first = Proc(ray_cmd, name="forage-ray")  # its stderr is a file: no bar
     try:
         victim = wait_until(lambda: _busy_worker(head, "run_trial") or (not first.alive() and -1), 90,

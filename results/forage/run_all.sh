@@ -9,18 +9,18 @@ nice -n 10 socbots forage ablate --seeds 10 --minutes 10 --seed 0 --workers 2 --
 # the learning premise: mean reinforcement per social choice when every behaviour is chosen at random
 nice -n 10 socbots forage signals --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-signals --out $R --json > $R/signals_stdout.json
 # Fig. 4: A_d, A_do and A_dov, 10 trials of 30 simulated minutes each
-nice -n 10 socbots forage learn --reinforcement all --trials 10 --minutes 30 --seed 0 --workers 2 --cache runs/cache/forage-learn --out $R --json > $R/learn_stdout.json
+nice -n 10 socbots forage learn --reinforcement all --trials 10 --minutes 30 --seed 0 --workers 2 --out $R --json > $R/learn_stdout.json
 # the control experiment on the paper's measure (first deliveries, censored), 10 paired seeds
-nice -n 10 socbots forage control --seeds 10 --minutes 30 --seed 0 --workers 2 --cache runs/cache/forage-control --out $R --json > $R/control_stdout.json
+nice -n 10 socbots forage control --seeds 10 --minutes 30 --seed 0 --workers 2 --out $R --json > $R/control_stdout.json
 # today's reading before the social-incentive work, kept as the named preset stop7, beside the new default
-nice -n 10 socbots forage learn --preset stop7 --reinforcement all --trials 10 --minutes 30 --seed 0 --workers 2 --cache runs/cache/forage-learn --out $R/variant_preset_stop7 --json > $R/variant_preset_stop7/learn_stdout.json
-nice -n 10 socbots forage control --preset stop7 --seeds 10 --minutes 30 --seed 0 --workers 2 --cache runs/cache/forage-control --out $R/variant_preset_stop7 --json > $R/variant_preset_stop7/control_stdout.json
+nice -n 10 socbots forage learn --preset stop7 --reinforcement all --trials 10 --minutes 30 --seed 0 --workers 2 --out $R/variant_preset_stop7 --json > $R/variant_preset_stop7/learn_stdout.json
+nice -n 10 socbots forage control --preset stop7 --seeds 10 --minutes 30 --seed 0 --workers 2 --out $R/variant_preset_stop7 --json > $R/variant_preset_stop7/control_stdout.json
 # the interference mechanisms of the basis behaviours switched on (preset interference: IR reaction latency 0.3 s,
 # committed avoidance 1.5 s): the premise, the learning premise and Fig. 4, beside the default
 mkdir -p $R/variant_preset_interference
 nice -n 10 socbots forage ablate --preset interference --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-ablate --out $R/variant_preset_interference --json > $R/variant_preset_interference/ablate_stdout.json
 nice -n 10 socbots forage signals --preset interference --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-signals --out $R/variant_preset_interference --json > $R/variant_preset_interference/signals_stdout.json
-nice -n 10 socbots forage learn --preset interference --reinforcement all --trials 10 --minutes 30 --seed 0 --workers 2 --cache runs/cache/forage-learn --out $R/variant_preset_interference --json > $R/variant_preset_interference/learn_stdout.json
+nice -n 10 socbots forage learn --preset interference --reinforcement all --trials 10 --minutes 30 --seed 0 --workers 2 --out $R/variant_preset_interference --json > $R/variant_preset_interference/learn_stdout.json
 # the sensitivity study: each open magnitude at half and double its default (A_dov, 2 trials each)
 nice -n 10 socbots forage sweep --grid region --functions A_dov --trials 2 --minutes 30 --seed 0 --workers 2 --cache runs/cache/forage-sweep --out $R/sweep --json > $R/sweep/sweep_stdout.json
 # the same learning experiment over the whole node graph (simulator + 4 robot processes, lockstep), 4 trials

@@ -125,9 +125,11 @@ def _cached_parser(sub, name: str, help_text: str, module: str) -> argparse.Argu
     return p
 
 
-def _out_and_cache(args, what: str) -> tuple[str, str | None]:
+def _out_and_cache(args, what: str, default_cache: bool = True) -> tuple[str, str | None]:
+    """The output folder, and the trial cache: ``--cache``, else ``<out>/trials`` for the commands whose trials
+    are kept by default (ablate, signals, sweep); learn and control keep their trials only when asked."""
     out_dir = _out_dir(args, what)
-    return out_dir, args.cache or (os.path.join(out_dir, "trials") if out_dir else None)
+    return out_dir, args.cache or (os.path.join(out_dir, "trials") if out_dir and default_cache else None)
 
 
 def _overrides(args) -> tuple[dict, dict, dict]:
@@ -193,7 +195,7 @@ def _control(args) -> int:
                                    config_overrides=cfg, forage=forage, learner=learner,
                                    stop_fraction=args.stop_fraction if args.stop_fraction > 0 else None,
                                    snapshot_at_s=60.0 if i == 0 else None))
-    args.out, cache = _out_and_cache(args, "control")
+    args.out, cache = _out_and_cache(args, "control", default_cache=False)
     w0 = time.perf_counter()
     with executor_from_args(args, args.workers) as ex:
         trials = run_many(specs, workers=args.workers, progress=_progress(args), desc="control", cache_dir=cache,
@@ -303,7 +305,7 @@ def _sweep(args) -> int:
 
 
 def _learn(args) -> int:
-    args.out, cache = _out_and_cache(args, "learn")
+    args.out, cache = _out_and_cache(args, "learn", default_cache=False)
     if args.ros and (args.executor != "local" or args.ray_address):
         raise SystemExit("forage learn --ros runs one node graph at a time on this host; --executor and "
                          "--ray-address apply to headless trials")
