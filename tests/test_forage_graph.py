@@ -96,21 +96,33 @@ FIRST = 8  # decisions per robot
 
 
 def test_a_headless_run_and_a_lockstep_graph_run_with_one_seed_take_the_same_first_social_decisions(
-        spawns, ros, tmp_path):
+        spawns, ros, procs, tmp_path):
     """The README's central claim: the graph runs the headless code. With one seed, each robot's first
     social decisions (the time, the condition, the peer and the behaviour chosen) are the same in both.
     Later they may drift apart: DDS does not order messages across topics, so now and then a radio packet
-    lands one tick late in the graph (README, Architecture)."""
+    lands one tick late in the graph (README, Architecture).
+
+    The graph is the one `socbots run` starts (the same seeds and arguments), with the robots started first: the
+    simulator, and so the first decision, waits until this test has discovered every robot's event publisher
+    (events are volatile: one published before the test's subscription matches is lost)."""
+    from msgs_json.seeding import world_seed
     from socbots_tools.forage_run import decision, run_trial
+    from socbots_tools.launcher import sim_argv, socbots_argv
     from socbots_tools.trial import TrialConfig
-    headless = run_trial(TrialConfig(mode="A_dov", seed=3, minutes=0.5, first_decisions=FIRST))["first_decisions"]
-    argv = [SOCBOTS, "run", "--robots", "4", "--learner", "A_dov", "--minutes", "0.5", "--seed", "3",
-            "--output", str(tmp_path), "--json", "--quiet"]
+    from graph import wait_until
+    seed = 3
+    headless = run_trial(TrialConfig(mode="A_dov", seed=seed, minutes=0.5, first_decisions=FIRST))["first_decisions"]
     for rid in range(1, 5):
         ros.subscribe(f"/robot_{rid}/behaviour/events", String, qos.EVENT)
-        argv += ["--wait-for-subscriber", f"/robot_{rid}/behaviour/events"]  # no event is published unheard
-    out = subprocess.run(argv, capture_output=True, text=True, timeout=600, env=child_env())
-    assert out.returncode == 0, f"socbots run failed:\n{out.stderr[-3000:]}"
+        procs.start(socbots_argv("robot", "--id", str(rid), "--learner", "A_dov", "--seed", str(seed),
+                                 "--checkpoint", str(tmp_path / f"learner_{rid}.json")), name=f"robot_{rid}")
+    for rid in range(1, 5):
+        topic = f"/robot_{rid}/behaviour/events"
+        wait_until(lambda t=topic: ros.node.count_publishers(t) >= 1, 60, f"robot_{rid}'s publisher of {topic}")
+    events = ",".join(f"/robot_{rid}/behaviour/events" for rid in range(1, 5))
+    sim = procs.start(sim_argv(4, world_seed(seed), "max", True, 30.0, tmp_path / "sim_summary.json",
+                               extra_params={"startup_subscribers": events}), name="sim")
+    assert sim.wait(300) == 0, sim.describe()
     for rid in range(1, 5):
         events = [codec.decode("experiment_event", m.data) for m in ros.got(f"/robot_{rid}/behaviour/events")]
         graph = [decision(e) for e in events if e["event"] == "social_condition"][:FIRST]

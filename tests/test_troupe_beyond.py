@@ -24,16 +24,20 @@ def _troupe(tmp_path, robots, *args):
 
 
 def _judged_as_performed(ros, rid, j, history):
-    """How many of ``history``'s iterations show robot ``rid`` (column j) judged as what it performed."""
+    """Robot ``rid`` (column j) judged as what it performed, in every iteration of ``history`` from the first
+    action event the test heard from it (its subscription may match the robot's publisher a little after the
+    first iterations: the events are volatile). Returns (its action events, the iterations checked)."""
     events = [codec.decode("experiment_event", m.data) for m in ros.got(f"/robot_{rid}/behaviour/events")]
     acted = [e for e in events if e["event"] == "action"]
+    heard_from = acted[0]["stamp"] if acted else float("inf")
     checked = 0
     for rec in history:
+        if rec["t_ir"] + 0.7 < heard_from:
+            continue
         started = [e["behaviour"] for e in acted if rec["t_ir"] <= e["stamp"] <= rec["t_ir"] + 0.7]
-        if started:
-            assert started == [rec["judged"][j]], \
-                f"iteration {rec['iteration']}: robot_{rid} performed {started}, judged {rec['judged'][j]}"
-            checked += 1
+        assert started == [rec["judged"][j]], \
+            f"iteration {rec['iteration']}: robot_{rid} performed {started}, judged {rec['judged'][j]}"
+        checked += 1
     return acted, checked
 
 
@@ -90,4 +94,5 @@ def test_compositional_troupe_converges_in_the_graph_with_a_factored_dialect(spa
     assert {words[0][0], words[2][0]} == {0, 1} and {words[0][1], words[1][1]} == {0, 1}, f"words not distinct: {words}"
     for j, rid in enumerate((1, 2)):
         _, checked = _judged_as_performed(ros, rid, j, history)
-        assert checked == len(history), f"robot_{rid}: only {checked} of {len(history)} iterations could be checked"
+        assert checked >= len(history) // 2, \
+            f"robot_{rid}: its events were heard for only {checked} of {len(history)} iterations"

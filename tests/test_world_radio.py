@@ -111,3 +111,31 @@ def test_reinforcement_reaches_every_robot():
     assert tick.reinforcement == {1: [1], 2: [1], 3: [1]}
     assert w.step().reinforcement == {1: [], 2: [], 3: []}
     assert w.instructor_reinforcement("good") is False
+
+
+def _at(w, t):
+    while w.time < t - 1e-9:
+        w.step()
+
+
+def test_a_packet_a_tick_late_does_not_cost_the_next_its_slot_but_the_rate_stays_one_per_second():
+    """The simulator node tolerates one control tick of lateness (a packet can land a tick after its robot's
+    answer): the next on-time packet is taken; a sender trying to go faster still gets at most 1 Hz."""
+    tick = radio_world().config["physics"]["control_dt"]
+    w = radio_world()
+    _at(w, 1.1)  # the packet of t = 1.0, taken a tick late
+    assert w.radio_send(1, PKT, late_tolerance_s=tick)
+    _at(w, 2.0)
+    assert w.radio_send(1, PKT, late_tolerance_s=tick), "the on-time packet after a late one was dropped"
+    strict = radio_world()
+    _at(strict, 1.1)
+    assert strict.radio_send(1, PKT)
+    _at(strict, 2.0)
+    assert not strict.radio_send(1, PKT), "headless (no tolerance), packets must be a whole period apart"
+    fast = radio_world()
+    sent = 0
+    for k in range(1, 101):  # tries every 0.9 s for 90 s
+        _at(fast, 0.9 * k)
+        sent += fast.radio_send(1, PKT, late_tolerance_s=tick)
+    assert sent <= 90 + 1, f"{sent} packets taken in 90 s"
+    assert fast.stats[1]["radio_dropped_rate"] == 100 - sent > 0

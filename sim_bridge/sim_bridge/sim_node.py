@@ -256,7 +256,8 @@ class SimNode(Node):
         if not self._one_voice(r, "radio packet", info):
             return
         data = shared_conv.packet_bytes(msg)
-        if not self.world.radio_send(r, data):
+        # a packet can land a control tick late (DDS orders no messages across topics): tolerated, the rate is not
+        if not self.world.radio_send(r, data, late_tolerance_s=self.world.config["physics"]["control_dt"]):
             self._reject(r, "radio_dropped", f"{len(data)}-byte packet dropped (size, rate or range rules)")
 
     def on_instructor_ir(self, msg: UInt8):

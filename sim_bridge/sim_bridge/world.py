@@ -146,7 +146,7 @@ class _Robot:
         "rid", "idx", "body", "base", "fingers", "bar", "control", "pivot", "gear",
         "grip_cmd", "lift_cmd", "grip_pos", "lift_h", "fingers_up", "bar_on",
         "held", "grasp_joint", "grasp_anchor", "gripper_moving",
-        "bump", "contacts", "used_ah", "last_tx", "radio_tx", "next_fix", "rng", "stats",
+        "bump", "contacts", "used_ah", "last_tx", "radio_tat", "radio_tx", "next_fix", "rng", "stats",
         "motor_current", "battery_current", "knocked",
     )
 
@@ -323,6 +323,7 @@ class World:
             r.knocked = False
             r.used_ah = 0.0
             r.last_tx = None
+            r.radio_tat = None
             r.radio_tx = False
             rate = cfg["positioning"]["rate_hz"]
             r.next_fix = (i / self.n_robots) / rate  # first fixes staggered over one period
@@ -604,9 +605,15 @@ class World:
             r.lift_cmd = cmd["lift"]
         return True
 
-    def radio_send(self, rid: int, data: bytes) -> bool:
+    def radio_send(self, rid: int, data: bytes, late_tolerance_s: float = 0.0) -> bool:
         """Broadcast one packet from robot ``rid``. Exactly 6 bytes, its header's sender nibble ``rid``, at
-        most ``radio.max_rate_hz`` per robot (simulated time); otherwise dropped (False) and counted."""
+        most ``radio.max_rate_hz`` per robot (simulated time); otherwise dropped (False) and counted.
+
+        ``late_tolerance_s`` (the simulator node: one control tick) lets a packet come that much before its slot
+        when the one before it was taken late (DDS does not order messages across topics, so a robot's packet can
+        land a tick after its answer), while the long-run rate stays at most ``max_rate_hz`` (a GCRA: each packet
+        books the next slot one period after its own or the booked one, whichever is later). Headless, 0: the
+        packets must be a whole period apart."""
         r = self._robot(rid, "radio_send")
         if r is None:
             return False
@@ -625,11 +632,17 @@ class World:
             return False
         rc = self.config["radio"]
         now = self.time
-        if _too_soon(r.last_tx, now, rc["max_rate_hz"]):
+        if late_tolerance_s > 0:
+            too_soon = r.radio_tat is not None and now < r.radio_tat - late_tolerance_s - 1e-6
+        else:
+            too_soon = _too_soon(r.last_tx, now, rc["max_rate_hz"])
+        if too_soon:
             r.stats["radio_dropped_rate"] += 1
-            self._throttle.warn("radio_dropped_rate", "robot %d: radio packet dropped: over %g packet/s (last %.2f s ago)",
+            self._throttle.warn("radio_dropped_rate",
+                                "robot %d: radio packet dropped: over %g packet/s (last %.2f s ago)",
                                 r.rid, rc["max_rate_hz"], now - r.last_tx)
             return False
+        r.radio_tat = max(now, r.radio_tat if r.radio_tat is not None else now) + 1.0 / rc["max_rate_hz"]
         r.last_tx = now
         r.radio_tx = True
         r.stats["radio_sent"] += 1
