@@ -30,6 +30,8 @@ def register(subparsers) -> None:
     s.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     s.add_argument("--ros", action="store_true", help="benchmark the sim node and robot nodes over DDS instead")
     s.add_argument("--lockstep", action="store_true", help="with --ros: lockstep clock (the sim waits for every robot)")
+    from socbots_tools.hosts_bench import add_arguments as add_hosts_arguments  # --hosts N, --delay-ms, --loss
+    add_hosts_arguments(s)
     s.add_argument("--no-controller", action="store_true", help="headless: robots get one constant command, no controller")
     s.add_argument("--profile", type=int, default=0, metavar="N",
                    help="headless: run under cProfile and print the top N functions to stderr")
@@ -43,6 +45,9 @@ def register(subparsers) -> None:
 def _run(args: argparse.Namespace) -> int:
     if args.robots < 1 or args.seconds <= 0:
         print("bench sim: --robots must be >= 1 and --seconds > 0", file=sys.stderr)
+        return 2
+    if args.hosts and not args.ros:
+        print("bench sim: --hosts needs --ros (it places the graph's processes on hosts)", file=sys.stderr)
         return 2
     if args.ros:
         try:

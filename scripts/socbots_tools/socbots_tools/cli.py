@@ -23,6 +23,7 @@ SUBCOMMAND_MODULES = [
     "socbots_tools.forage_cli",      # forage
     "socbots_tools.language_cli",  # language
     "socbots_tools.bag_cli",          # record, replay, render
+    "socbots_tools.hosts",            # hosts (network namespaces as test hosts)
 ]
 
 
