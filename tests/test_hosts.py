@@ -132,7 +132,7 @@ def test_lockstep_graph_across_five_hosts_matches_the_one_host_run_in_tick_struc
     host (the default graph)."""
     _skip_unless_hosts(impaired=True)
     from socbots_tools.graph_bench import run_pattern_graph
-    from socbots_tools.hosts_bench import run_on_hosts
+    from socbots_tools.graph_bench import run_on_hosts
     one = run_pattern_graph(4, SECONDS, SEED, lockstep=True)
     assert one is not None, "the one-host graph failed (see stderr)"
     hosts = H.up(5, prefix, link=H.Link(delay_ms=2.0))

@@ -30,7 +30,7 @@ def register(subparsers) -> None:
     s.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     s.add_argument("--ros", action="store_true", help="benchmark the sim node and robot nodes over DDS instead")
     s.add_argument("--lockstep", action="store_true", help="with --ros: lockstep clock (the sim waits for every robot)")
-    from socbots_tools.hosts_bench import add_arguments as add_hosts_arguments  # --hosts N, --delay-ms, --loss
+    from socbots_tools.graph_bench import add_arguments as add_hosts_arguments  # --hosts N, --delay-ms, --loss
     add_hosts_arguments(s)
     s.add_argument("--no-controller", action="store_true", help="headless: robots get one constant command, no controller")
     s.add_argument("--profile", type=int, default=0, metavar="N",
