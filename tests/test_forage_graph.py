@@ -87,7 +87,7 @@ def test_forage_learn_headless_and_over_the_graph_report_the_same_measures(spawn
     assert ros["ros"] and (tmp_path / "learn_ros_A_do.json").exists()
     # the same measures: every key of the headless result and of its trials is in the graph's, and vice versa
     # (beyond what only one of them can know: the headless run's parameters, the graph's "ros" flag)
-    assert set(headless) - {"params"} == set(ros) - {"ros"}, (sorted(headless), sorted(ros))
+    assert set(headless) - {"params"} == set(ros) - {"ros", "graph"}, (sorted(headless), sorted(ros))
     assert set(headless["summary"]) == set(ros["summary"]), (sorted(headless["summary"]), sorted(ros["summary"]))
     assert set(headless["trials"][0]) == set(ros["trials"][0]), (sorted(headless["trials"][0]), sorted(ros["trials"][0]))
 

@@ -75,6 +75,9 @@ def register(subparsers) -> None:
     lr.add_argument("--checkpoints", default=None, help="write each learner's final learner_state JSON here")
     lr.add_argument("--ros", action="store_true", help="run over the ROS graph (socbots_tools.forage_graph) "
                     "instead of headless")
+    from socbots_tools.graph_bench import add_arguments as add_hosts_arguments
+    add_hosts_arguments(lr, "with --ros: the simulator (and this command's monitor) on one test host, the robots "
+                        "spread over N more (network namespaces; root)")
     lr.set_defaults(func=_learn)
 
     ab = _cached_parser(sub, "ablate", "the premise, rule by rule: the desired policy against each one-rule swap",

@@ -14,6 +14,19 @@ from pathlib import Path
 
 
 def run(args) -> int:
+    if getattr(args, "hosts", 0):  # robots on separate hosts: this process joins the simulator's host
+        from socbots_tools import hosts as H
+        try:
+            link = H.Link(args.delay_ms, args.jitter_ms, args.loss)
+            with H.session(args.hosts + 1, link, stem="sbf", seed=args.seed) as hosts:
+                return _run(args, hosts.prefix)
+        except H.HostsError as exc:
+            print(f"forage learn --ros --hosts: {exc}", file=sys.stderr)
+            return 2
+    return _run(args, "")
+
+
+def _run(args, hosts: str) -> int:
     from socbots_tools.forage_results import emit_learn, learn_result
     from socbots_tools.forage_run import group_learning
     from socbots_tools.run_cli import graph_trial
@@ -28,12 +41,13 @@ def run(args) -> int:
     results = {}
     w0 = time.perf_counter()
     for fn in fns:
-        trials = []
+        trials, graph_counts = [], []
         for i in range(args.trials):
             seed = args.seed + i
             cfg = TrialConfig(mode=fn, seed=seed, minutes=args.minutes, n_robots=4,
                               graph=GraphOptions(command="forage-learn", output=str(out_dir / f"{fn}_seed{seed}"),
-                                                 quiet=args.quiet, ros_args=tuple(getattr(args, "ros_args", None) or ())))
+                                                 quiet=args.quiet, ros_args=tuple(getattr(args, "ros_args", None) or ()),
+                                                 hosts=hosts))
             summ, _ = graph_trial(cfg, sample_every=args.record_every, quiet=args.quiet)
             if not summ["ok"]:
                 print(f"forage learn --ros: trial {fn} seed {seed} failed ({summ['state']}); logs in "
@@ -54,12 +68,31 @@ def run(args) -> int:
                                       "matrix": states[rid]["matrix"]} for rid in states},
                      **group_learning(learned, fractions)}
             trials.append(trial)
+            graph_counts.append(_graph_counts(summ, seed))
             if not args.quiet:
                 print(f"{fn} seed {seed}: converged {trial['converged']}, policy fraction "
                       f"{trial['policy_fraction']:.2f}, {trial['wall_s']:.0f} s wall", file=sys.stderr)
         res = learn_result(fn, trials, args, ros=True)
+        res["graph"] = {"hosts": args.hosts if hosts else 0, "link": _link(args) if hosts else None,
+                        "trials": graph_counts}
         results[fn] = res
         if args.out:
             Path(args.out).mkdir(parents=True, exist_ok=True)
             (Path(args.out) / f"learn_ros_{fn}.json").write_text(json.dumps(res, indent=1))
     return emit_learn(results, fns, args.json, round(time.perf_counter() - w0, 1), ros=True)
+
+
+def _link(args) -> dict:
+    return {"delay_ms": args.delay_ms, "jitter_ms": args.jitter_ms, "loss_pct": args.loss}
+
+
+def _graph_counts(summ: dict, seed: int) -> dict:
+    """What the simulator counted of the graph in one trial: lockstep timeouts, watchdog stops, answered ticks."""
+    f = Path(summ["output"]) / "sim_summary.json"
+    s = json.loads(f.read_text()) if f.exists() else {"counts": {}, "ticks": 0}
+    counts = s["counts"].values()
+    return {"seed": seed, "output": summ["output"], "ticks": s["ticks"],
+            "lockstep_timeouts": sum(c.get("lockstep_timeouts", 0) for c in counts),
+            "watchdog_stops": sum(c.get("watchdog_stops", 0) for c in counts),
+            "answered_fraction": round(sum(c.get("cmd_vel_received", 0) for c in counts)
+                                       / max(1, s["ticks"] * max(1, len(s["counts"]))), 4)}

@@ -62,11 +62,18 @@ def run_pattern_graph(robots: int, seconds: float, seed: int, lockstep: bool, co
                 "robot", "--id", str(rid), "--behaviour", "pattern", "--ros-args", "-p", "v:=0.05", "-p", "w:=0.2",
                 "-p", "beacon_period_s:=1.5")))
         sim = graph.children[0]
+        cpu: dict[str, float] = {}
+
+        def poll():
+            for c in graph.children:  # each process's CPU seconds, the last value seen before it ended
+                if c.alive():
+                    cpu[c.name] = _cpu_seconds(c.popen.pid) or cpu.get(c.name, 0.0)
+            if on_poll:
+                on_poll(graph)
         wall0 = time.monotonic()
         graph.start(extra_env)
         try:
-            state = wait_graph(graph, sim, timeout_wall=120 + 5 * seconds,
-                               on_poll=(lambda: on_poll(graph)) if on_poll else None)
+            state = wait_graph(graph, sim, timeout_wall=120 + 5 * seconds, on_poll=poll)
         finally:
             graph.stop()
         if state != "done" or not summary.exists():
@@ -83,13 +90,25 @@ def run_pattern_graph(robots: int, seconds: float, seed: int, lockstep: bool, co
             # cmd_vel answers per sensor bundle published: 1.0 when every robot kept up with every tick
             "answered_fraction": round(sum(c.get("cmd_vel_received", 0) for c in counts)
                                        / max(1, s["ticks"] * robots), 3),
+            # CPU seconds over each process's life (start-up included), sampled every 0.2 s
+            "cpu_seconds": {"sim": round(cpu.get("sim", 0.0), 2),
+                            "robot_mean": round(sum(v for k, v in cpu.items() if k != "sim") / robots, 2)},
             "summary": s}
 
 
-def add_arguments(p) -> None:
-    p.add_argument("--hosts", type=int, default=0, metavar="N",
-                   help="with --ros: spread the robots over N hosts (network namespaces; root), the simulator on "
-                        "one more, and print the one-host figure beside it")
+def _cpu_seconds(pid: int) -> float | None:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime + stime
+
+
+def add_arguments(p, hosts_help: str = "with --ros: spread the robots over N hosts (network namespaces; root), "
+                  "the simulator on one more, and print the one-host figure beside it") -> None:
+    """--hosts N, --delay-ms, --jitter-ms, --loss (see :mod:`socbots_tools.hosts`)."""
+    p.add_argument("--hosts", type=int, default=0, metavar="N", help=hosts_help)
     p.add_argument("--delay-ms", type=float, default=0.0, help="with --hosts: added delay per link end and "
                    "direction, ms (a host-to-host packet crosses two link ends)")
     p.add_argument("--jitter-ms", type=float, default=0.0, help="with --hosts: jitter, +- ms")
@@ -126,7 +145,9 @@ def run_hosts(args) -> int:
     H.down_stale("sbb")
     try:
         hosts = H.up(args.hosts + 1, prefix, link=link, seed=args.seed)
+        before = H.port_counters(prefix, 0)
         many = run_on_hosts(hosts, args.robots, args.seconds, args.seed, args.lockstep, args.config or "")
+        after = H.port_counters(prefix, 0)
         info = hosts.to_dict()
     except H.HostsError as exc:
         print(f"bench sim --hosts: {exc}", file=sys.stderr)
@@ -136,12 +157,14 @@ def run_hosts(args) -> int:
     if many is None:
         return 1
     keys = ("sim_seconds", "wall_seconds", "real_time_factor", "answered_fraction", "lockstep_timeouts",
-            "watchdog_stops", "total_wall_seconds")
+            "watchdog_stops", "total_wall_seconds", "cpu_seconds")
     res = {"robots": args.robots, "ros": True, "lockstep": bool(args.lockstep), "seed": args.seed,
            "hosts": args.hosts, "link": {"delay_ms": link.delay_ms, "jitter_ms": link.jitter_ms,
                                          "loss_pct": link.loss_pct}, "impairment": info["backend"],
            "dds": dict(H.HOST_DDS_ENV),
            "one_host": {k: one[k] for k in keys}, "multi_host": {k: many[k] for k in keys}}
+    # what crossed the simulator's link (start-up and discovery included), per simulated second
+    res["sim_link_per_sim_s"] = {k: round((after[k] - before[k]) / max(1e-9, many["sim_seconds"]), 1) for k in before}
     if args.json:
         print(json.dumps(res))
     else:
@@ -153,4 +176,7 @@ def run_hosts(args) -> int:
         for name, r in (("one host", one), ("multi-host", many)):
             print(f"{name:12} {r['real_time_factor']:7.2f} {r['answered_fraction']:9.3f} {r['lockstep_timeouts']:9d} "
                   f"{r['watchdog_stops']:9d}")
+        link_s = res["sim_link_per_sim_s"]
+        print(f"simulator's link per simulated second: {link_s['from_host_bytes'] / 1e3:.1f} kB out, "
+              f"{link_s['to_host_bytes'] / 1e3:.1f} kB in")
     return 0

@@ -21,6 +21,7 @@ or enters host i through ``eth0`` is delayed by ``delay_ms`` (+- ``jitter_ms``) 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import ipaddress
 import json
 import os
@@ -335,7 +336,7 @@ def down(prefix: str = DEFAULT_PREFIX) -> list[str]:
         return []
     gone = []
     for ns in namespaces(prefix):
-        pids = ns_pids(ns)
+        pids = [p for p in ns_pids(ns) if p != os.getpid()]
         if pids:
             _end(pids)
         _run("ip", "netns", "del", ns, check=False)
@@ -358,6 +359,60 @@ def down_stale(stem: str) -> list[str]:
         if head.startswith(stem) and head[len(stem):].isdigit() and not _alive(int(head[len(stem):])):
             prefixes.add(head)
     return [ns for p in sorted(prefixes) for ns in down(p)]
+
+
+def port_counters(prefix: str, i: int) -> dict:
+    """Bytes and packets through host i's bridge port so far (``to_host``: towards it, ``from_host``: from it)."""
+    r = _run("ip", "-n", bridge_ns(prefix), "-s", "-j", "link", "show", f"h{i}", check=False)
+    try:
+        st = json.loads(r.stdout)[0]["stats64"]
+    except (json.JSONDecodeError, IndexError, KeyError):
+        return {"to_host_bytes": 0, "to_host_packets": 0, "from_host_bytes": 0, "from_host_packets": 0}
+    return {"to_host_bytes": st["tx"]["bytes"], "to_host_packets": st["tx"]["packets"],
+            "from_host_bytes": st["rx"]["bytes"], "from_host_packets": st["rx"]["packets"]}
+
+
+CLONE_NEWNET = 0x40000000
+
+
+def _setns(fd: int) -> None:
+    import ctypes
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.setns(fd, CLONE_NEWNET) != 0:
+        err = ctypes.get_errno()
+        raise HostsError(f"setns: {os.strerror(err)}")
+
+
+@contextlib.contextmanager
+def session(n: int, link: Link | None = None, stem: str = "sbs", seed: int = 0):
+    """Build N hosts under a prefix of this process's own, move this process onto host 0 (the simulator's
+    host: a monitor in this process then follows the graph) with the multi-host DDS settings, and undo all of
+    it at the end. Call it before this process initialises rclpy. Yields the :class:`Hosts`."""
+    why = impairment_unavailable() if link and link.impaired() else unavailable()
+    if why:
+        raise HostsError(why)
+    down_stale(stem)
+    prefix = f"{stem}{os.getpid()}"
+    saved_env = {k: os.environ.get(k) for k in HOST_DDS_ENV}
+    home = os.open("/proc/self/ns/net", os.O_RDONLY)
+    try:
+        hosts = up(n, prefix, link=link, seed=seed)
+        fd = os.open(f"/run/netns/{hosts.ns(0)}", os.O_RDONLY)
+        try:
+            _setns(fd)
+        finally:
+            os.close(fd)
+        os.environ.update(HOST_DDS_ENV)
+        yield hosts
+    finally:
+        _setns(home)
+        os.close(home)
+        for k, v in saved_env.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        down(prefix)
 
 
 def status(prefix: str = DEFAULT_PREFIX) -> dict:

@@ -41,14 +41,16 @@ def graph_trial(cfg: TrialConfig, sample_every: float = 0.0, quiet: bool = False
     out.mkdir(parents=True, exist_ok=True)
     summary_file = out / "sim_summary.json"
     graph = Graph(out / "logs", ros_args=list(g.ros_args))
+    place, host_env = _placement(g.hosts)
     # the world gets the same derived seed as in a headless trial with this master seed
     # the simulator starts once this process's monitor listens too (it follows /sim/world)
-    sim = graph.add("sim", sim_argv(cfg.n_robots, world_seed(cfg.seed), g.rtf, g.lockstep, duration, summary_file,
-                                    extra_params=startup_subscribers("/sim/world", *g.wait_for_subscriber)))
+    sim = graph.add("sim", place("sim", sim_argv(cfg.n_robots, world_seed(cfg.seed), g.rtf, g.lockstep, duration,
+                                                 summary_file,
+                                                 extra_params=startup_subscribers("/sim/world", *g.wait_for_subscriber))))
     for rid in range(1, cfg.n_robots + 1):
         argv = socbots_argv("robot", "--id", str(rid), "--learner", cfg.mode, "--seed", str(cfg.seed),
                             "--checkpoint", str(out / f"learner_{rid}.json"))
-        graph.add(f"robot_{rid}", argv)
+        graph.add(f"robot_{rid}", place(f"robot_{rid}", argv))
     if g.record:
         graph.add("record", socbots_argv("record", "--all", "--output", g.record))
     if g.view:
@@ -85,7 +87,7 @@ def graph_trial(cfg: TrialConfig, sample_every: float = 0.0, quiet: bool = False
 
     timeout = g.timeout_s or (20 * duration + 120)
     wall0 = time.monotonic()
-    graph.start()
+    graph.start(host_env)
     try:
         state = wait_graph(graph, sim, timeout, on_poll=poll, poll_s=0.05)
     except KeyboardInterrupt:
@@ -117,6 +119,17 @@ def graph_trial(cfg: TrialConfig, sample_every: float = 0.0, quiet: bool = False
     (out / "summary.json").write_text(json.dumps(public_summary(summary), indent=1))
     summary["ok"] = state == "done" and all(c in (0, None) for c in codes.values())
     return summary, graph
+
+
+def _placement(prefix: str):
+    """(place(name, argv), env) for a graph on the test hosts ``prefix`` (socbots_tools.hosts), or on this one.
+    The calling process must already be on host 0 (:func:`socbots_tools.hosts.enter`): its monitor follows the
+    graph from the simulator's host."""
+    if not prefix:
+        return (lambda _name, argv: argv), None
+    from socbots_tools import hosts as H
+    h = H.Hosts(prefix, len([ns for ns in H.namespaces(prefix) if not ns.endswith("-br")]))
+    return h.placement(), dict(H.HOST_DDS_ENV)
 
 
 def public_summary(summary: dict) -> dict:

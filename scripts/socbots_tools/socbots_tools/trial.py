@@ -32,6 +32,7 @@ class GraphOptions:
     ros_args: tuple[str, ...] = ()         # --ros-args ... for every process
     command: str = "run"                   # names the output folder and the log lines
     quiet: bool = False                    # no progress bar
+    hosts: str = ""                        # prefix of test hosts (socbots_tools.hosts): sim on h0, robots on h1..
 
     @classmethod
     def from_args(cls, args, command: str | None = None) -> "GraphOptions":
