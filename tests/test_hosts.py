@@ -151,7 +151,8 @@ def test_lockstep_graph_across_five_hosts_matches_the_one_host_run_in_tick_struc
     for rid in range(1, 5):
         for name, s in (("one host", a), ("across hosts", b)):
             c = s["counts"][f"robot_{rid}"]
-            assert c.get("cmd_vel_received") == s["ticks"], f"{name}: robot_{rid} answered {c} of {s['ticks']} ticks"
+            # (the lockstep start-up handshake may repeat the first bundle: an answer more, never fewer)
+            assert c.get("cmd_vel_received", 0) >= s["ticks"], f"{name}: robot_{rid} answered {c} of {s['ticks']} ticks"
             assert not c.get("lockstep_timeouts") and not c.get("watchdog_stops"), f"{name}: robot_{rid}: {c}"
         wa, wb = a["world_stats"][str(rid)], b["world_stats"][str(rid)]
         # the same world: constant commands in lockstep give the same collisions
@@ -162,3 +163,21 @@ def test_lockstep_graph_across_five_hosts_matches_the_one_host_run_in_tick_struc
         assert wb["radio_rx"] > 0, f"robot_{rid} heard no radio across hosts: {wb}"
     assert shm and not any(shm.values()), f"processes on test hosts mapped Fast DDS shared memory: {shm}"
     assert time.monotonic() - t0 < 60, f"the multi-host run took {time.monotonic() - t0:.0f} s"
+
+
+def test_without_multicast_the_graph_across_hosts_finds_its_peers_through_ros_static_peers(prefix):
+    """A network without multicast (every multicast packet dropped in and out of each host): discovery
+    then needs ROS_STATIC_PEERS, the unicast addresses of the other hosts."""
+    import shutil
+    if not shutil.which("iptables"):
+        pytest.skip("blocking multicast needs the iptables program")
+    from socbots_tools.graph_bench import run_pattern_graph
+    hosts = H.up(3, prefix, multicast=False)
+    for i in range(3):
+        rules = subprocess.run(hosts.argv(i, ["iptables", "-w", "-S"]), capture_output=True, text=True).stdout
+        assert rules.count("-d 224.0.0.0/4 -j DROP") == 2, f"host {i} does not drop multicast both ways:\n{rules}"
+    peers = ";".join(hosts.address(i) for i in range(3))
+    res = run_pattern_graph(2, 3.0, SEED, lockstep=True, place=hosts.placement(),
+                            extra_env={**H.HOST_DDS_ENV, "ROS_STATIC_PEERS": peers})
+    assert res is not None, "the graph with static peers failed (see stderr)"
+    assert res["answered_fraction"] == 1.0 and res["lockstep_timeouts"] == 0, res

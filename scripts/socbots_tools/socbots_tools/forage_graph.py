@@ -91,7 +91,7 @@ def _graph_counts(summ: dict, seed: int) -> dict:
     f = Path(summ["output"]) / "sim_summary.json"
     s = json.loads(f.read_text()) if f.exists() else {"counts": {}, "ticks": 0}
     counts = s["counts"].values()
-    return {"seed": seed, "output": summ["output"], "ticks": s["ticks"],
+    return {"seed": seed, "output": summ["output"], "ticks": s["ticks"], "real_time_factor": s.get("real_time_factor"),
             "lockstep_timeouts": sum(c.get("lockstep_timeouts", 0) for c in counts),
             "watchdog_stops": sum(c.get("watchdog_stops", 0) for c in counts),
             "answered_fraction": round(sum(c.get("cmd_vel_received", 0) for c in counts)

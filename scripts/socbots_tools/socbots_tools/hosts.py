@@ -177,9 +177,11 @@ def ns_pids(ns: str) -> list[int]:
 
 
 def up(n: int, prefix: str = DEFAULT_PREFIX, subnet: str = DEFAULT_SUBNET, link: Link | None = None,
-       impaired_hosts: list[int] | None = None, backend: str = "auto", seed: int = 0) -> Hosts:
+       impaired_hosts: list[int] | None = None, backend: str = "auto", seed: int = 0,
+       multicast: bool = True) -> Hosts:
     """Build N hosts (replacing any left with this prefix); ``link`` on every host in ``impaired_hosts``
-    (default: all)."""
+    (default: all). ``multicast=False`` drops every multicast packet in and out of each host (iptables), as
+    on networks without multicast: DDS then finds its peers only through ROS_STATIC_PEERS."""
     why = unavailable()
     if why:
         raise HostsError(why)
@@ -206,6 +208,13 @@ def up(n: int, prefix: str = DEFAULT_PREFIX, subnet: str = DEFAULT_SUBNET, link:
             _run("ip", "-n", ns, "addr", "add", f"{hosts.address(i)}/{net.prefixlen}", "dev", IFACE)
             _run("ip", "-n", ns, "link", "set", IFACE, "up")
             _run("ip", "-n", ns, "route", "add", "224.0.0.0/4", "dev", IFACE)
+        if not multicast:
+            if not shutil.which("iptables"):
+                raise HostsError("blocking multicast needs the `iptables` program (Debian: apt-get install iptables)")
+            for i in range(n):
+                for chain in ("OUTPUT", "INPUT"):  # inserted first: ahead of any NFQUEUE rule
+                    _run("ip", "netns", "exec", hosts.ns(i), "iptables", "-w", "-I", chain, "1", "-d", "224.0.0.0/4",
+                         "-j", "DROP")
         targets = list(range(n)) if impaired_hosts is None else impaired_hosts
         if link.impaired():
             for i in targets:
@@ -287,8 +296,10 @@ def _clear_impairment(prefix: str, i: int) -> None:
     _run("tc", "-n", ns, "qdisc", "del", "dev", IFACE, "root", check=False)
     _run("tc", "-n", br, "qdisc", "del", "dev", f"h{i}", "root", check=False)
     if shutil.which("iptables"):
-        for chain in ("OUTPUT", "INPUT"):
-            _run("ip", "netns", "exec", ns, "iptables", "-w", "-F", chain, check=False)
+        for chain, flag in (("OUTPUT", "-o"), ("INPUT", "-i")):  # the NFQUEUE rules only (not a multicast block)
+            rule = [chain, flag, IFACE, "-j", "NFQUEUE", "--queue-num", "0", "--queue-bypass"]
+            while _run("ip", "netns", "exec", ns, "iptables", "-w", "-D", *rule, check=False).returncode == 0:
+                pass
     pidfile = os.path.join(_state_dir(), f"{ns}.netem.pid")
     if os.path.exists(pidfile):
         try:
@@ -447,6 +458,8 @@ def register(subparsers) -> None:
     _link_args(u)
     u.add_argument("--subnet", default=DEFAULT_SUBNET, help=f"IPv4 subnet inside the namespaces ({DEFAULT_SUBNET})")
     u.add_argument("--only", default="", help="impair only these hosts, comma-separated indices (default: all)")
+    u.add_argument("--no-multicast", action="store_true", help="drop all multicast in and out of every host, as on "
+                   "networks without it (DDS then needs ROS_STATIC_PEERS)")
     d = sub.add_parser("down", help="remove every namespace with the prefix, ending the processes inside")
     s = sub.add_parser("status", help="what exists with the prefix")
     i = sub.add_parser("impair", help="change one host's link impairment")
@@ -473,7 +486,7 @@ def _cli(args) -> int:
         if args.hosts_action == "up":
             only = [int(x) for x in args.only.split(",") if x.strip()] or None
             res = up(args.hosts, args.prefix, args.subnet, Link(args.delay_ms, args.jitter_ms, args.loss), only,
-                     args.backend, args.seed).to_dict()
+                     args.backend, args.seed, multicast=not args.no_multicast).to_dict()
         elif args.hosts_action == "down":
             res = {"prefix": args.prefix, "removed": down(args.prefix)}
         elif args.hosts_action == "impair":
