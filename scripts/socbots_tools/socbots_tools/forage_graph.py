@@ -8,6 +8,7 @@ team converged, the policy fraction over time, and when each rule was learned.
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -37,7 +38,8 @@ def _run(args, hosts: str) -> int:
               "`socbots robot ... --ros-args -p name:=value` instead", file=sys.stderr)
         return 2
     fns = ["A_d", "A_do", "A_dov"] if args.reinforcement == "all" else [args.reinforcement]
-    out_dir = Path("runs") / f"forage-ros-{time.strftime('%Y%m%d-%H%M%S')}"  # per-trial logs and checkpoints
+    # per-trial logs and checkpoints; the pid keeps two commands started in one second apart
+    out_dir = Path("runs") / f"forage-ros-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}"
     results = {}
     w0 = time.perf_counter()
     for fn in fns:
