@@ -24,3 +24,4 @@ done
 nice -n 10 $S bench sim --ros --lockstep --robots 4 --seconds 45 --hosts 4 --json > $C/hosts4_robots4.json
 nice -n 10 $S bench sim --ros --lockstep --robots 8 --seconds 45 --hosts 4 --json > $C/hosts4_robots8.json
 nice -n 10 $S bench sim --ros --lockstep --robots 4 --seconds 45 --hosts 4 --delay-ms 2 --json > $C/hosts4_robots4_2ms.json
+nice -n 10 $S bench sim --ros --lockstep --robots 4 --seconds 10 --hosts 4 --loss 5 --json > $C/hosts4_robots4_loss5.json
