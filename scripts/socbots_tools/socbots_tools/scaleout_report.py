@@ -18,6 +18,8 @@ CONDITIONS = [  # folder, label
     ("hosts_0ms", "5 hosts, no added delay"),
     ("hosts_20ms", "5 hosts, 20 ms per link end"),
     ("hosts_loss5", "5 hosts, 5 % loss per link end"),
+    ("hosts_20ms_loss5", "5 hosts, 20 ms and 5 % loss per link end"),
+    ("one_host_repeat", "one host again (the same command: run-to-run spread)"),
 ]
 
 
