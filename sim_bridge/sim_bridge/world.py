@@ -54,9 +54,12 @@ many robots there are. Sensor noise is drawn in blocks of ticks (see :meth:`Worl
 Fixed physics step; :meth:`World.reset` rebuilds the pymunk Space. Same seed and same
 commands give identical trajectories and readings.
 
-Performance (``socbots bench sim``): sensing, not physics, dominated; rays are cast at the
-sensor rate in numpy, not per physics step, contacts cost Python only when they change,
-and the hot loop calls pymunk's property setters directly.
+Performance (``socbots bench sim``, ``socbots bench floor``): no Python per physics step. A tick's
+physics steps run in one compiled call (:mod:`sim_bridge.world_kernel`: the drive ramp and the
+control bodies' velocities written before each ``cpSpaceStep``); body state is read from
+Chipmunk's structs, and all rays, proprioception and battery of all robots are computed in
+compiled loops at the sensor rate, with the numpy/Python steps as the bit-identical reference
+and fallback; contacts cost Python only when they change; grippers at rest are skipped.
 
 Bad input never raises from the command methods: they return False and count it in
 :attr:`World.stats`, logging once per second per cause.
@@ -76,8 +79,10 @@ import numpy as np
 import pymunk
 
 from msgs_json.arena import ConfigError, home_cell, load_config
+from msgs_json.geometry import wrap_angle
 from msgs_json.radio import RadioPacketError, check_packet
 from sim_bridge.raycast import cast
+from sim_bridge import world_kernel as _wk  # compiled sensing and stepping (numba)
 
 __all__ = ["World", "TickResult", "STAT_KEYS"]
 
@@ -86,6 +91,7 @@ log = logging.getLogger("sim_bridge.world")
 GRAVITY = 9.81  # m/s^2, for floor friction forces only (the world is seen from above)
 N_IR = 8
 N_BUMP = 8
+_BUMP_BITS = tuple(tuple(bool((bm >> k) & 1) for k in range(N_BUMP)) for bm in range(1 << N_BUMP))
 _NOISE_BLOCK = 64  # sensor ticks of noise drawn at once per stream (an implementation detail; see World._noise)
 
 # collision categories (bit masks)
@@ -138,7 +144,6 @@ class _Throttle:
 class _Robot:
     __slots__ = (
         "rid", "idx", "body", "base", "fingers", "bar", "control", "pivot", "gear",
-        "v_target", "w_target", "v_ref", "w_ref", "ctrl_zero", "ctrl_w",
         "grip_cmd", "lift_cmd", "grip_pos", "lift_h", "fingers_up", "bar_on",
         "held", "grasp_joint", "grasp_anchor", "gripper_moving",
         "bump", "contacts", "used_ah", "last_tx", "radio_tx", "next_fix", "rng", "stats",
@@ -162,9 +167,6 @@ def _too_soon(last: float | None, now: float, max_rate_hz: float) -> bool:
     """True when one more event at ``now`` would exceed ``max_rate_hz`` (simulated time, 1 us slack)."""
     return last is not None and now - last < 1.0 / max_rate_hz - 1e-6
 
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
 
 
 # --------------------------------------------------------------------------- world
@@ -221,6 +223,7 @@ class World:
         self._build_pucks()
         space.on_collision(_CT_BASE, None, begin=self._on_base_begin, separate=self._on_base_separate)
         self._build_sensor_tables()
+        self._build_kernel_tables()
         self._pose = np.array([(r.body.position.x, r.body.position.y, r.body.angle) for r in self._robots])
         n, B = self.n_robots, _NOISE_BLOCK
         self._nz = {"ir": np.zeros((n, B, N_IR + 2)), "ir_drop": np.ones((n, B, N_IR + 2)),
@@ -310,9 +313,6 @@ class World:
             gear.max_bias, gear.max_force = 0.0, rb["drive_max_torque"]
             self.space.add(body, base, *fingers, bar, control, pivot, gear)
             r.body, r.base, r.fingers, r.bar, r.control, r.pivot, r.gear = body, base, fingers, bar, control, pivot, gear
-            r.v_target = r.w_target = r.v_ref = r.w_ref = 0.0
-            r.ctrl_zero = True
-            r.ctrl_w = 0.0
             r.grip_cmd, r.lift_cmd = "open", "down"
             r.grip_pos, r.lift_h = 1.0, 0.0
             r.fingers_up, r.bar_on = None, None
@@ -337,6 +337,10 @@ class World:
             self._set_finger_filters(r)
             self._robots.append(r)
         self._by_id = {r.rid: r for r in self._robots}
+        # drive state, one row per robot (columns _wk.D_*): commanded targets, the references ramped towards them
+        # every physics step, and what the kinematic control body was last given
+        self._drive = np.zeros((len(self._robots), 6))
+        self._drive[:, _wk.D_CZ] = 1.0
 
     def _set_finger_filters(self, r: _Robot) -> None:
         up = r.lift_h > 0.5
@@ -408,7 +412,7 @@ class World:
             p.held_by, p.carried, p.at_home = None, False, False
             self._pucks.append(p)
         self._fric_force = (fmax, fmax * pr)
-        self._puck_xy = [tuple(p.body.position) for p in self._pucks]
+        self._puck_xy = np.array([tuple(p.body.position) for p in self._pucks], dtype=float).reshape(-1, 2)
 
     @staticmethod
     def _puck_filter(group: int, carried: bool) -> pymunk.ShapeFilter:
@@ -456,6 +460,51 @@ class World:
         self._gap = g
         reach = float(np.hypot(self._ray_off[:, 0], self._ray_off[:, 1]).max()) + max(rng) + max(R, cfg["pucks"]["radius"])
         self._reach2 = (reach + 0.01) ** 2
+
+    def _build_kernel_tables(self) -> None:
+        """Struct addresses and constant arrays for :mod:`sim_bridge.world_kernel` (compiled stepping and sensing).
+
+        The addresses are those of this Space's Chipmunk structs, valid while these bodies, shapes and joints
+        live: :meth:`reset` rebuilds them; code that adds or removes robots or pucks must call this again."""
+        self._use_kernel = _wk.available()
+        if not self._use_kernel:
+            return
+        cfg, n, u64 = self.config, self.n_robots, np.uint64
+        robots = self._robots
+        self._k_space = _wk.address(self.space._space)
+        self._k_step = _wk.space_step_address()
+        self._k_activate = _wk.activate_address()
+        self._k_bodies = np.array([_wk.address(r.body._body) for r in robots], dtype=u64)
+        self._k_controls = np.array([_wk.address(r.control._body) for r in robots], dtype=u64)
+        self._k_pivots = np.array([_wk.address(r.pivot._constraint) for r in robots], dtype=u64)
+        self._k_gears = np.array([_wk.address(r.gear._constraint) for r in robots], dtype=u64)
+        self._k_bases = np.array([_wk.address(r.base._shape) for r in robots], dtype=u64)
+        self._k_pucks = np.array([_wk.address(p.body._body) for p in self._pucks], dtype=u64)
+        self._k_bits = np.zeros(n, dtype=np.int64)
+        self._k_kin = np.empty((n, 5))
+        # rays
+        per = self._rays_per_robot
+        ir, gr, mo, rb, bt = cfg["ir"], cfg["gripper"], cfg["motor"], cfg["robot"], cfg["battery"]
+        self._k_seg_e = self._seg_b - self._seg_a
+        self._k_vis = (bool(ir["top_sees_pucks"]), bool(ir["tip_sees_pucks"]), float(cfg["pucks"]["radius"]))
+        self._k_range = np.ascontiguousarray(self._ray_range[:per])
+        self._k_kind = np.ascontiguousarray(self._ray_kind[:per])
+        self._k_dist = np.empty(n * per)
+        # proprioception and battery
+        par = {"ir_max": ir["max_range"], "ir_noise_sd": ir["noise_sd"], "beam_below": self._gap - 1e-9,
+               "squeeze_force": gr["squeeze_force"], "force_noise": gr["force_noise"], "wheel_base": rb["wheel_base"],
+               "wheel_speed_noise": rb["wheel_speed_noise"], "no_load_current": mo["no_load_current"],
+               "max_speed": rb["max_speed"], "current_per_newton": mo["current_per_newton"],
+               "motor_noise_sd": mo["noise_sd"], "electronics_current": bt["electronics_current"],
+               "gripper_motor_current": gr["motor_current"], "control_dt": self.control_dt,
+               "full_voltage": bt["full_voltage"], "empty_voltage": bt["empty_voltage"],
+               "capacity_ah": bt["capacity_ah"], "internal_resistance": bt["internal_resistance"],
+               "battery_noise_sd": bt["noise_sd"]}
+        self._k_par = np.array([float(par[k]) for k in _wk.P_NAMES])
+        self._k_nodrop = np.zeros((n, N_IR + 2), dtype=bool)
+        self._k_out = {"ir": np.empty((n, N_IR + 2)), "break_beam": np.empty((n, 2), dtype=bool),
+                       "force": np.empty((n, 2)), "wheel_speed": np.empty((n, 2)), "motor_current": np.empty((n, 2)),
+                       "battery": np.empty((n, 4))}
 
     # ------------------------------------------------------------------ properties
     @property
@@ -526,8 +575,9 @@ class World:
         if cv != v or cw != w:
             r.stats["clamped_cmd"] += 1
             self._throttle.warn("clamped_cmd", "robot %d: cmd_vel (%g, %g) clamped to (%g, %g)", r.rid, v, w, cv, cw)
-        if cv != r.v_target or cw != r.w_target:
-            r.v_target, r.w_target = cv, cw
+        d = self._drive[r.idx]
+        if cv != d[_wk.D_VT] or cw != d[_wk.D_WT]:
+            d[_wk.D_VT], d[_wk.D_WT] = cv, cw
             r.body.activate()
         return True
 
@@ -729,32 +779,20 @@ class World:
         dt = self.physics_dt
         dv, dw = rb["max_accel"] * dt, rb["max_angular_accel"] * dt
         robots = self._robots
-        space_step = self.space.step
-        cos, sin = math.cos, math.sin
-        set_vel, set_w = _SET_VEL, _SET_W
-        for _ in range(self._n_sub):
-            for r in robots:
-                vt, wt, v, w = r.v_target, r.w_target, r.v_ref, r.w_ref
-                if v != vt:
-                    v = vt if abs(vt - v) <= dv else (v + dv if vt > v else v - dv)
-                    r.v_ref = v
-                if w != wt:
-                    w = wt if abs(wt - w) <= dw else (w + dw if wt > w else w - dw)
-                    r.w_ref = w
-                if v == 0.0 and w == 0.0:
-                    if not r.ctrl_zero:
-                        set_vel(r.control, (0.0, 0.0))
-                        set_w(r.control, 0.0)
-                        r.ctrl_w = 0.0
-                        r.ctrl_zero = True
-                    continue
-                a = r.body.angle
-                set_vel(r.control, (v * cos(a), v * sin(a)))
-                if w != r.ctrl_w:  # a kinematic body keeps its angular velocity
-                    set_w(r.control, w)
-                    r.ctrl_w = w
-                r.ctrl_zero = False
-            space_step(dt)
+        sp = self.space
+        if self._use_kernel and not sp._bodies_to_check and not sp.threaded:
+            # all physics steps of the tick in one compiled call (the same updates as the loop below)
+            sp._locked = True
+            try:
+                _wk.substeps(self._k_step, self._k_space, self._n_sub, dt, dv, dw, self._k_bodies, self._k_controls,
+                             self._drive)
+                sp._removed_shapes.clear()
+            finally:
+                sp._locked = False
+            if sp._add_later or sp._remove_later or sp._post_step_callbacks:  # pragma: no cover - none of ours defer
+                sp.step(0.0)  # pymunk's own after-step processing (a zero step does not advance the space)
+        else:
+            self._substeps_py(dt, dv, dw)
         for r in robots:
             if r.knocked:
                 r.knocked = False
@@ -767,6 +805,38 @@ class World:
         self._update_grippers()
         return self._sense()
 
+    def _substeps_py(self, dt: float, dv: float, dw: float) -> None:
+        """The physics steps of one tick, in Python (without the compiled kernel): ramp each robot's drive
+        references towards its targets and give them to its kinematic control body, then step the space."""
+        space_step = self.space.step
+        cos, sin = math.cos, math.sin
+        set_vel, set_w = _SET_VEL, _SET_W
+        rows = [(r, self._drive[r.idx]) for r in self._robots]
+        VT, WT, VR, WR, CW, CZ = _wk.D_VT, _wk.D_WT, _wk.D_VR, _wk.D_WR, _wk.D_CW, _wk.D_CZ
+        for _ in range(self._n_sub):
+            for r, d in rows:
+                vt, wt, v, w = float(d[VT]), float(d[WT]), float(d[VR]), float(d[WR])
+                if v != vt:
+                    v = vt if abs(vt - v) <= dv else (v + dv if vt > v else v - dv)
+                    d[VR] = v
+                if w != wt:
+                    w = wt if abs(wt - w) <= dw else (w + dw if wt > w else w - dw)
+                    d[WR] = w
+                if v == 0.0 and w == 0.0:
+                    if d[CZ] == 0.0:
+                        set_vel(r.control, (0.0, 0.0))
+                        set_w(r.control, 0.0)
+                        d[CW] = 0.0
+                        d[CZ] = 1.0
+                    continue
+                a = r.body.angle
+                set_vel(r.control, (v * cos(a), v * sin(a)))
+                if w != d[CW]:  # a kinematic body keeps its angular velocity
+                    set_w(r.control, w)
+                    d[CW] = w
+                d[CZ] = 0.0
+            space_step(dt)
+
     # ------------------------------------------------------------------ gripper
     def _update_grippers(self) -> None:
         gr = self.config["gripper"]
@@ -774,6 +844,10 @@ class World:
         dg, dl = dt / gr["open_close_time"], dt / gr["lift_time"]
         pc = self._pos_contact()
         for r in self._robots:
+            if r.held is None and r.grip_pos == (1.0 if r.grip_cmd == "open" else 0.0) \
+                    and r.lift_h == (0.0 if r.lift_cmd == "down" else 1.0):
+                r.gripper_moving = False  # at rest where commanded: nothing below would change, filters included
+                continue
             pos0, h0 = r.grip_pos, r.lift_h
             if r.held is not None:
                 self._check_slip(r)
@@ -872,32 +946,105 @@ class World:
 
     # ------------------------------------------------------------------ sensing
     def _sense(self) -> TickResult:
+        """One control tick's readings, in named steps: bodies, rays, proprioception, battery, deliveries."""
+        t, seq = self.time, self._tick
+        pose, kin, held, moving = self._sense_bodies()
+        self._pose = pose
+        dist = self._sense_rays(pose).reshape(len(self._robots), self._rays_per_robot)
+        z = self._noise()
+        if self._use_kernel:  # both steps in one compiled pass, the same arithmetic
+            prop, bat = self._sense_compiled(pose, kin, held, moving, dist, z)
+        else:
+            prop = self._sense_proprioception(pose, kin, held, dist, z)
+            bat = self._sense_battery(prop["motor_current"], moving, z)
+        res = TickResult(time=t, seq=seq, sensors=self._bundles(t, seq, prop, bat))
+        res.positions = self._fixes(t, pose)
+        self._deliver(res, t)
+        return res
+
+    def _sense_bodies(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Poses (n, 3), kinematics (n, 7: vx, vy, w, v_ref, w_ref, |F| N, |tau| N m), held and gripper-moving
+        flags; refreshes the positions of awake pucks; latches persistent contacts; keeps every robot awake."""
+        robots = self._robots
+        n = len(robots)
+        pdt = self.physics_dt
+        pose = np.empty((n, 3))
+        kin = np.empty((n, 7))
+        if self._use_kernel:
+            k5 = self._k_kin
+            _wk.read_robots(self._k_bodies, self._k_pivots, self._k_gears, pose, k5)
+            _wk.read_pucks(self._k_pucks, self._puck_xy)
+            kin[:, 0:3] = k5[:, 0:3]
+            kin[:, 5] = k5[:, 3] / pdt
+            kin[:, 6] = k5[:, 4] / pdt
+        else:
+            for i, r in enumerate(robots):
+                b = r.body
+                px, py = b.position
+                pose[i] = (px, py, b.angle)
+                vx, vy = b.velocity
+                kin[i, 0:3] = (vx, vy, b.angular_velocity)
+                kin[i, 5:7] = (r.pivot.impulse / pdt, r.gear.impulse / pdt)
+            cache = self._puck_xy
+            for p in self._pucks:
+                b = p.body
+                if not b.is_sleeping:  # a sleeping puck has not moved
+                    cache[p.pid] = tuple(b.position)
+        held = np.array([r.held is not None for r in robots], dtype=bool)
+        moving = np.array([r.gripper_moving for r in robots], dtype=float)
+        # contacts that persist through the whole tick
+        if self._use_kernel:
+            which = [i for i, r in enumerate(robots) if r.contacts > 0]
+            if which:
+                bits = self._k_bits
+                bits[:] = 0
+                _wk.latch_contacts(self._k_bodies, self._k_bases, np.array(which, dtype=np.int64), pose,
+                                   2 * math.pi / N_BUMP, N_BUMP, not self._bump_pucks, _CT_PUCK, bits)
+                for i in which:
+                    robots[i].bump |= int(bits[i])
+        else:
+            for r in robots:
+                if r.contacts > 0:
+                    r.body.each_arbiter(self._latch_arbiter, r)
+        # robots never sleep: a stalled robot keeps drawing current
+        if self._use_kernel:
+            _wk.activate(self._k_activate, self._k_bodies)
+        else:
+            for r in robots:
+                r.body.activate()
+        kin[:, 3] = self._drive[:, _wk.D_VR]
+        kin[:, 4] = self._drive[:, _wk.D_WR]
+        return pose, kin, held, moving
+
+    def _sense_rays(self, pose: np.ndarray) -> np.ndarray:
+        """Distances (n * per,) along every robot's rays: 8 top IR, 2 tip IR, 2 break-beams (robot-major)."""
+        robots = self._robots
+        th = pose[:, 2:3]
+        ang = (th + self._ray_ang[None, :]).reshape(-1)
+        if not self._use_kernel:
+            return self._sense_rays_numpy(pose, np.stack([np.cos(ang), np.sin(ang)], axis=-1))
+        holder = np.full(len(self._pucks), -1, dtype=np.int64)
+        for i, r in enumerate(robots):
+            if r.held is not None:
+                holder[r.held] = i
+        lifted = np.array([r.lift_h > 0.5 for r in robots], dtype=bool)
+        out = self._k_dist
+        top_sees, tip_sees, pr = self._k_vis
+        _wk.cast_rays(pose, np.cos(pose[:, 2]), np.sin(pose[:, 2]), np.cos(ang), np.sin(ang), self._ray_off,
+                      self._k_range, self._k_kind, self._seg_a, self._k_seg_e, self._R, self._puck_xy, pr, holder,
+                      lifted, top_sees, tip_sees, self._reach2, out)
+        return out.copy()
+
+    def _sense_rays_numpy(self, pose: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+        """:meth:`_sense_rays` with :func:`sim_bridge.raycast.cast` (the reference; used without numba)."""
         cfg = self.config
-        t = self.time
-        seq = self._tick
         robots, pucks = self._robots, self._pucks
         n, per = len(robots), self._rays_per_robot
-        # poses
-        pose = np.empty((n, 3))
-        for i, r in enumerate(robots):
-            b = r.body
-            px, py = b.position
-            pose[i] = (px, py, b.angle)
-        cache = self._puck_xy
-        for p in pucks:
-            b = p.body
-            if not b.is_sleeping:  # a sleeping puck has not moved
-                x, y = b.position
-                cache[p.pid] = (x, y)
-        pp = np.array(cache, dtype=float).reshape(-1, 2)
-        self._pose = pose
-        # rays in world frame
+        pp = np.array(self._puck_xy, dtype=float).reshape(-1, 2)
         th = pose[:, 2:3]
         c, s = np.cos(th), np.sin(th)
         ox, oy = self._ray_off[None, :, 0], self._ray_off[None, :, 1]
         org = np.stack([pose[:, 0:1] + c * ox - s * oy, pose[:, 1:2] + s * ox + c * oy], axis=-1).reshape(-1, 2)
-        ang = (th + self._ray_ang[None, :]).reshape(-1)
-        dirs = np.stack([np.cos(ang), np.sin(ang)], axis=-1)
         centres = np.concatenate([pose[:, :2], pp], axis=0)
         nk = len(centres)
         radii = np.concatenate([np.full(n, self._R), np.full(len(pucks), cfg["pucks"]["radius"])])
@@ -939,54 +1086,68 @@ class World:
         ok &= ~is_held | ((hb == own[:, None]) & (k_rows == 2)[:, None])  # a held puck: its holder's beams only
         dist[rows] = cast(org[rows], dirs[rows], self._ray_range[rows], self._seg_a, self._seg_b,
                           centres[ridx], radii[ridx], ok)
-        dist = dist.reshape(n, per)
+        return dist
 
-        gr, mo, bt, rbc = cfg["gripper"], cfg["motor"], cfg["battery"], cfg["robot"]
+    def _sense_proprioception(self, pose: np.ndarray, kin: np.ndarray, held: np.ndarray, dist: np.ndarray,
+                              z: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """IR ranges with noise, break-beams, finger force strips, wheel encoders, motor currents."""
+        cfg = self.config
+        ir, gr, mo, rbc = cfg["ir"], cfg["gripper"], cfg["motor"], cfg["robot"]
         imax = self._ir_max
-        dt, pdt = self.control_dt, self.physics_dt
         vmax, wb = rbc["max_speed"], rbc["wheel_base"]
         nir = N_IR + 2
-        z = self._noise()
-        z_ir, z_grip, z_wheel, z_motor, z_batt = z["ir"], z["gripper"], z["wheel"], z["motor"], z["battery"]
+        n = len(pose)
         drop = z["ir_drop"] < ir["dropout"] if ir["dropout"] > 0 else np.zeros((n, nir), dtype=bool)
-        kin = np.empty((n, 7))  # vx, vy, w, v_ref, w_ref, |F| (N), |tau| (N m)
-        held = np.zeros(n, dtype=bool)
-        moving = np.zeros(n)
-        for i, r in enumerate(robots):
-            b = r.body
-            vx, vy = b.velocity
-            kin[i] = (vx, vy, b.angular_velocity, r.v_ref, r.w_ref, r.pivot.impulse / pdt, r.gear.impulse / pdt)
-            held[i] = r.held is not None
-            moving[i] = r.gripper_moving
-            if r.contacts > 0:  # contacts that persist through the whole tick
-                b.each_arbiter(self._latch_arbiter, r)
-            b.activate()  # robots never sleep: a stalled robot keeps drawing current
         # IR ranges: noise on hits, max range on misses and dropouts
         irv = dist[:, :nir]
         hit = (irv < imax) & ~drop
-        irv = np.where(hit, np.clip(irv + ir["noise_sd"] * z_ir, 0.0, imax), imax)
-        beams = (dist[:, nir:] < self._gap - 1e-9).tolist()
-        force = np.maximum(0.0, np.where(held[:, None], gr["squeeze_force"], 0.0) + gr["force_noise"] * z_grip)
+        irv = np.where(hit, np.clip(irv + ir["noise_sd"] * z["ir"], 0.0, imax), imax)
+        beams = dist[:, nir:] < self._gap - 1e-9
+        force = np.maximum(0.0, np.where(held[:, None], gr["squeeze_force"], 0.0) + gr["force_noise"] * z["gripper"])
         # wheel encoders from the body's motion
         c1, s1 = np.cos(pose[:, 2]), np.sin(pose[:, 2])
         vf = kin[:, 0] * c1 + kin[:, 1] * s1
         half = kin[:, 2] * wb / 2
-        ws = np.stack([vf - half, vf + half], axis=1) + rbc["wheel_speed_noise"] * z_wheel
+        ws = np.stack([vf - half, vf + half], axis=1) + rbc["wheel_speed_noise"] * z["wheel"]
         # motor currents: no-load share of the commanded wheel speed + traction force share
         chalf = kin[:, 4] * wb / 2
         cmd = np.abs(np.stack([kin[:, 3] - chalf, kin[:, 3] + chalf], axis=1))
         fw = (kin[:, 5] / 2 + kin[:, 6] / wb)[:, None]
-        cur = mo["no_load_current"] * cmd / vmax + mo["current_per_newton"] * fw + mo["noise_sd"] * z_motor
-        # battery
+        cur = mo["no_load_current"] * cmd / vmax + mo["current_per_newton"] * fw + mo["noise_sd"] * z["motor"]
+        return {"ir": irv, "break_beam": beams, "force": force, "wheel_speed": ws, "motor_current": cur}
+
+    def _sense_compiled(self, pose, kin, held, moving, dist, z) -> tuple[dict, dict]:
+        """:meth:`_sense_proprioception` and :meth:`_sense_battery` through :func:`world_kernel.proprioception`."""
+        ir = self.config["ir"]
+        drop = z["ir_drop"] < ir["dropout"] if ir["dropout"] > 0 else self._k_nodrop
+        o = self._k_out
+        used0 = np.array([r.used_ah for r in self._robots])
+        _wk.proprioception(self._k_par, dist, drop, z["ir"], z["gripper"], z["wheel"], z["motor"], z["battery"],
+                           np.cos(pose[:, 2]), np.sin(pose[:, 2]), kin, held, moving, used0,
+                           o["ir"], o["break_beam"], o["force"], o["wheel_speed"], o["motor_current"], o["battery"])
+        b = o["battery"]
+        prop = {k: o[k] for k in ("ir", "break_beam", "force", "wheel_speed", "motor_current")}
+        return prop, {"used": b[:, 0], "current": b[:, 1], "voltage": b[:, 2], "measured_current": b[:, 3]}
+
+    def _sense_battery(self, cur: np.ndarray, moving: np.ndarray, z: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Charge used, bus current (true and measured) and voltage, from the motor and gripper loads."""
+        bt, gr = self.config["battery"], self.config["gripper"]
+        dt = self.control_dt
+        z_batt = z["battery"]
         ib = bt["electronics_current"] + np.abs(cur).sum(axis=1) + gr["motor_current"] * moving
-        used = np.array([r.used_ah for r in robots]) + ib * dt / 3600.0
+        used = np.array([r.used_ah for r in self._robots]) + ib * dt / 3600.0
         drop_v = (bt["full_voltage"] - bt["empty_voltage"]) * np.minimum(1.0, used / bt["capacity_ah"])
         volt = np.maximum(0.0, bt["full_voltage"] - drop_v - bt["internal_resistance"] * ib + bt["noise_sd"] * z_batt[:, 0])
         icur = ib + bt["noise_sd"] * z_batt[:, 1]
-        irl, forcel, wsl, curl = irv.tolist(), force.tolist(), ws.tolist(), cur.tolist()
-        voltl, icurl, ibl, usedl = volt.tolist(), icur.tolist(), ib.tolist(), used.tolist()
+        return {"used": used, "current": ib, "voltage": volt, "measured_current": icur}
+
+    def _bundles(self, t: float, seq: int, prop: dict[str, np.ndarray], bat: dict[str, np.ndarray]) -> dict[int, dict]:
+        """The per-robot sensor bundles (JSON ``sensors`` payloads); clears the latched bumps."""
+        irl, beams, forcel = prop["ir"].tolist(), prop["break_beam"].tolist(), prop["force"].tolist()
+        wsl, curl = prop["wheel_speed"].tolist(), prop["motor_current"].tolist()
+        voltl, icurl, ibl, usedl = (bat[k].tolist() for k in ("voltage", "measured_current", "current", "used"))
         sensors: dict[int, dict] = {}
-        for i, r in enumerate(robots):
+        for i, r in enumerate(self._robots):
             r.used_ah = usedl[i]
             r.battery_current = ibl[i]
             r.motor_current = curl[i]
@@ -995,15 +1156,16 @@ class World:
             sensors[r.rid] = {
                 "robot": r.rid, "stamp": t, "seq": seq,
                 "ir": irl[i][:N_IR], "ir_gripper": irl[i][N_IR:],
-                "bump": [bool((bm >> k) & 1) for k in range(N_BUMP)], "break_beam": beams[i],
+                "bump": list(_BUMP_BITS[bm]), "break_beam": beams[i],
                 "gripper": {"position": min(1.0, max(0.0, r.grip_pos)), "height": min(1.0, max(0.0, r.lift_h)),
                             "force": forcel[i]},
                 "motor_current": curl[i], "wheel_speed": wsl[i],
                 "battery": {"voltage": voltl[i], "current": icurl[i]},
             }
-        res = TickResult(time=t, seq=seq, sensors=sensors)
-        res.positions = self._fixes(t, pose)
-        # radio deliveries
+        return sensors
+
+    def _deliver(self, res: TickResult, t: float) -> None:
+        """Radio packets due by ``t``, and the instructor's IR codes and reinforcement since the last tick."""
         rx = {rid: [] for rid in self.robot_ids}
         q = self._radio_queue
         while q and q[0][0] <= t + 1e-9:
@@ -1011,14 +1173,14 @@ class World:
             rx[dst].append((src, pkt))
             self._by_id[dst].stats["radio_rx"] += 1
         res.radio_rx = rx
-        res.ir_rx = {rid: self._pending_ir[rid] for rid in self.robot_ids}
-        res.reinforcement = {rid: self._pending_reinf[rid] for rid in self.robot_ids}
-        for rid in self.robot_ids:
-            self._by_id[rid].stats["ir_rx"] += len(res.ir_rx[rid])
-            self._by_id[rid].stats["reinforcement_rx"] += len(res.reinforcement[rid])
-        self._pending_ir = {rid: [] for rid in self.robot_ids}
-        self._pending_reinf = {rid: [] for rid in self.robot_ids}
-        return res
+        res.ir_rx, self._pending_ir = self._pending_ir, {rid: [] for rid in self.robot_ids}
+        res.reinforcement, self._pending_reinf = self._pending_reinf, {rid: [] for rid in self.robot_ids}
+        for rid, codes in res.ir_rx.items():
+            if codes:
+                self._by_id[rid].stats["ir_rx"] += len(codes)
+        for rid, values in res.reinforcement.items():
+            if values:
+                self._by_id[rid].stats["reinforcement_rx"] += len(values)
 
     # Sensor noise: every robot has one stream per sensor; each stream is drawn in blocks of
     # _NOISE_BLOCK ticks (one row per tick), so a reading's noise depends only on the seed, the
@@ -1081,7 +1243,7 @@ class World:
             sd2 = pc["range_noise_sd"] ** 2 / (det * det)  # (J^T J)^-1 = J^-1 J^-T, J^-1 = [[by,-ay],[-bx,ax]]/det
             cxx = sd2 * (by * by + ay * ay)
             cyy = sd2 * (bx * bx + ax * ax)
-            out[r.rid] = {"x": float(fx), "y": float(fy), "theta": _wrap(float(th) + pc["heading_noise_sd"] * float(nz[2])),
+            out[r.rid] = {"x": float(fx), "y": float(fy), "theta": wrap_angle(float(th) + pc["heading_noise_sd"] * float(nz[2])),
                           "cov": [cxx, cyy, float(pc["heading_noise_sd"] ** 2)]}
         return out
 
@@ -1095,10 +1257,9 @@ class World:
             lx, ly = r.body.world_to_local(held.body.position)
         r.body.position, r.body.angle = (x, y), theta
         r.body.velocity, r.body.angular_velocity = (0.0, 0.0), 0.0
-        r.v_target = r.w_target = r.v_ref = r.w_ref = 0.0
         r.control.velocity, r.control.angular_velocity = (0.0, 0.0), 0.0
-        r.ctrl_zero = True
-        r.ctrl_w = 0.0
+        self._drive[r.idx] = 0.0
+        self._drive[r.idx, _wk.D_CZ] = 1.0
         if held is not None:
             held.body.position = r.body.local_to_world((lx, ly))
             held.body.velocity = (0.0, 0.0)
@@ -1124,7 +1285,7 @@ class World:
         b = r.body
         a = b.angle
         vx, vy = b.velocity
-        return {"x": float(b.position.x), "y": float(b.position.y), "theta": _wrap(a),
+        return {"x": float(b.position.x), "y": float(b.position.y), "theta": wrap_angle(a),
                 "v": vx * math.cos(a) + vy * math.sin(a), "w": float(b.angular_velocity)}
 
     def carrying(self, rid: int) -> int | None:

@@ -4,7 +4,8 @@ Every robot process runs the test-pattern driver, which answers every sensor bun
 cmd_vel (and beacons over the radio), so the graph carries the full sensor and command load.
 The simulator runs as fast as it can (``--rtf max``), free-running or ``--lockstep``; the figure
 is the simulator's own count of simulated seconds per wall second, measured from its first tick
-after every robot is up.
+after every robot is up. Without ``--config``, more than 4 robots get the arena the headless bench
+uses (:func:`msgs_json.arena.scaled_config`), so the two scale alike.
 
 ``--hosts N`` runs the simulator on a host of its own and spreads the robots over N more (network namespaces
 on a bridge, :mod:`socbots_tools.hosts`), with the link delay, jitter and loss asked for, DDS discovery over
@@ -25,10 +26,9 @@ from pathlib import Path
 def run(args) -> int:
     if getattr(args, "hosts", 0):  # robots on separate hosts (network namespaces)
         return run_hosts(args)
-    res = run_pattern_graph(args.robots, args.seconds, args.seed, args.lockstep, args.config or "")
+    res = measure(args)
     if res is None:
         return 1
-    res.pop("summary")
     if args.json:
         print(json.dumps(res))
     else:
@@ -36,6 +36,14 @@ def run(args) -> int:
               f"{res['sim_seconds']:.0f} s simulated in {res['wall_seconds']:.1f} s wall: "
               f"{res['real_time_factor']:.1f}x real time; {100 * res['answered_fraction']:.0f}% of sensor ticks answered")
     return 0
+
+
+def measure(args) -> dict | None:
+    """Run the graph once (``args.robots`` an int); the result dict, or None (said on stderr) if it did not finish."""
+    res = run_pattern_graph(args.robots, args.seconds, args.seed, args.lockstep, args.config or "")
+    if res is not None:
+        res.pop("summary")
+    return res
 
 
 def run_pattern_graph(robots: int, seconds: float, seed: int, lockstep: bool, config: str = "",
@@ -51,10 +59,11 @@ def run_pattern_graph(robots: int, seconds: float, seed: int, lockstep: bool, co
     with tempfile.TemporaryDirectory(prefix="socbots-bench-") as tmp:
         out = Path(tmp)
         summary = out / "sim.json"
-        if not config and robots > 4:  # the default home parks 4 robots: the arena scaled as headless does
+        if not config and robots > 4:  # as the headless bench: arena, home and pucks scaled with the robots
             from msgs_json.arena import scaled_config
+
             config = str(out / "arena.json")
-            Path(config).write_text(json.dumps(scaled_config(robots)))
+            Path(config).write_text(json.dumps(scaled_config(robots)), encoding="utf-8")
         graph = Graph(out / "logs")
         graph.add("sim", place("sim", sim_argv(robots, seed, "max", lockstep, seconds, summary, config=config)))
         for rid in range(1, robots + 1):

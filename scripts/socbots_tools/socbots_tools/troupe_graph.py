@@ -3,6 +3,8 @@
 Processes: the simulator (troupe arena, lockstep by default), the leader (robot_1) and the
 followers (robot_2..M), each one process holding its behaviour and learner nodes, and the
 instructor, which ends the run when the troupe has converged (or at ``--max-iterations``).
+With ``--bootstrap`` the first ``--pairs-first`` members learn first and the others join once
+they have converged; with ``--compose D,S`` the troupe learns a compositional language.
 """
 from __future__ import annotations
 
@@ -19,6 +21,8 @@ def register_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--size", type=int, default=2, help="language size k, 2..6 (default 2)")
     p.add_argument("--members", type=int, default=2, help="troupe size, leader included (default 2)")
     p.add_argument("--max-iterations", type=int, default=150, help="iteration cap (default 150)")
+    from robot_nodes.instructor_node import add_bootstrap_arguments
+    add_bootstrap_arguments(p)  # --bootstrap, --pairs-first, --schedule: the others join once the first have converged
     from socbots_tools.launcher import add_graph_options
     add_graph_options(p, "default 900", 900.0)
 
@@ -33,9 +37,22 @@ def run(args) -> int:
     if not 2 <= args.size <= 6 or not 2 <= args.members <= 4:
         print("socbots troupe: --size must be 2..6 and --members 2..4", file=sys.stderr)
         return 2
+    if args.bootstrap and not 2 <= args.pairs_first < args.members:
+        print("socbots troupe: --bootstrap needs 2 <= --pairs-first < --members", file=sys.stderr)
+        return 2
+    if args.compose:
+        from learner_nodes.troupe_learner_node import parse_compose
+        from robot_nodes.troupe_compose import check
+        try:
+            check(*parse_compose(args.compose))
+        except ValueError as exc:
+            print(f"socbots troupe: {exc}", file=sys.stderr)
+            return 2
     cfg = TrialConfig(mode="troupe", seed=args.seed, minutes=0.0, n_robots=args.members,
                       graph=GraphOptions.from_args(args, command="troupe"),
-                      troupe=TroupeOptions(size=args.size, max_iterations=args.max_iterations))
+                      troupe=TroupeOptions(size=args.size, max_iterations=args.max_iterations, bootstrap=args.bootstrap,
+                                           pairs_first=args.pairs_first, schedule=args.schedule,
+                                           compose=args.compose or ""))
     res = run_troupe(cfg, quiet=args.json)
     if res is None:
         return 1
@@ -45,6 +62,8 @@ def run(args) -> int:
         print(f"{'converged' if res['converged'] else 'did not converge'} after {res['executed']} iterations "
               f"(counted as the paper counts: {res['iterations']}); dialect (input -> signal) {res['dialect']}; "
               f"{res['wall_seconds']} s wall")
+        for ph in res.get("bootstrap", {}).get("phases", []):
+            print(f"  phase with {ph['present']}: {ph['executed']} iterations (counted {ph['iterations']})")
     return 0 if res["converged"] else 1
 
 
@@ -55,6 +74,8 @@ def run_troupe(cfg: TrialConfig, quiet: bool = False) -> dict | None:
     from socbots_tools.launcher import Graph, sim_argv, socbots_argv, startup_subscribers, wait_graph
 
     g, tr = cfg.graph or GraphOptions(command="troupe"), cfg.troupe or TroupeOptions()
+    boot = ["--bootstrap", "--pairs-first", str(tr.pairs_first), "--schedule", tr.schedule] if tr.bootstrap else []
+    comp = ["--compose", tr.compose] if tr.compose else []
     out = Path(g.output or f"runs/troupe-{time.strftime('%Y%m%d-%H%M%S')}")
     out.mkdir(parents=True, exist_ok=True)
     graph = Graph(out / "logs", ros_args=list(g.ros_args))
@@ -62,13 +83,14 @@ def run_troupe(cfg: TrialConfig, quiet: bool = False) -> dict | None:
                               config=troupe_config(), extra_params=startup_subscribers(*g.wait_for_subscriber)))
     for rid in range(1, cfg.n_robots + 1):
         role = "leader" if rid == 1 else "follower"
+        waits = ["--join-on-announcement"] if boot and rid > tr.pairs_first else []
         graph.add(f"robot_{rid}", socbots_argv("robot", "--id", str(rid), "--role", role, "--size", str(tr.size),
-                                               "--seed", str(cfg.seed)))
+                                               "--seed", str(cfg.seed), *waits, *comp))
     result_file = out / "troupe.json"
     instructor = graph.add("instructor", socbots_argv("instructor", "--size", str(tr.size), "--members",
                                                       str(cfg.n_robots), "--seed", str(cfg.seed),
                                                       "--max-iterations", str(tr.max_iterations),
-                                                      "--summary", str(result_file)))
+                                                      "--summary", str(result_file), *boot, *comp))
     if g.record:
         graph.add("record", socbots_argv("record", "--all", "--output", g.record))
     if not quiet:
