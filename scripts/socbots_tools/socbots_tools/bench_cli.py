@@ -60,6 +60,8 @@ def register(subparsers) -> None:
     _common(s)
     s.add_argument("--ros", action="store_true", help="benchmark the sim node and robot nodes over DDS instead")
     s.add_argument("--lockstep", action="store_true", help="with --ros: lockstep clock (the sim waits for every robot)")
+    from socbots_tools.graph_bench import add_arguments as add_hosts_arguments  # --hosts N, --delay-ms, --loss
+    add_hosts_arguments(s)
     s.add_argument("--no-controller", action="store_true", help="headless: robots get one constant command, no controller")
     s.add_argument("--no-floor", action="store_true",
                    help="headless: do not run the bare-pymunk floor after the world (no vs_floor in the output)")
@@ -137,6 +139,10 @@ def _check(args) -> bool:
 
 def _run(args: argparse.Namespace) -> int:
     if not _check(args):
+        return 2
+    if args.hosts and (not args.ros or len(args.robots) > 1):
+        print("bench sim: --hosts needs --ros and one robot count (it places one graph's processes on hosts)",
+              file=sys.stderr)
         return 2
     if args.ros:
         try:
