@@ -143,7 +143,7 @@ class RosSession:
     def close(self) -> None:
         if self.executor is not None:
             self.executor.shutdown()
-        for n in reversed(self.nodes):
+        for n in self.nodes:  # in the order added: a robot's behaviour node goes before the learner node it calls
             n.destroy_node()
         self.nodes = []
         if self.context is not None:
