@@ -1,6 +1,6 @@
 """The ``socbots`` command line: one program, many subcommands.
 
-Each subcommand lives in the package that owns it, in a module exposing
+Each subcommand lives in a module of this tools package exposing
 ``register(subparsers)``; that function adds its parser and sets
 ``func=<callable(args) -> int>``. Modules must keep heavy imports (rclpy,
 pymunk, matplotlib) inside their ``func`` so that ``socbots --help`` is quick.
@@ -16,14 +16,14 @@ import msgs_json.rosenv as rosenv
 # module paths, in the order their subcommands are listed in --help
 SUBCOMMAND_MODULES = [
     "socbots_tools.sim_cli",       # sim
-    "socbots_tools.robot_cli",       # robot, instructor, run, demo
-    "socbots_tools.graph_tools",      # topics, echo
-    "socbots_tools.view",             # view (Foxglove)
-    "socbots_tools.bench_cli",        # bench
-    "socbots_tools.forage_cli",      # forage
+    "socbots_tools.robot_cli",     # robot, instructor, troupe, run, demo
+    "socbots_tools.graph_tools",   # topics, echo
+    "socbots_tools.view",          # view (Foxglove)
+    "socbots_tools.bench_cli",     # bench
+    "socbots_tools.forage_cli",    # forage
     "socbots_tools.language_cli",  # language
-    "socbots_tools.bag_cli",          # record, replay, render
-    "socbots_tools.hosts",            # hosts (network namespaces as test hosts)
+    "socbots_tools.bag_cli",       # record, replay, render
+    "socbots_tools.hosts",         # hosts (network namespaces as test hosts)
 ]
 
 
