@@ -41,12 +41,12 @@ def test_sim_without_robots_option_takes_the_count_from_parameters_and_checks_it
 
 def test_children_die_with_a_killed_launcher(spawns):
     parent = subprocess.Popen([sys.executable, "-c", textwrap.dedent("""
-        import subprocess, sys, time
+        import signal, subprocess, sys
         from msgs_json.rosenv import die_with_parent
-        c = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(120)"], start_new_session=True,
+        c = subprocess.Popen([sys.executable, "-c", "import signal; signal.pause()"], start_new_session=True,
                              preexec_fn=die_with_parent())
         print(c.pid, flush=True)
-        time.sleep(120)
+        signal.pause()  # until killed
     """)], stdout=subprocess.PIPE, text=True)
     child = int(parent.stdout.readline())
     parent.send_signal(signal.SIGKILL)

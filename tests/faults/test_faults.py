@@ -115,21 +115,28 @@ def test_a_signal_racing_the_executor_still_ends_the_process_cleanly_and_other_e
 
 
 _SILENT_SHUTDOWN = """
-import sys, threading, time
+import sys, threading
 import rclpy
 from rclpy.node import Node
 from msgs_json.rosutil import spin_node
 
+spinning = threading.Event()
+
 class Probe(Node):
     def __init__(self):
         super().__init__("shutdown_probe")
+        self.once = self.create_timer(0.05, self.first)
+
+    def first(self):  # the executor is spinning: it goes back to waiting after this callback
+        self.once.cancel()
+        spinning.set()
 
     def destroy_node(self):
         print("destroyed", flush=True)
         super().destroy_node()
 
 def later():  # the context shut down without waking the executor, as a signal just after the wait set was made
-    time.sleep(1.0)
+    spinning.wait(30)
     with rclpy.get_default_context().handle:
         rclpy.get_default_context().handle.shutdown()
 threading.Thread(target=later, daemon=True).start()
