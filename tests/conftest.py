@@ -80,18 +80,15 @@ def spawns():
 
 @pytest.fixture(autouse=True)
 def _processes_only_where_declared(request, monkeypatch):
+    """Outside the graph tier, starting a process fails (monkeypatch puts Popen back after the test)."""
     if PROCESS_FIXTURES & set(request.fixturenames):
-        yield
         return
     import subprocess
-    real_init = subprocess.Popen.__init__
 
     def refuse(self, args, *a, **kw):
         raise AssertionError(f"{request.node.nodeid} starts a process ({args!r}) but does not ask for the `spawns` "
                              "(or `procs`) fixture, so it would run in the fast tier (`-m \"not graph\"`)")
     monkeypatch.setattr(subprocess.Popen, "__init__", refuse)
-    yield
-    monkeypatch.setattr(subprocess.Popen, "__init__", real_init)
 
 
 @pytest.fixture

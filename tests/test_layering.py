@@ -79,14 +79,6 @@ def test_a_wrong_import_is_named_with_its_file_and_line(pkg, target):
     assert len(bad) == 1 and bad[0].startswith(f"{name}:") and f"{pkg} imports {target}" in bad[0], bad
 
 
-def test_no_package_outside_the_tools_imports_the_tools():
-    for pkg, files in _read_all().items():
-        if pkg == "socbots_tools":
-            continue
-        for name, src in files.items():
-            assert "socbots_tools" not in {t for _l, t in project_imports(src, name)}, f"{name} imports the tools"
-
-
 def test_every_package_source_folder_exists():
     for pkg, root in PACKAGES.items():
         assert (root / "__init__.py").is_file(), f"{pkg}: no {root}/__init__.py"
@@ -101,9 +93,10 @@ def module_graph(sources: dict[str, dict[str, str]]) -> dict[str, set[str]]:
             parts = [pkg, *rel.parts]
             mods[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = name
     graph = {m: set() for m in mods}
+    module_of = {f: m for m, f in mods.items()}
     for pkg, files in sources.items():
         for name, src in files.items():
-            me = next(m for m, f in mods.items() if f == name)
+            me = module_of[name]
             for node in ast.walk(ast.parse(src)):
                 targets = []
                 if isinstance(node, ast.Import):

@@ -12,7 +12,6 @@ headless runner and the graph give the world and every controller and learner th
 """
 from __future__ import annotations
 
-import copy
 import hashlib
 import json
 from dataclasses import asdict, dataclass, field, fields
@@ -107,9 +106,3 @@ class TrialConfig:
                 d.pop(k)
         blob = json.dumps(d, sort_keys=True, default=str)
         return f"{self.mode}_seed{self.seed}_{hashlib.sha256(blob.encode()).hexdigest()[:16]}"
-
-    def replace(self, **kw) -> "TrialConfig":
-        c = copy.deepcopy(self)
-        for k, v in kw.items():
-            setattr(c, k, v)
-        return c
