@@ -285,17 +285,17 @@ def test_store_any_keeps_the_stopped_peers_position_as_the_next_trip_goal():
     assert mk(Recorder({"near_stopped": "store"})).p.store_locations == "puck"
 
 
+def _signal_trials(direct_sum) -> list[dict]:
+    """Three synthetic trials, 10 choices per cell; ``direct_sum(k, c, b)`` is trial k's summed D of cell (c, b)."""
+    return [{"robots": {"1": {"counts": [[10] * 4 for _ in CONDITIONS]}},
+             "matrix_by_source": {"direct": {f"{c}:{b}": direct_sum(k, c, b) for c in CONDITIONS for b in BEHAVIOURS}}}
+            for k in range(3)]
+
+
 def test_signals_summary_flags_where_the_desired_choice_earns_most_and_the_rest_earn_nothing():
     from socbots_tools.forage_signals import summarize as sig
-    trials = []
-    for k in range(3):
-        counts = [[10] * 4 for _ in CONDITIONS]
-        direct = {}
-        for c in CONDITIONS:
-            for b in BEHAVIOURS:
-                direct[f"{c}:{b}"] = (20 + k) if b == DESIRED_POLICY[c] else (-5 if c == "too_near_moving" else 5)
-        trials.append({"robots": {"1": {"counts": counts}}, "matrix_by_source": {"direct": direct}})
-    s = sig(trials)
+    s = sig(_signal_trials(lambda k, c, b: (20 + k) if b == DESIRED_POLICY[c]
+                           else (-5 if c == "too_near_moving" else 5)))
     tnm = s["conditions"]["too_near_moving"]
     assert tnm["behaviours"]["yield"]["total"] == pytest.approx(2.1) and tnm["behaviours"]["yield"]["total_se"] > 0
     assert tnm["desired_is_best"] and tnm["alternatives_negative"]
@@ -323,6 +323,75 @@ def test_sweep_reports_a_variant_the_parameters_refuse_instead_of_crashing(tmp_p
                     minutes=0.05)
     assert out["rows"] == [] and "sigma_interfere" in out["invalid"]["too wide"]
     assert not list(tmp_path.iterdir()), "a refused variant was run"
+
+
+def test_sweep_signals_row_gives_the_margin_of_the_desired_behaviour_over_the_best_alternative():
+    from socbots_tools.forage_sweep import signals_row
+
+    def direct(k, c, b):
+        if b == DESIRED_POLICY[c]:
+            return 20 + k  # desired: 2.0-2.2 per choice
+        if c == "too_near_moving" and b == "proceed":
+            return 40 - k  # the one condition where an alternative earns more
+        return 5
+    row = signals_row({"name": "x"}, "A_dov", _signal_trials(direct))
+    assert row["desired_best_in"] == 5 and row["trials"] == 3
+    tnm = row["margins"]["too_near_moving"]
+    assert tnm["best_alternative"] == "proceed" and tnm["diff"] == pytest.approx(2.1 - 3.9) and tnm["z"] < 0
+    nm = row["margins"]["near_moving"]
+    assert nm["diff"] == pytest.approx(2.1 - 0.5) and nm["z"] > 0
+
+
+def test_sweep_signals_measure_runs_every_variant_with_uniform_choices(tmp_path):
+    from socbots_tools.forage_sweep import format_table, region, run_sweep
+    grid = {"variants": [{"name": "default"}, {"name": "act_s 2.5", "set": {"forage.act_s": 2.5}}]}
+    out = run_sweep(grid, trials=2, workers=1, progress=False, cache_dir=str(tmp_path), functions=["A_dov"],
+                    minutes=1.0, measure="signals")
+    assert out["measure"] == "signals" and [r["variant"] for r in out["rows"]] == ["default", "act_s 2.5"]
+    for r in out["rows"]:
+        assert r["trials"] == 2 and set(r["margins"]) == set(CONDITIONS) and 0 <= r["desired_best_in"] <= 6
+    from socbots_tools.forage_signals import UNIFORM
+    want = {TrialConfig(mode="A_dov", seed=i, minutes=1.0, forage=f, learner=dict(UNIFORM)).key() + ".json"
+            for f in ({}, {"act_s": 2.5}) for i in range(2)}
+    cached = {f.name for f in tmp_path.iterdir()}
+    assert cached == want, f"the trials run were not the 2 x 2 uniform-choice trials: missing {want - cached}"
+    assert "desired earns the most" in format_table(out) and "criterion" in region(out)
+    with pytest.raises(ValueError, match="measure"):
+        run_sweep(grid, trials=1, functions=["A_dov"], measure="nonsense")
+
+
+@pytest.mark.parametrize("name", ["mechanisms", "combinations"])
+def test_built_in_grids_list_only_variants_the_parameters_and_the_arena_schema_accept(name):
+    from learner_nodes.social import SocialLearnerParams
+    from msgs_json.arena import load_config
+    from robot_nodes.foraging import ForagingParams
+    from socbots_tools.forage_run import deep_merge
+    from socbots_tools.forage_sweep import load_grid, variant_overrides
+    grid = load_grid(name)
+    names = [v["name"] for v in grid["variants"]]
+    assert names[0] == "default" and len(names) == len(set(names)), "variant names must be unique"
+    for v in grid["variants"]:
+        forage, learner, cfg = variant_overrides(v)
+        ForagingParams(**forage)
+        SocialLearnerParams(reinforcement="A_dov", **learner)
+        load_config(deep_merge(load_config(None), cfg))
+
+
+def test_combination_grid_is_drawn_from_its_seed_and_combines_disjoint_choices():
+    from socbots_tools.forage_sweep import MECHANISM_VARIANTS, combination_grid, region_grid
+    a, b = combination_grid(), combination_grid()
+    assert a == b, "the same seed drew different combinations"
+    assert combination_grid(seed=2)["variants"] != a["variants"]
+    singles = {v["name"]: v["set"] for v in [*MECHANISM_VARIANTS, *region_grid()["variants"]] if v.get("set")}
+    assert len(a["variants"]) == 41
+    for v in a["variants"][1:]:
+        parts = v["name"].split(" + ")
+        assert 2 <= len(parts) <= 4 and all(p in singles for p in parts), v["name"]
+        merged = {}
+        for p in parts:
+            assert not set(singles[p]) & set(merged), f"{v['name']}: two choices set the same key"
+            merged.update(singles[p])
+        assert v["set"] == merged and "learner.stability_window_s" not in merged
 
 
 # ------------------------------------------- interference between two robots, in the world and the basis behaviours

@@ -3,7 +3,7 @@
 # Nothing else writes here: every forage command writes to runs/ unless it is given --out.
 set -euo pipefail
 R=results/forage
-mkdir -p $R/variant_preset_stop7 $R/sweep
+mkdir -p $R/variant_preset_stop7 $R/sweep $R/sweep_premise_region $R/sweep_premise_mechanisms $R/sweep_premise_combinations $R/variant_best_premise
 # the premise, rule by rule: the desired policy against each one-rule swap, 10 paired seeds of 10 minutes
 nice -n 10 socbots forage ablate --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-ablate --out $R --json > $R/ablate_stdout.json
 # the learning premise: mean reinforcement per social choice when every behaviour is chosen at random
@@ -23,6 +23,14 @@ nice -n 10 socbots forage signals --preset interference --trials 6 --minutes 20 
 nice -n 10 socbots forage learn --preset interference --reinforcement all --trials 10 --minutes 30 --seed 0 --workers 2 --out $R/variant_preset_interference --json > $R/variant_preset_interference/learn_stdout.json
 # the sensitivity study: each open magnitude at half and double its default (A_dov, 2 trials each)
 nice -n 10 socbots forage sweep --grid region --functions A_dov --trials 2 --minutes 30 --seed 0 --workers 2 --cache runs/cache/forage-sweep --out $R/sweep --json > $R/sweep/sweep_stdout.json
+# the learning premise across the open choices (as forage signals, per variant): each open magnitude at half and
+# double its default, then the other open choices one at a time; the default rows are the signals trials above
+nice -n 10 socbots forage sweep --grid region --measure signals --functions A_dov --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-signals --out $R/sweep_premise_region --json > $R/sweep_premise_region/sweep_stdout.json
+nice -n 10 socbots forage sweep --grid mechanisms --measure signals --functions A_dov --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-signals --out $R/sweep_premise_mechanisms --json > $R/sweep_premise_mechanisms/sweep_stdout.json
+nice -n 10 socbots forage sweep --grid combinations --measure signals --functions A_dov --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-signals --out $R/sweep_premise_combinations --json > $R/sweep_premise_combinations/sweep_stdout.json
+# the variant the three premise sweeps rank highest (the most conditions where the desired behaviour earns the most),
+# run through the learning
+nice -n 10 socbots forage learn --reinforcement A_dov --trials 10 --minutes 30 --seed 0 --workers 2 --set learner.w=-20 --set forage.yield_max_s=2.5 --set forage.imitation_credit=false --set config.arena.width=3.0 --set config.arena.height=2.4 --set 'config.pucks.cluster_center=[2.33,1.73]' --set config.pucks.cluster_radius=0.3 --set 'config.positioning.stations=[[0.0,-0.3],[3.0,-0.3]]' --out $R/variant_best_premise --json > $R/variant_best_premise/learn_stdout.json
 # the same learning experiment over the whole node graph (simulator + 4 robot processes, lockstep), 4 trials
 mkdir -p $R/ros
 nice -n 10 socbots forage learn --reinforcement A_dov --trials 4 --minutes 30 --seed 0 --ros --quiet --json --out $R/ros > $R/ros/learn_stdout.json

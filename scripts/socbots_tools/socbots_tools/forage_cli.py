@@ -101,13 +101,17 @@ def register(subparsers) -> None:
 
     sw = _cached_parser(sub, "sweep", "the sensitivity study: every variant of a grid for A_d, A_do and A_dov",
                         "socbots_tools.forage_sweep")
-    sw.add_argument("--grid", required=True, help="grid JSON file, or 'region' (each open magnitude at half and "
-                    "double its default)")
+    sw.add_argument("--grid", required=True, help="grid JSON file, 'region' (each open magnitude at half and "
+                    "double its default), 'mechanisms' (the other open choices, one at a time) or 'combinations' (40 random "
+                    "combinations of 2-4 of those)")
     sw.add_argument("--trials", type=int, default=10, help="trials per variant and function (default 10)")
     sw.add_argument("--minutes", type=float, default=None, help="simulated minutes per trial (default: the grid's, "
                     "else 30)")
     sw.add_argument("--functions", default=None, help="comma-separated reinforcement functions (default: the "
                     "grid's, else A_d,A_do,A_dov)")
+    sw.add_argument("--measure", default="learn", choices=["learn", "signals"],
+                    help="learn: run the learning and count converged trials (default); signals: the learning "
+                    "premise per variant (random choices, mean reinforcement per choice, as forage signals)")
     sw.set_defaults(func=_sweep)
 
     r = sub.add_parser("report", help="rebuild report.md and figures from the JSON results")
@@ -292,7 +296,8 @@ def _sweep(args) -> int:
         from socbots_tools.executor import executor_from_args
         with executor_from_args(args, args.workers) as ex:
             res = run_sweep(grid, args.trials, seed0=args.seed, workers=args.workers, progress=_progress(args),
-                            cache_dir=cache, functions=fns, minutes=args.minutes, executor=ex)
+                            cache_dir=cache, functions=fns, minutes=args.minutes, executor=ex,
+                            measure=args.measure)
     except ValueError as exc:
         raise SystemExit(f"forage sweep: {exc}") from None
     res.update(experiment="sweep", command=" ".join(["socbots"] + sys.argv[1:]), grid=grid,

@@ -277,6 +277,9 @@ def _sweep_section(out: str, summary: dict) -> list[str]:
         from socbots_tools.forage_sweep import format_table
         reg = sw.get("region") or {}
         summary.setdefault("sweeps", {})[name] = reg
+        if sw.get("measure") == "signals":
+            L += _premise_sweep_section(name, sw, reg, format_table)
+            continue
         L += [f"## Sensitivity study (`{name}/`)", "", f"Command: `{sw.get('command', '')}`", "",
               f"{sw['trials']} trials of {sw['minutes']:g} min per variant and function; each open magnitude at half "
               "and at double its default.", "", format_table(sw), "",
@@ -286,6 +289,22 @@ def _sweep_section(out: str, summary: dict) -> list[str]:
               f"in {len(reg.get('holds', []))} of {len(reg.get('holds', [])) + len(reg.get('fails', []))} variants"
               + (f": {', '.join(reg['holds'])}." if reg.get("holds") else "."), ""]
     return L
+
+
+def _premise_sweep_section(name: str, sw: dict, reg: dict, format_table) -> list[str]:
+    rows = sw["rows"]
+    best = max((r["desired_best_in"] for r in rows), default=0)
+    return [f"## The learning premise across variants (`{name}/`)", "", f"Command: `{sw.get('command', '')}`", "",
+            f"{sw['trials']} trials of {sw['minutes']:g} min per variant, every social choice made at random (as "
+            "`forage signals`). Per variant: in how many conditions the desired behaviour earns the most per "
+            "choice, in how many every alternative earns less than nothing, and per condition the margin of the "
+            "desired behaviour over the best alternative, in standard errors (the best of three noisy "
+            "alternatives, so the margin leans negative by chance where the cells are equal).", "",
+            format_table(sw), "",
+            *(["Not run, because the parameters refuse them: "
+               + "; ".join(f"{k} ({v})" for k, v in sw["invalid"].items()) + ".", ""] if sw.get("invalid") else []),
+            f"The desired behaviour earns the most in all six conditions in {len(reg.get('holds', []))} of "
+            f"{len(rows)} variants; at most in {best}/6.", ""]
 
 
 def _delivery_rates(control: dict) -> dict | None:

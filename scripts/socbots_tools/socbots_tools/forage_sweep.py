@@ -11,11 +11,22 @@ A grid file (JSON) lists the variants; each is a preset plus overrides, in the s
 
 ``--grid region`` builds the grid that shows how wide the region is in which a result holds: the default,
 and each open magnitude of the paper (m, n, o, v, w, the windows, sigma_observe, sigma_interfere, the
-interference mechanism) at half and at double its default (:func:`region_grid`).
+interference mechanism) at half and at double its default (:func:`region_grid`). ``--grid mechanisms`` lists
+the other choices the paper leaves open, one at a time: the readings of the behaviours and of the credit, the
+progress estimator's period and threshold, the weights within the paper's constraints, the interference
+mechanisms of the basis behaviours, more pucks and a smaller workspace (:data:`MECHANISM_VARIANTS`).
+``--grid combinations`` draws 40 combinations of 2-4 of those one-at-a-time variants (:func:`combination_grid`).
 
 Every trial is kept as one JSON file under ``--cache``; a rerun of the same command computes only the
 missing trials. The table has one row per (variant, function): trials converged, the mean fraction of the
 desired policy held at 10 min and at the end, and the rules learned by every robot.
+
+``--measure signals`` runs the learning premise (``forage signals``) for every variant instead of the learning:
+the robots choose uniformly at random and each (condition, behaviour) cell's mean reinforcement per choice is
+measured. It is the cheap check to run before any learning sweep: the desired policy can only be learned in a
+variant where the desired behaviour earns the most under every condition. One row per (variant, function): in
+how many of the six conditions the desired behaviour earns the most, in how many every alternative earns less
+than nothing, and per condition the margin (desired minus the best alternative) in standard errors.
 """
 from __future__ import annotations
 
@@ -27,6 +38,9 @@ from learner_nodes.social import CONDITIONS, SocialLearnerParams
 from robot_nodes.foraging import ForagingParams
 from socbots_tools.trial import TrialConfig
 from socbots_tools.forage_run import deep_merge, preset, run_many, summarize_learning
+from socbots_tools import forage_signals
+
+MEASURES = ("learn", "signals")
 
 #: the paper's open magnitudes and windows, and the interference mechanism's parameters: scope, name
 REGION_KEYS = (
@@ -36,6 +50,92 @@ REGION_KEYS = (
     ("forage", "sigma_interfere"), ("forage", "yield_min_s"), ("forage", "yield_max_s"),
     ("config", "gripper.knock_loose_speed"),
 )
+
+
+#: the open choices that are not magnitudes to halve and double: each variant changes one of them (or, for a
+#: preset, the set it names) against the default
+MECHANISM_VARIANTS: tuple[dict, ...] = (
+    {"name": "default"},
+    {"name": "preset interference", "preset": "interference"},
+    {"name": "preset stop7", "preset": "stop7"},
+    {"name": "ir_latency_s 0.3", "set": {"forage.ir_latency_s": 0.3}},
+    {"name": "ir_latency_s 0.6", "set": {"forage.ir_latency_s": 0.6}},
+    {"name": "avoid_commit_s 1.5", "set": {"forage.avoid_commit_s": 1.5}},
+    {"name": "bump_backoff_m 0.22", "set": {"forage.bump_backoff_m": 0.22}},
+    {"name": "progress_period_s 0.5", "set": {"forage.progress_period_s": 0.5}},
+    {"name": "progress_period_s 2", "set": {"forage.progress_period_s": 2.0}},
+    {"name": "progress_eps_m 0.025", "set": {"forage.progress_eps_m": 0.025}},
+    {"name": "progress_eps_m 0.1", "set": {"forage.progress_eps_m": 0.1}},
+    {"name": "bump_regress off", "set": {"forage.bump_regress": False}},
+    {"name": "act_s 2.5", "set": {"forage.act_s": 2.5}},
+    {"name": "act_s 10", "set": {"forage.act_s": 10.0}},
+    {"name": "condition_refractory_s 4", "set": {"forage.condition_refractory_s": 4.0}},
+    {"name": "condition_refractory_s 16", "set": {"forage.condition_refractory_s": 16.0}},
+    {"name": "moving_speed 0.02", "set": {"forage.moving_speed": 0.02}},
+    {"name": "moving_speed 0.08", "set": {"forage.moving_speed": 0.08}},
+    {"name": "yield_until interfere", "set": {"forage.yield_until": "interfere"}},
+    {"name": "broadcast_location food", "set": {"forage.broadcast_location": "food"}},
+    {"name": "store_locations any", "set": {"forage.store_locations": "any"}},
+    {"name": "store_records heard", "set": {"forage.store_records": "heard"}},
+    {"name": "store_without_peer off", "set": {"forage.store_without_peer": False}},
+    {"name": "info_credit off", "set": {"forage.info_credit": False}},
+    {"name": "imitation_credit off", "set": {"forage.imitation_credit": False}},
+    {"name": "vicarious_target peer", "set": {"forage.vicarious_target": "peer"}},
+    {"name": "vicarious_target own", "set": {"forage.vicarious_target": "own"}},
+    {"name": "vicarious_after_s 0", "set": {"forage.vicarious_after_s": 0.0}},
+    {"name": "vicarious_after_s 10", "set": {"forage.vicarious_after_s": 10.0}},
+    {"name": "weights 0.34/0.33/0.33", "set": {"learner.alpha": 0.34, "learner.beta": 0.33, "learner.gamma": 0.33}},
+    {"name": "weights 0.8/0.1/0.1", "set": {"learner.alpha": 0.8, "learner.beta": 0.1, "learner.gamma": 0.1}},
+    {"name": "48 pucks", "set": {"config.pucks.count": 48}},
+    # "the chosen workspace is small enough to induce frequent interaction and interference" (sec. 5): the arena
+    # at 2/3 of its width and height (the home region kept, so that all four can still park in it)
+    {"name": "workspace 3.0 x 2.4 m", "set": {"config.arena.width": 3.0, "config.arena.height": 2.4,
+                                              "config.pucks.cluster_center": [2.33, 1.73],
+                                              "config.pucks.cluster_radius": 0.3,
+                                              "config.positioning.stations": [[0.0, -0.3], [3.0, -0.3]]}},
+)
+
+
+def mechanism_grid(functions=("A_dov",), minutes: float = 30.0) -> dict:
+    return {"functions": list(functions), "minutes": minutes, "variants": [dict(v) for v in MECHANISM_VARIANTS]}
+
+
+def combination_grid(n: int = 40, seed: int = 1, functions=("A_dov",), minutes: float = 30.0) -> dict:
+    """The default, then ``n`` random combinations of 2-4 of the one-at-a-time variants of the region and
+    mechanisms grids (changing disjoint keys), drawn with ``random.Random(seed)``: the choices may matter only
+    together. Variants the parameters refuse are not drawn. The stability window is left out: it changes when a rule
+    counts as learned, nothing a choice earns."""
+    import random
+    pool = [v for v in MECHANISM_VARIANTS if v.get("set")]
+    pool += [v for v in region_grid()["variants"] if v.get("set") and "learner.stability_window_s" not in v["set"]]
+    pool = [v for v in pool if _accepted(v)]
+    rng = random.Random(seed)
+    variants, seen = [{"name": "default"}], set()
+    for _ in range(100 * n):
+        if len(variants) > n:
+            break
+        pick = rng.sample(pool, rng.choice((2, 3, 4)))
+        keys = [set(p["set"]) for p in pick]
+        if any(a & b for i, a in enumerate(keys) for b in keys[i + 1:]):
+            continue
+        name = " + ".join(p["name"] for p in pick)
+        v = {"name": name, "set": {k: x for p in pick for k, x in p["set"].items()}}
+        if name in seen or not _accepted(v):
+            continue
+        seen.add(name)
+        variants.append(v)
+    return {"functions": list(functions), "minutes": minutes, "variants": variants}
+
+
+def _accepted(v: dict) -> bool:
+    """Whether the parameters take a variant (e.g. sigma_interfere past sigma_observe is refused)."""
+    forage, learner, _ = variant_overrides(v)
+    try:
+        ForagingParams(**forage)
+        SocialLearnerParams(reinforcement="A_dov", **learner)
+    except (TypeError, ValueError):
+        return False
+    return True
 
 
 def _default_of(scope: str, name: str):
@@ -95,6 +195,10 @@ def variant_overrides(v: dict) -> tuple[dict, dict, dict]:
 def load_grid(path: str) -> dict:
     if path == "region":
         return region_grid()
+    if path == "mechanisms":
+        return mechanism_grid()
+    if path == "combinations":
+        return combination_grid()
     with open(path) as f:
         grid = json.load(f)
     if not isinstance(grid, dict) or not isinstance(grid.get("variants"), list) or not grid["variants"]:
@@ -107,9 +211,12 @@ def load_grid(path: str) -> dict:
 
 def run_sweep(grid: dict, trials: int, seed0: int = 0, workers: int = 2, progress: bool = True,
               cache_dir: str | None = None, functions: list[str] | None = None, minutes: float | None = None,
-              executor=None) -> dict:
+              executor=None, measure: str = "learn") -> dict:
+    if measure not in MEASURES:
+        raise ValueError(f"measure must be one of {MEASURES}, got {measure!r}")
     fns = functions or grid.get("functions") or ["A_d", "A_do", "A_dov"]
     mins = float(minutes if minutes is not None else grid.get("minutes", 30.0))
+    select = forage_signals.UNIFORM if measure == "signals" else {}
     specs, index, invalid = [], [], {}
     for v in grid["variants"]:
         forage, learner, cfg = variant_overrides(v)
@@ -123,7 +230,7 @@ def run_sweep(grid: dict, trials: int, seed0: int = 0, workers: int = 2, progres
         for fn in fns:
             for i in range(trials):
                 specs.append(TrialConfig(mode=fn, seed=seed0 + i, minutes=mins, config_overrides=cfg,
-                                       forage=forage, learner=learner))
+                                         forage=forage, learner={**learner, **select}))
                 index.append((v["name"], fn))
     res = run_many(specs, workers=workers, progress=progress, desc="sweep", cache_dir=cache_dir, executor=executor)
     rows = []
@@ -132,6 +239,9 @@ def run_sweep(grid: dict, trials: int, seed0: int = 0, workers: int = 2, progres
             continue
         for fn in fns:
             tr = [r for r, k in zip(res, index) if k == (v["name"], fn)]
+            if measure == "signals":
+                rows.append(signals_row(v, fn, tr))
+                continue
             s = summarize_learning(tr)
             rows.append({"variant": v["name"], "function": fn, "set": v.get("set", {}), "preset": v.get("preset", "default"),
                          "trials": len(tr), "converged": int(round(s["converged_fraction"] * len(tr))),
@@ -140,11 +250,36 @@ def run_sweep(grid: dict, trials: int, seed0: int = 0, workers: int = 2, progres
                          "policy_fraction_end": s["policy_fraction_mean"],
                          "rule_learned_fraction": s["rule_learned_fraction"],
                          "convergence_time_s": s["convergence_time_s"]["mean"]})
-    return {"functions": fns, "minutes": mins, "trials": trials, "seed": seed0, "rows": rows, "invalid": invalid}
+    return {"functions": fns, "minutes": mins, "trials": trials, "seed": seed0, "measure": measure, "rows": rows,
+            "invalid": invalid}
+
+
+def signals_row(v: dict, fn: str, trials: list[dict]) -> dict:
+    """One variant's learning premise: where the desired behaviour earns the most, and by how many SEs."""
+    sig = forage_signals.summarize(trials)
+    margins = {}
+    for c, r in sig["conditions"].items():
+        cells = r["behaviours"]
+        want = cells[r["desired"]]
+        alts = [(b, x) for b, x in cells.items() if b != r["desired"] and x["total"] is not None]
+        if want["total"] is None or not alts:
+            margins[c] = None
+            continue
+        b, best = max(alts, key=lambda bx: bx[1]["total"])
+        se = np.hypot(want["total_se"] or 0.0, best["total_se"] or 0.0)
+        diff = want["total"] - best["total"]
+        margins[c] = {"best_alternative": b, "diff": diff, "se": float(se),
+                      "z": float(diff / se) if se > 0 else None}
+    return {"variant": v["name"], "function": fn, "set": v.get("set", {}), "preset": v.get("preset", "default"),
+            "trials": len(trials), "desired_best_in": sig["desired_best_in"],
+            "alternatives_negative_in": sig["alternatives_negative_in"], "margins": margins,
+            "conditions": sig["conditions"]}
 
 
 def format_table(out: dict) -> str:
     short = {c: "".join(w[0] for w in c.split("_")) for c in CONDITIONS}
+    if out.get("measure") == "signals":
+        return format_signals_table(out, short)
     lines = ["| variant | function | converged | policy at 10 min | policy at end | rules learned by all robots "
              "(" + ", ".join(short.values()) + ") |", "|---|---|---|---|---|---|"]
     for r in out["rows"]:
@@ -154,9 +289,28 @@ def format_table(out: dict) -> str:
     return "\n".join(lines)
 
 
+def format_signals_table(out: dict, short: dict) -> str:
+    lines = ["| variant | function | desired earns the most | alternatives < 0 | margin in SE, desired - best "
+             "alternative (" + ", ".join(short.values()) + ") |", "|---|---|---|---|---|"]
+    for r in out["rows"]:
+        zs = []
+        for c in CONDITIONS:
+            m = r["margins"].get(c)
+            zs.append("-" if m is None or m["z"] is None else f"{m['z']:+.1f}")
+        lines.append(f"| {r['variant']} | {r['function']} | {r['desired_best_in']}/6 | "
+                     f"{r['alternatives_negative_in']}/6 | {' '.join(zs)} |")
+    return "\n".join(lines)
+
+
 def region(out: dict, function: str = "A_dov", threshold: float = 0.8) -> dict:
-    """Which variants keep ``function`` converging in at least ``threshold`` of the trials."""
+    """Which variants keep ``function`` converging in at least ``threshold`` of the trials (the learning measure),
+    or make the desired behaviour earn the most under every condition (the signals measure)."""
     rows = [r for r in out["rows"] if r["function"] == function]
+    if out.get("measure") == "signals":
+        return {"function": function, "criterion": "desired behaviour earns the most in 6/6 conditions",
+                "holds": [r["variant"] for r in rows if r["desired_best_in"] == len(CONDITIONS)],
+                "fails": [r["variant"] for r in rows if r["desired_best_in"] < len(CONDITIONS)],
+                "mean_desired_best_in": float(np.mean([r["desired_best_in"] for r in rows])) if rows else None}
     return {"function": function, "threshold": threshold,
             "holds": [r["variant"] for r in rows if r["converged_fraction"] >= threshold],
             "fails": [r["variant"] for r in rows if r["converged_fraction"] < threshold],
