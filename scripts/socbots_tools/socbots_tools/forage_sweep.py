@@ -23,8 +23,10 @@ desired policy held at 10 min and at the end, and the rules learned by every rob
 
 ``--measure signals`` runs the learning premise (``forage signals``) for every variant instead of the learning:
 the robots choose uniformly at random and each (condition, behaviour) cell's mean reinforcement per choice is
-measured. It is the cheap check to run before any learning sweep: the desired policy can only be learned in a
-variant where the desired behaviour earns the most under every condition. One row per (variant, function): in
+measured. It is the cheap check to run before any learning sweep: a summed matrix can move to the desired
+policy only in a variant where the desired behaviour earns the most under every condition (and it is held there
+reliably only where the alternatives earn less than nothing; see ``forage signals``). Pass ``--minutes 20`` to
+measure what ``forage signals`` measures (the grids' own length is 30). One row per (variant, function): in
 how many of the six conditions the desired behaviour earns the most, in how many every alternative earns less
 than nothing, and per condition the margin (desired minus the best alternative) in standard errors.
 """
