@@ -146,6 +146,37 @@ def test_rule_learned_after_stability_window_and_unlearned_on_flip():
     assert any(e["event"] == "rule_unlearned" for e in lrn.drain_events())
 
 
+def test_policy_fraction_at_a_past_time_equals_what_the_learner_held_then():
+    """The learning curve of a graph trial is computed afterwards from the learner's correct stretches: it must
+    give, for every past time, the policy fraction the live learner reported at that time."""
+    from learner_nodes.social import policy_fraction_at
+    lrn = mk("A_dov", seed=3, stability_window_s=20.0)
+    rng = np.random.default_rng(11)
+    live = {}
+    for i in range(2000):
+        t = i * 0.5
+        c = CONDITIONS[int(rng.integers(6))]
+        # each condition's phases of random length favour the desired behaviour, then another: rules are
+        # learned, lost and learned again at times no two conditions share
+        want, other = DESIRED_POLICY[c], next(b for b in BEHAVIOURS if b != DESIRED_POLICY[c])
+        favoured = want if int((t + 7.0 * CONDITIONS.index(c)) // 45.0) % 2 == 0 else other
+        lrn.reinforce(c, favoured, "direct", +1, t)
+        lrn.reinforce(c, other if favoured == want else want, "direct", -1, t)
+        if i % 7 == 0:
+            live[t] = lrn.policy_fraction(t)
+    flips = sum(len(v) for v in lrn.correct_intervals.values())
+    assert flips > 20, f"the drive flipped the rules only {flips} times: too few to test the history"
+    assert len(set(live.values())) > 2, "the policy fraction hardly changed: too little to test"
+    for t, f in live.items():
+        assert lrn.policy_fraction_at(t) == pytest.approx(f), f"at t={t}"
+    det = json.loads(json.dumps(lrn.state_dict(1000.0)))["detail"]  # what a graph trial reads back
+    for t, f in live.items():
+        assert policy_fraction_at(det["correct_since"], det["correct_intervals"],
+                                  det["params"]["stability_window_s"], t) == pytest.approx(f), f"at t={t}"
+    back = SocialLearner.from_state(lrn.state_dict(1000.0))
+    assert back.correct_intervals == lrn.correct_intervals
+
+
 def test_all_rules_desired_gives_full_policy():
     lrn = mk("A_dov", stability_window_s=10.0)
     for c, b in DESIRED_POLICY.items():
@@ -194,3 +225,16 @@ def test_fixed_policies():
         assert g.choose(c, 0.0) is None
         assert s.choose(c, 0.0) == DESIRED_POLICY[c]
         assert s.reinforce(c, "yield", "direct", 1, 0.0) == 0
+
+
+def test_graph_learning_curve_is_computed_from_the_final_states_at_fixed_times():
+    from socbots_tools.forage_graph import learning_curve
+    none = {c: None for c in CONDITIONS}
+    det1 = {"correct_since": {**none, "too_near_moving": 10.0}, "correct_intervals": {"finding_food": [[0.0, 50.0]]},
+            "params": {"stability_window_s": 20.0}}
+    det2 = {"correct_since": none, "correct_intervals": {}, "params": {"stability_window_s": 20.0}}
+    curve = learning_curve({"1": {"detail": det1}, "2": {"detail": det2}}, sim_s=60.0, every=10.0)
+    assert curve["t"] == [0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0]
+    assert [round(6 * f) for f in curve["policy_fraction_robot"]["1"]] == [0, 0, 1, 2, 2, 1, 1]
+    assert curve["policy_fraction_robot"]["2"] == [0.0] * 7
+    assert curve["policy_fraction"] == pytest.approx([f / 2 for f in curve["policy_fraction_robot"]["1"]])

@@ -143,6 +143,8 @@ class SocialLearner:
         self.observed: dict[str, tuple[str, float]] = {}        # condition -> (behaviour, t)
         self.performed: dict[tuple[str, str], float] = {}       # (c, b) -> last time chosen
         self.correct_since: dict[str, float | None] = {c: None for c in CONDITIONS}
+        # the closed stretches in which a rule was correct, [start, end]: policy_fraction at any past time
+        self.correct_intervals: dict[str, list[list[float]]] = {c: [] for c in CONDITIONS}
         self.totals = {"direct": 0, "observational": 0, "vicarious": 0}
         self.n_signals = {"direct": 0, "observational": 0, "vicarious": 0}
         self.selection_counts = {"observed": 0, "untried": 0, "best": 0, "random": 0}
@@ -227,6 +229,10 @@ class SocialLearner:
         lr = self.learned(t)
         return sum(v is not None for v in lr.values()) / len(CONDITIONS)
 
+    def policy_fraction_at(self, t: float) -> float:
+        """Fraction of the desired policy that was learned at a time ``t`` up to now (the learning curve)."""
+        return policy_fraction_at(self.correct_since, self.correct_intervals, self.params.stability_window_s, t)
+
     def drain_events(self) -> list[dict]:
         """experiment_event dicts produced since the previous call."""
         ev, self._events = self._events, []
@@ -252,6 +258,7 @@ class SocialLearner:
                 "observed": {c: [b, tt] for c, (b, tt) in self.observed.items()},
                 "performed": [[c, b, tt] for (c, b), tt in self.performed.items()],
                 "correct_since": self.correct_since,
+                "correct_intervals": self.correct_intervals,
                 "totals": self.totals,
                 "n_signals": self.n_signals,
                 "selection_counts": self.selection_counts,
@@ -297,6 +304,8 @@ class SocialLearner:
             lrn.correct_since = {c: (None if cs.get(c) is None else float(cs[c])) for c in CONDITIONS}
         else:
             lrn._recompute_correct(float(state["stamp"]))
+        ci = det.get("correct_intervals") or {}
+        lrn.correct_intervals = {c: [[float(a), float(b)] for a, b in ci.get(c, [])] for c in CONDITIONS}
         lrn.totals.update(det.get("totals", {}))
         lrn.n_signals.update(det.get("n_signals", {}))
         lrn.selection_counts.update(det.get("selection_counts", {}))
@@ -345,6 +354,7 @@ class SocialLearner:
         if ok and self.correct_since[c] is None:
             self.correct_since[c] = float(t)
         elif not ok and self.correct_since[c] is not None:
+            self.correct_intervals[c].append([self.correct_since[c], float(t)])
             self.correct_since[c] = None
             if was is not None:
                 self._event(t, "rule_unlearned", c, self.greedy(c))
@@ -368,6 +378,20 @@ class SocialLearner:
               "condition": condition, "behaviour": behaviour}
         ev.update(kw)
         self._events.append(ev)
+
+
+def policy_fraction_at(correct_since: dict, correct_intervals: dict, window_s: float, t: float) -> float:
+    """The fraction of the desired policy learned at time ``t``, from a learner's correct stretches (its open one,
+    ``correct_since``, and the closed ones, ``correct_intervals``): a rule was learned at ``t`` if a stretch began
+    ``window_s`` or more before ``t`` and had not ended by ``t``. Works on a learner_state's ``detail`` as well."""
+    n = 0
+    for c in CONDITIONS:
+        s = correct_since.get(c)
+        if s is not None and t - s >= window_s:
+            n += 1
+        elif any(a + window_s <= t < b for a, b in correct_intervals.get(c, ())):
+            n += 1
+    return n / len(CONDITIONS)
 
 
 class FixedPolicy:

@@ -50,7 +50,7 @@ def _run(args, hosts: str) -> int:
                               graph=GraphOptions(command="forage-learn", output=str(out_dir / f"{fn}_seed{seed}"),
                                                  quiet=args.quiet, ros_args=tuple(getattr(args, "ros_args", None) or ()),
                                                  hosts=hosts))
-            summ, _ = graph_trial(cfg, sample_every=args.record_every, quiet=args.quiet)
+            summ, _ = graph_trial(cfg, quiet=args.quiet)
             if not summ["ok"]:
                 print(f"forage learn --ros: trial {fn} seed {seed} failed ({summ['state']}); logs in "
                       f"{summ['output']}/logs", file=sys.stderr)
@@ -58,14 +58,11 @@ def _run(args, hosts: str) -> int:
             states = summ["learner_states"]
             learned = {rid: st["learned"] for rid, st in states.items()}
             fractions = {rid: st["detail"]["policy_fraction"] for rid, st in states.items()}
-            curve = summ["curve"]
-            per_t = list(zip(*curve["policy_fraction_robot"].values())) if curve["policy_fraction_robot"] else []
+            curve = learning_curve(states, summ["sim_seconds"], args.record_every)
             trial = {"mode": fn, "seed": seed, "minutes": args.minutes, "sim_s": summ["sim_seconds"],
                      "wall_s": summ["wall_seconds"], "real_time_factor": summ["real_time_factor"],
                      "pucks_home": summ["pucks_at_home"], "n_pucks": summ["pucks"],
-                     "curve": {"t": curve["t"],
-                               "policy_fraction": [sum(x for x in row if x is not None) / len(row) for row in per_t],
-                               "policy_fraction_robot": curve["policy_fraction_robot"]},
+                     "curve": curve,
                      "robots": {rid: {"learned": learned[rid], "policy_fraction": fractions[rid],
                                       "matrix": states[rid]["matrix"]} for rid in states},
                      **group_learning(learned, fractions)}
@@ -82,6 +79,23 @@ def _run(args, hosts: str) -> int:
             Path(args.out).mkdir(parents=True, exist_ok=True)
             (Path(args.out) / f"learn_ros_{fn}.json").write_text(json.dumps(res, indent=1))
     return emit_learn(results, fns, args.json, round(time.perf_counter() - w0, 1), ros=True)
+
+
+def learning_curve(states: dict, sim_s: float, every: float) -> dict:
+    """A graph trial's learning curve from its learners' final states: each robot's policy fraction at 0, every,
+    2 every, ... up to ``sim_s``, as a headless trial samples it while it runs. Computed from the stretches in
+    which each rule was correct (``correct_since``, ``correct_intervals``), so the same run gives the same curve
+    however the monitor's samples fell."""
+    from learner_nodes.social import policy_fraction_at
+    ts = [round(k * every, 3) for k in range(int(sim_s / every + 1e-9) + 1)]
+    per = {}
+    for rid, st in sorted(states.items()):
+        det = st["detail"]
+        per[rid] = [policy_fraction_at(det["correct_since"], det.get("correct_intervals") or {},
+                                       det["params"]["stability_window_s"], t) for t in ts]
+    return {"t": ts, "policy_fraction": [sum(v[i] for v in per.values()) / len(per) if per else 0.0
+                                         for i in range(len(ts))],
+            "policy_fraction_robot": per}
 
 
 def _link(args) -> dict:

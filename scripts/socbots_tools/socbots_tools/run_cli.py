@@ -26,11 +26,11 @@ def add_run_arguments(p, minutes: float) -> None:
                    help="also run `socbots view`: a Foxglove WebSocket server on 127.0.0.1:PORT (default 8765)")
 
 
-def graph_trial(cfg: TrialConfig, sample_every: float = 0.0, quiet: bool = False) -> tuple[dict, object]:
+def graph_trial(cfg: TrialConfig, quiet: bool = False) -> tuple[dict, object]:
     """Run one whole-graph trial (``cfg.graph`` holds the graph's options); return (summary, graph).
 
-    With ``sample_every`` (simulated s), the summary holds ``curve``: the simulated times and, per
-    robot, the learner's policy fraction, sampled from the learners' latched states.
+    The summary holds the learners' final states (``learner_states``); a learning curve is computed from them
+    (``forage_graph.learning_curve``), not sampled while the graph runs.
     """
     from socbots_tools.launcher import Graph, sim_argv, socbots_argv, startup_subscribers, wait_graph
     from msgs_json.seeding import world_seed
@@ -69,17 +69,8 @@ def graph_trial(cfg: TrialConfig, sample_every: float = 0.0, quiet: bool = False
         from tqdm import tqdm
         bar = tqdm(total=round(duration), unit="sim s", desc="trial", file=sys.stderr, dynamic_ncols=True,
                    mininterval=0.5)
-    curve = {"t": [], "policy_fraction_robot": {}}
-    next_sample = [0.0]
-
     def poll():
         mon.spin(0.05)
-        if sample_every and mon.sim_time >= next_sample[0] and len(mon.learners) == cfg.n_robots:
-            next_sample[0] = (mon.sim_time // sample_every + 1) * sample_every
-            curve["t"].append(round(mon.sim_time, 2))
-            for rid, st in sorted(mon.learners.items()):
-                curve["policy_fraction_robot"].setdefault(rid, []).append(
-                    (st.get("detail") or {}).get("policy_fraction"))
         if bar is not None:
             bar.n = min(round(mon.sim_time), round(duration))
             bar.set_postfix_str(f"pucks home {mon.pucks_home()}", refresh=False)
@@ -108,8 +99,6 @@ def graph_trial(cfg: TrialConfig, sample_every: float = 0.0, quiet: bool = False
         "pucks_at_home": sim_summary.get("pucks_at_home", mon.pucks_home()), "pucks": mon.n_pucks(),
         "learners": mon.learner_summary(), "learner_states": mon.learners, "exit_codes": codes, "output": str(out),
     }
-    if sample_every:
-        summary["curve"] = curve
     picture = None
     if mon.world is not None:
         from socbots_tools.render import render_png
