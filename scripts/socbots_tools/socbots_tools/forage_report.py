@@ -283,12 +283,19 @@ def _sweep_section(out: str, summary: dict) -> list[str]:
         L += [f"## Sensitivity study (`{name}/`)", "", f"Command: `{sw.get('command', '')}`", "",
               f"{sw['trials']} trials of {sw['minutes']:g} min per variant and function; each open magnitude at half "
               "and at double its default.", "", format_table(sw), "",
-              *(["Not run, because the parameters refuse them: "
-                 + "; ".join(f"{k} ({v})" for k, v in sw["invalid"].items()) + ".", ""] if sw.get("invalid") else []),
+              *_refused(sw),
               f"{reg.get('function', 'A_dov')} converges in at least {reg.get('threshold', 0.8):.0%} of the trials "
               f"in {len(reg.get('holds', []))} of {len(reg.get('holds', [])) + len(reg.get('fails', []))} variants"
               + (f": {', '.join(reg['holds'])}." if reg.get("holds") else "."), ""]
     return L
+
+
+def _refused(sw: dict) -> list[str]:
+    """The report lines naming the variants a sweep did not run because the parameters refuse them."""
+    if not sw.get("invalid"):
+        return []
+    return ["Not run, because the parameters refuse them: "
+            + "; ".join(f"{k} ({v})" for k, v in sw["invalid"].items()) + ".", ""]
 
 
 def _premise_sweep_section(name: str, sw: dict, reg: dict, format_table) -> list[str]:
@@ -301,8 +308,7 @@ def _premise_sweep_section(name: str, sw: dict, reg: dict, format_table) -> list
             "desired behaviour over the best alternative, in standard errors (the best of three noisy "
             "alternatives, so the margin leans negative by chance where the cells are equal).", "",
             format_table(sw), "",
-            *(["Not run, because the parameters refuse them: "
-               + "; ".join(f"{k} ({v})" for k, v in sw["invalid"].items()) + ".", ""] if sw.get("invalid") else []),
+            *_refused(sw),
             f"The desired behaviour earns the most in all six conditions in {len(reg.get('holds', []))} of "
             f"{len(rows)} variants; at most in {best}/6.", ""]
 

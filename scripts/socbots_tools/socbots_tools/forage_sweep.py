@@ -110,7 +110,7 @@ def combination_grid(n: int = 40, seed: int = 1, functions=("A_dov",), minutes: 
     import random
     pool = [v for v in MECHANISM_VARIANTS if v.get("set")]
     pool += [v for v in region_grid()["variants"] if v.get("set") and "learner.stability_window_s" not in v["set"]]
-    pool = [v for v in pool if _accepted(v)]
+    pool = [v for v in pool if refusal(v) is None]
     rng = random.Random(seed)
     variants, seen = [{"name": "default"}], set()
     for _ in range(100 * n):
@@ -122,22 +122,24 @@ def combination_grid(n: int = 40, seed: int = 1, functions=("A_dov",), minutes: 
             continue
         name = " + ".join(p["name"] for p in pick)
         v = {"name": name, "set": {k: x for p in pick for k, x in p["set"].items()}}
-        if name in seen or not _accepted(v):
+        if name in seen or refusal(v) is not None:
             continue
         seen.add(name)
         variants.append(v)
     return {"functions": list(functions), "minutes": minutes, "variants": variants}
 
 
-def _accepted(v: dict) -> bool:
-    """Whether the parameters take a variant (e.g. sigma_interfere past sigma_observe is refused)."""
+def refusal(v: dict, functions=("A_dov",)) -> str | None:
+    """Why the parameters refuse a variant for any of ``functions`` (e.g. sigma_interfere past sigma_observe), or
+    None when they take it."""
     forage, learner, _ = variant_overrides(v)
     try:
         ForagingParams(**forage)
-        SocialLearnerParams(reinforcement="A_dov", **learner)
-    except (TypeError, ValueError):
-        return False
-    return True
+        for fn in functions:
+            SocialLearnerParams(reinforcement=fn, **learner)
+    except (TypeError, ValueError) as exc:
+        return str(exc)
+    return None
 
 
 def _default_of(scope: str, name: str):
@@ -221,14 +223,11 @@ def run_sweep(grid: dict, trials: int, seed0: int = 0, workers: int = 2, progres
     select = forage_signals.UNIFORM if measure == "signals" else {}
     specs, index, invalid = [], [], {}
     for v in grid["variants"]:
-        forage, learner, cfg = variant_overrides(v)
-        try:  # a variant the parameters refuse (e.g. sigma_interfere doubled past sigma_observe) is reported, not run
-            ForagingParams(**forage)
-            for fn in fns:
-                SocialLearnerParams(reinforcement=fn, **learner)
-        except (TypeError, ValueError) as exc:
-            invalid[v["name"]] = str(exc)
+        why = refusal(v, fns)
+        if why is not None:  # a variant the parameters refuse is reported, not run
+            invalid[v["name"]] = why
             continue
+        forage, learner, cfg = variant_overrides(v)
         for fn in fns:
             for i in range(trials):
                 specs.append(TrialConfig(mode=fn, seed=seed0 + i, minutes=mins, config_overrides=cfg,
