@@ -32,17 +32,24 @@ ALLOWED = {
 }
 
 
-def project_imports(source: str, path: str) -> list[tuple[int, str]]:
-    """(line, top-level project package) for every import in ``source`` that names a project package."""
+def imported_names(source: str, path: str = "<source>") -> list[tuple[int, list[str]]]:
+    """(line, dotted names) for every absolute import statement in ``source``, at any depth: ``import a.b`` names
+    ``a.b``; ``from a import b`` names ``a`` and ``a.b`` (b may be a module)."""
     out = []
     for node in ast.walk(ast.parse(source, filename=path)):
         if isinstance(node, ast.Import):
-            names = [a.name for a in node.names]
+            out.append((node.lineno, [a.name for a in node.names]))
         elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            names = [node.module]
-        else:
-            continue
-        out += [(node.lineno, n.split(".")[0]) for n in names if n.split(".")[0] in PACKAGES]
+            out.append((node.lineno, [node.module] + [f"{node.module}.{a.name}" for a in node.names]))
+    return out
+
+
+def project_imports(source: str, path: str) -> list[tuple[int, str]]:
+    """(line, top-level project package) for every import in ``source`` that names a project package."""
+    out = []
+    for line, names in imported_names(source, path):
+        tops = dict.fromkeys(n.split(".")[0] for n in names)
+        out += [(line, top) for top in tops if top in PACKAGES]
     return out
 
 
@@ -97,12 +104,7 @@ def module_graph(sources: dict[str, dict[str, str]]) -> dict[str, set[str]]:
     for pkg, files in sources.items():
         for name, src in files.items():
             me = module_of[name]
-            for node in ast.walk(ast.parse(src)):
-                targets = []
-                if isinstance(node, ast.Import):
-                    targets = [a.name for a in node.names]
-                elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-                    targets = [f"{node.module}.{a.name}" for a in node.names] + [node.module]
+            for _line, targets in imported_names(src, name):
                 for t in targets:
                     if t in mods and t != me and not (mods[t].endswith("__init__.py")):
                         graph[me].add(t)
