@@ -113,7 +113,7 @@ class ForagingParams:
     hold_force_n: float = 1.0                 # finger force above which a puck is held, N
     drop_backoff_s: float = 2.0               # reverse after a drop, s
     drop_timeout_s: float = 4.0               # give up a drop that the gripper does not confirm after, s
-    backoff_speed_factor: float = 1.5         # reverse at this times v_slow while backing off
+    backoff_speed_factor: float = 1.5         # reverse at this times v_slow while backing off (drop, bump)
     drop_turn_s: float = 2.0                  # turn after backing off, s
     home_margin_m: float = 0.25               # drop/sleep this far inside the home region, m
     goto_radius_m: float = 0.35               # a stored location is reached within this, m
@@ -893,7 +893,7 @@ class ForagingController:
                 self.backoff_until = t  # hit from the side/back: just turn away
         if t < self.backoff_until:
             self._imode = "backoff"
-            return -p.v_slow * 1.5, self.backoff_w * 0.5
+            return -p.v_slow * p.backoff_speed_factor, self.backoff_w * 0.5
         ir = self._ir_seen or s.get("ir") or [9.0] * 8
         front = min(ir[0], ir[1], ir[7])
         if front < p.ir_avoid_m:
@@ -913,7 +913,7 @@ class ForagingController:
     def _bump_backoff_time(self) -> float:
         """How long the bump reflex reverses: ``bump_backoff_m`` at the back-off speed, else ``bump_backoff_s``."""
         p = self.p
-        return p.bump_backoff_m / (1.5 * p.v_slow) if p.bump_backoff_m > 0 else p.bump_backoff_s
+        return p.bump_backoff_m / (p.backoff_speed_factor * p.v_slow) if p.bump_backoff_m > 0 else p.bump_backoff_s
 
     def _peer_avoid(self, t: float) -> tuple[float, float] | None:
         """Dispersion: turn away from the nearest peer within sigma_interfere (base behaviour)."""
