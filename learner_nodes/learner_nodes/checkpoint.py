@@ -13,7 +13,6 @@ failure is logged too.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 import os
 
@@ -24,8 +23,7 @@ SCHEMA_VERSION = 1
 
 def params_hash(params) -> str:
     """A short, stable hash of a learner's parameters (a dataclass or a plain dict)."""
-    d = dataclasses.asdict(params) if dataclasses.is_dataclass(params) else dict(params)
-    return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()[:16]
+    return codec.stable_hash(dataclasses.asdict(params) if dataclasses.is_dataclass(params) else dict(params))
 
 
 def stamped(state: dict, robot: int, algorithm: str, phash: str) -> dict:

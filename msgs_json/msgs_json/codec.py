@@ -171,3 +171,10 @@ def encode(kind: str, obj: Any, topic: str | None = None, validate_payload: bool
         return json.dumps(obj, separators=(",", ":"), allow_nan=False)
     except ValueError as exc:
         raise PayloadError(kind, "(root)", f"not serialisable: {exc}", topic) from None
+
+
+def stable_hash(obj: Any, length: int = 16) -> str:
+    """A short hash of plain data that does not depend on key order (sha256 over sorted-key JSON; what is not JSON
+    is written with str): names cache files and checkpoints by what defines them."""
+    import hashlib
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:length]

@@ -274,12 +274,10 @@ def _executor_args(p: argparse.ArgumentParser) -> None:
 
 def _run_cells(args, jobs: list, desc: str, unit: str) -> list:
     """``_cell`` of every job through the chosen executor (``--jobs`` spawned processes, or Ray), kept in ``--cache``."""
-    import hashlib
+    from msgs_json.codec import stable_hash
     from socbots_tools.executor import executor_from_args, run_jobs
-    keys = []
-    for k, members, runs, seed, cfg, impl in jobs:
-        blob = json.dumps(cfg.as_dict(), sort_keys=True, default=str)
-        keys.append(f"cell_k{k}_m{members}_r{runs}_s{seed}_{impl}_{hashlib.sha256(blob.encode()).hexdigest()[:16]}")
+    keys = [f"cell_k{k}_m{members}_r{runs}_s{seed}_{impl}_{stable_hash(cfg.as_dict())}"
+            for k, members, runs, seed, cfg, impl in jobs]
     with executor_from_args(args, args.jobs, method="spawn") as ex:
         return run_jobs(_cell, jobs, keys, ex, cache_dir=args.cache, desc=desc, unit=unit,
                         progress=not args.quiet and sys.stderr.isatty())

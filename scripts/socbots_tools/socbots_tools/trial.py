@@ -12,9 +12,9 @@ headless runner and the graph give the world and every controller and learner th
 """
 from __future__ import annotations
 
-import hashlib
-import json
 from dataclasses import asdict, dataclass, field, fields
+
+from msgs_json.codec import stable_hash
 
 
 @dataclass
@@ -104,5 +104,4 @@ class TrialConfig:
         for k in ("graph", "troupe", "first_decisions"):
             if not d.get(k):
                 d.pop(k)
-        blob = json.dumps(d, sort_keys=True, default=str)
-        return f"{self.mode}_seed{self.seed}_{hashlib.sha256(blob.encode()).hexdigest()[:16]}"
+        return f"{self.mode}_seed{self.seed}_{stable_hash(d)}"
