@@ -257,7 +257,7 @@ class SimNode(Node):
             return
         data = shared_conv.packet_bytes(msg)
         # a packet can land a control tick late (DDS orders no messages across topics): tolerated, the rate is not
-        if not self.world.radio_send(r, data, late_tolerance_s=self.world.config["physics"]["control_dt"]):
+        if not self.world.radio_send(r, data, late_tolerance_s=self.world.control_dt):
             self._reject(r, "radio_dropped", f"{len(data)}-byte packet dropped (size, rate or range rules)")
 
     def on_instructor_ir(self, msg: UInt8):
@@ -563,7 +563,6 @@ def cmd_sim(args) -> int:
 def main(argv=None) -> int:
     """``ros2 run sim_bridge sim [--robots 8 ...] [--ros-args ...]``: the options of ``socbots sim``."""
     import argparse
-    import sys
     from msgs_json.rosenv import split_ros_args
     from sim_bridge.sim_args import add_arguments
     argv, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)

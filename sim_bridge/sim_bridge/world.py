@@ -1053,7 +1053,7 @@ class World:
         cfg = self.config
         robots, pucks = self._robots, self._pucks
         n, per = len(robots), self._rays_per_robot
-        pp = np.array(self._puck_xy, dtype=float).reshape(-1, 2)
+        pp = self._puck_xy  # (m, 2), refreshed by _sense_bodies
         th = pose[:, 2:3]
         c, s = np.cos(th), np.sin(th)
         ox, oy = self._ray_off[None, :, 0], self._ray_off[None, :, 1]
