@@ -176,16 +176,16 @@ def spin_node(factory: Callable[..., Any], args: Sequence[str] | None = None, de
     from msgs_json.params import ParameterError
     with RosSession(args, defaults, executor=executor) as session:
         try:
-            nodes = session.add(factory())
+            session.add(factory())
         except (ParameterError, *errors) as exc:
             print(f"{prog or sys.argv[0]}: {exc}", file=sys.stderr)
             return 2
         if spin is not None:
             spin(session)
         else:
-            first = nodes[0] if isinstance(nodes, (list, tuple)) else nodes
-            if first is not None:  # a wall-clock wake-up: see stopped_by_signal
+            if session.nodes:  # a wall-clock wake-up: see stopped_by_signal
                 from rclpy.clock import Clock, ClockType
-                first.create_timer(WAKE_PERIOD_S, lambda: None, clock=Clock(clock_type=ClockType.STEADY_TIME))
+                session.nodes[0].create_timer(WAKE_PERIOD_S, lambda: None,
+                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
             session.executor.spin()
     return 0
