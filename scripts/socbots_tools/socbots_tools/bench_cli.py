@@ -283,9 +283,8 @@ def _plot(obj: dict, path: str) -> None:
 def _world_config(n_robots: int, config=None) -> dict:
     from msgs_json.arena import load_config, scaled_config
 
-    if config is None:
-        return load_config() if n_robots <= 4 else scaled_config(n_robots)
-    return load_config(config, n_robots)
+    # scaled_config(n) is the default arena for n <= 4
+    return scaled_config(n_robots) if config is None else load_config(config, n_robots)
 
 
 def _run_floor(args: argparse.Namespace) -> int:

@@ -59,7 +59,7 @@ def run_pattern_graph(robots: int, seconds: float, seed: int, lockstep: bool, co
     with tempfile.TemporaryDirectory(prefix="socbots-bench-") as tmp:
         out = Path(tmp)
         summary = out / "sim.json"
-        if not config and robots > 4:  # as the headless bench: arena, home and pucks scaled with the robots
+        if not config:  # as the headless bench: arena, home and pucks scaled with the robots (the default for <= 4)
             from msgs_json.arena import scaled_config
 
             config = str(out / "arena.json")

@@ -286,9 +286,14 @@ def _start_nfqueue(ns: str, link: Link, seed: int) -> None:
             with open(os.path.join(_state_dir(), f"{ns}.netem.log")) as f:
                 raise HostsError(f"the link impairer in {ns} did not start: {f.read().strip()}")
         time.sleep(0.05)  # poll
-    for chain, flag in (("OUTPUT", "-o"), ("INPUT", "-i")):
-        _run("ip", "netns", "exec", ns, "iptables", "-w", "-A", chain, flag, IFACE, "-j", "NFQUEUE",
-             "--queue-num", "0", "--queue-bypass")
+    for rule in _nfqueue_rules():
+        _run("ip", "netns", "exec", ns, "iptables", "-w", "-A", *rule)
+
+
+def _nfqueue_rules() -> list[list[str]]:
+    """The iptables rules that send a host's traffic through the user-space impairer (added and removed alike)."""
+    return [[chain, flag, IFACE, "-j", "NFQUEUE", "--queue-num", "0", "--queue-bypass"]
+            for chain, flag in (("OUTPUT", "-o"), ("INPUT", "-i"))]
 
 
 def _clear_impairment(prefix: str, i: int) -> None:
@@ -296,8 +301,7 @@ def _clear_impairment(prefix: str, i: int) -> None:
     _run("tc", "-n", ns, "qdisc", "del", "dev", IFACE, "root", check=False)
     _run("tc", "-n", br, "qdisc", "del", "dev", f"h{i}", "root", check=False)
     if shutil.which("iptables"):
-        for chain, flag in (("OUTPUT", "-o"), ("INPUT", "-i")):  # the NFQUEUE rules only (not a multicast block)
-            rule = [chain, flag, IFACE, "-j", "NFQUEUE", "--queue-num", "0", "--queue-bypass"]
+        for rule in _nfqueue_rules():  # the NFQUEUE rules only (not a multicast block)
             while _run("ip", "netns", "exec", ns, "iptables", "-w", "-D", *rule, check=False).returncode == 0:
                 pass
     pidfile = os.path.join(_state_dir(), f"{ns}.netem.pid")
