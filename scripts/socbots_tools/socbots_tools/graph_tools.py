@@ -76,14 +76,12 @@ def cmd_echo(args) -> int:
     from msgs_json.rosutil import RosSession, message_class, message_to_dict, qos_for_subscribing
     from msgs_json.rosyaml import echo_text, select_field
     import rclpy
-    from rclpy.executors import ExternalShutdownException
 
     topic = args.topic if args.topic.startswith("/") else "/" + args.topic
     limit = 1 if args.once else max(0, args.count)
-    session = RosSession(getattr(args, "ros_args", [])).open()
-    node = session.add(rclpy.create_node("socbots_echo", context=session.context, start_parameter_services=False))
     received = 0
-    try:
+    with RosSession(getattr(args, "ros_args", [])) as session:  # Ctrl-C or an external shutdown: a clean stop
+        node = session.add(rclpy.create_node("socbots_echo", context=session.context, start_parameter_services=False))
         deadline = time.monotonic() + args.timeout
         type_name = args.type_name or _wait_for_type(node, session.executor, topic, deadline)
         if type_name is None:
@@ -128,11 +126,7 @@ def cmd_echo(args) -> int:
             if received == 0 and time.monotonic() > deadline:
                 print(f"socbots echo: no message on {topic} ({type_name}) within {args.timeout:g} s", file=sys.stderr)
                 return 1
-        return 0
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
-    finally:
-        session.close()
+    return 0
 
 
 def cmd_topics(args) -> int:

@@ -122,15 +122,8 @@ class Bridge:
 def cmd_view(args) -> int:
     import foxglove
     import rclpy
-    from rclpy.executors import ExternalShutdownException
 
     from msgs_json.rosutil import RosSession
-
-    session = RosSession(getattr(args, "ros_args", [])).open()
-    node = session.add(rclpy.create_node("socbots_view", context=session.context))
-    executor = session.executor
-    context = foxglove.Context()
-    bridge = Bridge(node, context)
 
     class Listener(foxglove.ServerListener):
         def on_subscribe(self, client, channel):
@@ -139,8 +132,10 @@ def cmd_view(args) -> int:
         def on_unsubscribe(self, client, channel):
             bridge.subscribed(channel.id, -1)
 
-    server = None
-    try:
+    with RosSession(getattr(args, "ros_args", [])) as session:  # Ctrl-C or an external shutdown: a clean stop
+        node = session.add(rclpy.create_node("socbots_view", context=session.context))
+        context = foxglove.Context()
+        bridge = Bridge(node, context)
         try:
             server = foxglove.start_server(name="socbots", host=args.host, port=args.port, context=context,
                                            capabilities=[foxglove.Capability.Time], server_listener=Listener(),
@@ -148,20 +143,18 @@ def cmd_view(args) -> int:
         except Exception as exc:  # the SDK raises its own error type, e.g. when the port is taken
             print(f"socbots view: cannot listen on {args.host}:{args.port}: {exc}", file=sys.stderr)
             return 1
-        bridge.on_time = server.broadcast_time
-        print(f"socbots view: Foxglove WebSocket server on ws://{args.host}:{server.port}", file=sys.stderr, flush=True)
-        end = time.monotonic() + args.duration if args.duration > 0 else None
-        next_poll = 0.0
-        while session.ok() and (end is None or time.monotonic() < end):
-            if time.monotonic() >= next_poll:
-                bridge.discover()
-                next_poll = time.monotonic() + DISCOVERY_PERIOD_S
-            bridge.reconcile()
-            executor.spin_once(timeout_sec=0.05)
-        return 0
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
-    finally:
-        if server is not None:
+        try:
+            bridge.on_time = server.broadcast_time
+            print(f"socbots view: Foxglove WebSocket server on ws://{args.host}:{server.port}", file=sys.stderr,
+                  flush=True)
+            end = time.monotonic() + args.duration if args.duration > 0 else None
+            next_poll = 0.0
+            while session.ok() and (end is None or time.monotonic() < end):
+                if time.monotonic() >= next_poll:
+                    bridge.discover()
+                    next_poll = time.monotonic() + DISCOVERY_PERIOD_S
+                bridge.reconcile()
+                session.executor.spin_once(timeout_sec=0.05)
+        finally:
             server.stop()
-        session.close()
+    return 0
