@@ -70,6 +70,14 @@ class Hosts:
     links: list[Link] = field(default_factory=list)
     backend: str = "none"
 
+    @classmethod
+    def attach(cls, prefix: str) -> "Hosts":
+        """The hosts that :func:`up` built under ``prefix``, counted from their namespaces; HostsError if none."""
+        n = sum(1 for ns in namespaces(prefix) if not ns.endswith("-br"))
+        if not n:
+            raise HostsError(f"no hosts with prefix {prefix} (run `socbots hosts up` first)")
+        return cls(prefix, n, links=[Link()] * n)
+
     def ns(self, i: int) -> str:
         return host_ns(self.prefix, i)
 
@@ -494,11 +502,8 @@ def _cli(args) -> int:
         elif args.hosts_action == "down":
             res = {"prefix": args.prefix, "removed": down(args.prefix)}
         elif args.hosts_action == "impair":
-            n = sum(1 for ns in namespaces(args.prefix) if not ns.endswith("-br"))
-            if not n:
-                raise HostsError(f"no hosts with prefix {args.prefix} (run `socbots hosts up` first)")
             link = Link(args.delay_ms, args.jitter_ms, args.loss)
-            backend = impair(Hosts(args.prefix, n, links=[Link()] * n), args.host, link, args.backend, args.seed)
+            backend = impair(Hosts.attach(args.prefix), args.host, link, args.backend, args.seed)
             res = {"host": args.host, "namespace": host_ns(args.prefix, args.host), "backend": backend,
                    "link": asdict(link)}
         else:

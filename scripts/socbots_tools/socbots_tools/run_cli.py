@@ -112,13 +112,12 @@ def graph_trial(cfg: TrialConfig, quiet: bool = False) -> tuple[dict, object]:
 
 def _placement(prefix: str):
     """(place(name, argv), env) for a graph on the test hosts ``prefix`` (socbots_tools.hosts), or on this one.
-    The calling process must already be on host 0 (:func:`socbots_tools.hosts.enter`): its monitor follows the
+    The calling process must already be on host 0 (:func:`socbots_tools.hosts.session`): its monitor follows the
     graph from the simulator's host."""
     if not prefix:
         return (lambda _name, argv: argv), None
     from socbots_tools import hosts as H
-    h = H.Hosts(prefix, len([ns for ns in H.namespaces(prefix) if not ns.endswith("-br")]))
-    return h.placement(), dict(H.HOST_DDS_ENV)
+    return H.Hosts.attach(prefix).placement(), dict(H.HOST_DDS_ENV)
 
 
 def public_summary(summary: dict) -> dict:
