@@ -13,9 +13,10 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/config", sorted(glob(package_name + "/config/*.json"))),
+        ("share/" + package_name + "/config",
+         sorted(glob(package_name + "/config/*.json") + glob(package_name + "/config/*.xml"))),
     ],
-    package_data={package_name: ["schemas/*.json", "config/*.json"]},
+    package_data={package_name: ["schemas/*.json", "config/*.json", "config/*.xml"]},
     include_package_data=True,
     install_requires=["setuptools"],
     zip_safe=True,

@@ -22,8 +22,13 @@ def test_jump_detector_bounds():
 
 
 class Sent(list):
+    """A publisher that keeps what it is given (and, like one with no subscribers, has nothing to wait for)."""
+
     def publish(self, msg):
         self.append(msg)
+
+    def wait_for_all_acked(self, timeout=None) -> bool:
+        return True
 
 
 def _robot(context):

@@ -92,15 +92,17 @@ def test_forage_learn_headless_and_over_the_graph_report_the_same_measures(spawn
     assert set(headless["trials"][0]) == set(ros["trials"][0]), (sorted(headless["trials"][0]), sorted(ros["trials"][0]))
 
 
-FIRST = 8  # decisions per robot
+MINUTE = 60.0  # simulated seconds compared
+ALL = 10_000  # decisions kept per robot: all of them
 
 
-def test_a_headless_run_and_a_lockstep_graph_run_with_one_seed_take_the_same_first_social_decisions(
+def test_a_headless_run_and_a_lockstep_graph_run_with_one_seed_take_the_same_social_decisions(
         spawns, ros, procs, tmp_path):
-    """The README's central claim: the graph runs the headless code. With one seed, each robot's first
-    social decisions (the time, the condition, the peer and the behaviour chosen) are the same in both.
-    Later they may drift apart: DDS does not order messages across topics, so now and then a radio packet
-    lands one tick late in the graph (README, Architecture).
+    """The README's central claim: the graph runs the headless code. With one seed, every social decision of a
+    simulated minute (the time, the condition, the peer and the behaviour chosen) is the same in both, for every
+    robot. DDS orders no messages across topics, so this holds only because each bundle names the deliveries it
+    comes with and a robot waits for them, and because a robot's gripper command and radio packet are acknowledged
+    by the simulator before its cmd_vel answers the tick (README, Architecture).
 
     The graph is the one `socbots run` starts (the same seeds and arguments), with the robots started first: the
     simulator, and so the first decision, waits until this test has discovered every robot's event publisher
@@ -111,7 +113,8 @@ def test_a_headless_run_and_a_lockstep_graph_run_with_one_seed_take_the_same_fir
     from socbots_tools.trial import TrialConfig
     from graph import wait_until
     seed = 3
-    headless = run_trial(TrialConfig(mode="A_dov", seed=seed, minutes=0.5, first_decisions=FIRST))["first_decisions"]
+    headless = run_trial(TrialConfig(mode="A_dov", seed=seed, minutes=MINUTE / 60, first_decisions=ALL))
+    headless = headless["first_decisions"]
     for rid in range(1, 5):
         ros.subscribe(f"/robot_{rid}/behaviour/events", String, qos.EVENT)
         procs.start(socbots_argv("robot", "--id", str(rid), "--learner", "A_dov", "--seed", str(seed),
@@ -120,12 +123,12 @@ def test_a_headless_run_and_a_lockstep_graph_run_with_one_seed_take_the_same_fir
         topic = f"/robot_{rid}/behaviour/events"
         wait_until(lambda t=topic: ros.node.count_publishers(t) >= 1, 60, f"robot_{rid}'s publisher of {topic}")
     events = ",".join(f"/robot_{rid}/behaviour/events" for rid in range(1, 5))
-    sim = procs.start(sim_argv(4, world_seed(seed), "max", True, 30.0, tmp_path / "sim_summary.json",
+    sim = procs.start(sim_argv(4, world_seed(seed), "max", True, MINUTE, tmp_path / "sim_summary.json",
                                extra_params={"startup_subscribers": events}), name="sim")
     assert sim.wait(300) == 0, sim.describe()
     for rid in range(1, 5):
         events = [codec.decode("experiment_event", m.data) for m in ros.got(f"/robot_{rid}/behaviour/events")]
-        graph = [decision(e) for e in events if e["event"] == "social_condition"][:FIRST]
-        assert len(headless[str(rid)]) == FIRST, f"robot_{rid} took only {len(headless[str(rid)])} decisions headless"
-        assert graph == headless[str(rid)], (f"robot_{rid}'s first social decisions differ:\n headless "
+        graph = [decision(e) for e in events if e["event"] == "social_condition"]
+        assert len(headless[str(rid)]) >= 10, f"robot_{rid} took only {len(headless[str(rid)])} decisions headless"
+        assert graph == headless[str(rid)], (f"robot_{rid}'s social decisions differ:\n headless "
                                              f"{headless[str(rid)]}\n graph    {graph}")

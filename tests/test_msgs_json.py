@@ -95,3 +95,25 @@ def test_layouts_table_documents_every_byte():
     table = radio.layouts_table()
     assert "| signal (type 1) | 0 | header |" in table
     assert "padding" in table
+
+
+def test_every_process_gets_local_discovery_and_the_fast_dds_profile_unless_the_user_set_them():
+    import xml.etree.ElementTree as ET
+    from msgs_json.rosenv import ensure_local_dds, profiles_file
+    env: dict[str, str] = {}
+    assert ensure_local_dds(env) == "LOCALHOST"
+    assert env["FASTRTPS_DEFAULT_PROFILES_FILE"] == profiles_file()
+    for var in ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE"):
+        mine = {var: "/my/profiles.xml", "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}
+        assert ensure_local_dds(mine) == "SUBNET"
+        assert mine == {var: "/my/profiles.xml", "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}, mine
+    ns = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+    writer = ET.parse(profiles_file()).getroot().find("f:profiles/f:data_writer", ns)
+    assert writer is not None and writer.get("is_default_profile") == "true", "no default data_writer profile"
+    hb = writer.find("f:times/f:heartbeatPeriod", ns)
+    period = int(hb.find("f:sec", ns).text) + int(hb.find("f:nanosec", ns).text) * 1e-9
+    assert 0 < period <= 0.005, f"the reliable writers' heartbeat period is {period} s"
+    reader = ET.parse(profiles_file()).getroot().find("f:profiles/f:data_reader", ns)
+    assert reader is not None and reader.get("is_default_profile") == "true", "no default data_reader profile"
+    delay = reader.find("f:times/f:heartbeatResponseDelay", ns)
+    assert int(delay.find("f:sec", ns).text) == int(delay.find("f:nanosec", ns).text) == 0, "readers answer late"

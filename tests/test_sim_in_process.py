@@ -1,4 +1,5 @@
 """The simulator node and a fake robot on one executor, in this process: the lockstep loop without processes."""
+import contextlib
 import math
 
 import pytest
@@ -28,18 +29,29 @@ class FakeRobot(Node):
         self.cmd.publish(tw)
 
 
-@pytest.mark.timeout(120)
-def test_the_simulator_and_a_fake_robot_on_one_executor_run_lockstep_and_the_robot_drives(context):
+@contextlib.contextmanager
+def lockstep_with(context, robot_factory, duration_s: float):
+    """A one-robot lockstep simulator and the robot ``robot_factory(context)`` on one executor; both destroyed after."""
     from sim_bridge.sim_node import SimNode
     sim = SimNode(context=context, parameter_overrides=[
         Parameter("robots", value=1), Parameter("lockstep", value=True), Parameter("rtf", value=0.0),
-        Parameter("duration_s", value=3.0), Parameter("startup_timeout_s", value=10.0),
+        Parameter("duration_s", value=duration_s), Parameter("startup_timeout_s", value=10.0),
         Parameter("lockstep_timeout_s", value=5.0)])
-    robot = FakeRobot(1, 0.1, context=context)
+    robot = robot_factory(context)
     ex = SingleThreadedExecutor(context=context)
     for n in (sim, robot):
         ex.add_node(n)
     try:
+        yield sim, robot, ex
+    finally:
+        ex.shutdown()
+        for n in (robot, sim):
+            n.destroy_node()
+
+
+@pytest.mark.timeout(120)
+def test_the_simulator_and_a_fake_robot_on_one_executor_run_lockstep_and_the_robot_drives(context):
+    with lockstep_with(context, lambda ctx: FakeRobot(1, 0.1, context=ctx), 3.0) as (sim, robot, ex):
         g0 = sim.world.ground_truth(1)
         sim.run(ex)
         s = sim.summary()
@@ -50,7 +62,75 @@ def test_the_simulator_and_a_fake_robot_on_one_executor_run_lockstep_and_the_rob
         g1 = sim.world.ground_truth(1)
         moved = math.hypot(g1["x"] - g0["x"], g1["y"] - g0["y"])
         assert 0.15 < moved < 0.35, f"at 0.1 m/s for 3 s the robot drove {moved:.3f} m"
+
+
+@pytest.mark.timeout(120)
+def test_each_bundle_names_the_position_fix_published_with_its_tick(context):
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+    bundles, fixes = [], []
+
+    class Recording(FakeRobot):
+        def __init__(self, ctx):
+            super().__init__(1, 0.0, context=ctx)
+            self.create_subscription(PoseWithCovarianceStamped, topics.POSITION,
+                                     lambda m: fixes.append(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9), 100)
+
+        def on_sensors(self, msg):
+            bundles.append(codec.decode("sensors", msg.data))
+            super().on_sensors(msg)
+    with lockstep_with(context, Recording, 4.0) as (sim, robot, ex):
+        sim.run(ex)
+        for _ in range(50):  # what is still on its way
+            ex.spin_once(timeout_sec=0.01)
+        named = sorted({round(b["stamp"], 6) for b in bundles if b["deliveries"]["position"]})
+        assert len(named) >= 3, f"4 s of bundles named only {len(named)} fixes"
+        assert named == sorted({round(t, 6) for t in fixes}), f"bundles name fixes at {named}, fixes came at {fixes}"
+        assert all(b["deliveries"]["radio"] == b["deliveries"]["ir"] == 0 for b in bundles), "one robot: no packets"
+
+
+@pytest.mark.timeout(120)
+def test_a_robot_holds_a_bundle_until_the_fix_it_names_has_come_then_answers(context):
+    """DDS orders no messages across topics: a bundle can come before the fix published just before it. The
+    behaviour node then waits for the fix (and answers the tick with cmd_vel only once it has stepped)."""
+    import time
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+    from msgs_json.conversions import fix_to_pose
+    from robot_nodes.forage_node import ForageBehaviourNode
+    from sim_bridge.world import World
+    tick = World(n_robots=1, seed=2).step()
+    robot = ForageBehaviourNode(1, policy=None, context=context)
+    stepped = []
+    robot.controller.step = lambda t, bundle, fix, rx, inner=robot.controller.step: (
+        stepped.append(fix), inner(t, bundle, fix, rx))[1]
+    test = Node("holder_test", context=context)
+    sensors = test.create_publisher(String, "/robot_1/" + topics.SENSORS, qos.SENSOR_PUBLISH)
+    position = test.create_publisher(PoseWithCovarianceStamped, "/robot_1/" + topics.POSITION, qos.SENSOR_PUBLISH)
+    answers = []
+    test.create_subscription(Twist, "/robot_1/" + topics.CMD_VEL, answers.append, qos.COMMAND)
+    ex = SingleThreadedExecutor(context=context)
+    for n in (robot, test):
+        ex.add_node(n)
+
+    def spin_until(what, cond, timeout=20.0):
+        deadline = time.monotonic() + timeout
+        while not cond():
+            assert time.monotonic() < deadline, f"no {what} within {timeout:g} s"
+            ex.spin_once(timeout_sec=0.02)
+    try:
+        spin_until("match of the test's publishers", lambda: sensors.get_subscription_count() >= 1
+                   and position.get_subscription_count() >= 1 and test.count_publishers("/robot_1/cmd_vel") >= 1)
+        bundle = dict(tick.sensors[1], deliveries={"position": 1, "radio": 0, "ir": 0, "reinforcement": 0})
+        sensors.publish(String(data=codec.encode("sensors", bundle)))
+        spin_until("held bundle", lambda: robot.held is not None)
+        for _ in range(20):
+            ex.spin_once(timeout_sec=0.005)
+        assert not stepped and not answers, "the robot stepped and answered before its fix came"
+        fix = {"x": 1.0, "y": 1.0, "theta": 0.0, "cov": [0.01, 0.01, 0.01]}
+        position.publish(fix_to_pose(fix, tick.time))
+        spin_until("cmd_vel answer after the fix", lambda: answers)
+        assert len(stepped) == 1 and stepped[0] is not None and stepped[0]["x"] == pytest.approx(1.0), stepped
+        assert robot.deliveries_missing == 0
     finally:
         ex.shutdown()
-        for n in (robot, sim):
+        for n in (test, robot):
             n.destroy_node()

@@ -11,14 +11,27 @@ DISCOVERY_VAR = "ROS_AUTOMATIC_DISCOVERY_RANGE"
 LOCALHOST = "LOCALHOST"
 
 
-def ensure_local_dds(environ: "os._Environ[str] | dict[str, str] | None" = None) -> str:
-    """Set ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless the user already set it.
+# Fast DDS reads its XML profiles from the first of these that is set (FASTDDS_: Fast DDS 3)
+PROFILES_VARS = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
 
-    Returns the value in force.
+
+def profiles_file() -> str:
+    """SocBots' Fast DDS profile (``config/fastdds_profiles.xml``: a 1 ms reliable-writer heartbeat, answered at once)."""
+    return os.path.join(os.path.dirname(os.path.abspath(__file__)), "config", "fastdds_profiles.xml")
+
+
+def ensure_local_dds(environ: "os._Environ[str] | dict[str, str] | None" = None) -> str:
+    """Set ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless the user already set it, and point Fast DDS at
+    SocBots' profile unless the user named a profiles file (the robots' side commands are acknowledged within
+    about 2 ms instead of Fast DDS's 3 s heartbeat: see that file).
+
+    Returns the discovery range in force.
     """
     env = os.environ if environ is None else environ
     if not env.get(DISCOVERY_VAR):
         env[DISCOVERY_VAR] = LOCALHOST
+    if not any(env.get(v) for v in PROFILES_VARS):
+        env[PROFILES_VARS[0]] = profiles_file()
     return env[DISCOVERY_VAR]
 
 

@@ -6,9 +6,10 @@ Thin wrappers. The algorithms are :class:`robot_nodes.foraging.ForagingControlle
 the very objects the headless experiments step.
 
 - behaviour node (``/robot_<id>/behaviour``): every sensor bundle, with the position fix and
-  radio packets that arrived since the previous bundle, goes through ``controller.step``; the
-  action goes out as cmd_vel (always, so a lockstep simulator can go on), gripper/command
-  (on change), radio/tx (at most 1 Hz) and behaviour/events.
+  radio packets that arrived since the previous bundle, goes through ``controller.step``, once
+  the deliveries the bundle names have come (``missing_deliveries``); the action goes out as
+  gripper/command (on change) and radio/tx (at most 1 Hz), each acknowledged by the simulator,
+  then behaviour/events and cmd_vel (always, so a lockstep simulator can go on).
 - learner node (``/robot_<id>/learner``): owns the learner and serves the controller's policy
   calls (choose / reinforce / observe) in process; publishes learner/state (latched, 1 Hz
   simulated and on shutdown), learner/events, and checkpoints to ``checkpoint`` so that a
@@ -17,8 +18,11 @@ the very objects the headless experiments step.
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseWithCovarianceStamped, Twist
@@ -40,6 +44,22 @@ def robot_streams(seed: int, robot_id: int) -> tuple[np.random.Generator, np.ran
     """The controller's and the learner's random streams (as in the headless runner)."""
     c, lr = robot_seed_sequences(seed, robot_id)
     return np.random.default_rng(c), np.random.default_rng(lr)
+
+
+# wall seconds a bundle waits for its deliveries, and a gripper command or radio packet for its acknowledgements
+HOLD_TIMEOUT_S = 0.5
+
+
+def missing_deliveries(bundle: dict, have_fix: bool, n_packets: int) -> list[str]:
+    """What the bundle's ``deliveries`` manifest names that has not come yet (the position fix and the radio
+    packets: what the controller takes with the bundle). A bundle without a manifest misses nothing."""
+    d = bundle.get("deliveries") or {}
+    miss = []
+    if d.get("position") and not have_fix:
+        miss.append("its position fix")
+    if n_packets < d.get("radio", 0):
+        miss.append(f"{d['radio'] - n_packets} radio packet(s)")
+    return miss
 
 
 # the controller's timing fields and their fresh values (as ForagingController.__init__ sets them); a field
@@ -88,7 +108,13 @@ class ForageBehaviourNode(Node):
         self.create_subscription(UInt8MultiArray, topics.RADIO_RX, self.on_radio, qos.EVENT)
         self.create_subscription(String, topics.SENSORS, self.on_sensors, qos.SENSOR)
         self.last_seq: int | None = None
+        self.last_stamp: float | None = None
         self.last_twist = Twist()
+        # a bundle whose deliveries (its manifest) have not all come yet, and when it came (wall)
+        self.held: tuple[dict, float] | None = None
+        self.deliveries_missing = 0  # bundles stepped without all their deliveries
+        self.unacked = 0  # side commands not acknowledged in time
+        self.create_timer(HOLD_TIMEOUT_S / 4, self._check_held, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._watch_epochs()
         self._watch_drops()
 
@@ -101,12 +127,14 @@ class ForageBehaviourNode(Node):
         if not all(math.isfinite(v) for v in (fix["x"], fix["y"], fix["theta"], *fix["cov"])):
             return self._bad(f"position fix with non-finite values {fix} ignored")
         self.fix = fix
+        self._deliveries_came()
 
     def on_radio(self, msg):
         data = bytes(msg.data)
         if len(data) != 6:
             return self._bad(f"radio packet of {len(data)} bytes ignored")
         self.rx.append((data[0] & 0x0F, data))
+        self._deliveries_came()
 
     # ---- drops: what the inputs' queues lost, counted and published in /diagnostics ---------------------
     def _watch_drops(self) -> None:
@@ -124,7 +152,8 @@ class ForageBehaviourNode(Node):
         self.create_timer(1.0, self.publish_diagnostics)  # simulated seconds
 
     def publish_diagnostics(self) -> None:
-        vals = {"rejected": self.rejected, "epochs": self.epochs, **self.clock_guard.counts,
+        vals = {"rejected": self.rejected, "epochs": self.epochs, "deliveries_missing": self.deliveries_missing,
+                "side_commands_unacknowledged": self.unacked, **self.clock_guard.counts,
                 **{f"{s}_dropped": self.gaps.dropped[s] for s in ("sensors", "position", "radio_rx")}}
         t = self.get_clock().now().nanoseconds * 1e-9
         self.diag_pub.publish(diagnostics(t, [(f"robot_{self.robot_id}: behaviour", DiagnosticStatus.OK, "ok", vals,
@@ -161,6 +190,47 @@ class ForageBehaviourNode(Node):
             self._bad(f"{exc}; stopping for this tick")
             self.cmd.publish(Twist())
             return
+        if bundle["seq"] == self.last_seq and bundle["stamp"] == self.last_stamp and not self.epoch_pending:
+            self.cmd.publish(self.last_twist)  # the same tick again (lockstep start-up): answer, don't step twice
+            return
+        held = self.held
+        if held is not None:
+            if bundle["seq"] == held[0]["seq"]:
+                return  # the same tick again (lockstep start-up) while its deliveries are on their way
+            self._release(f"bundle seq {bundle['seq']} came first")
+        if missing_deliveries(bundle, self.fix is not None, len(self.rx)):
+            self.held = (bundle, time.monotonic())
+            return
+        self._step(bundle)
+
+    def _deliveries_came(self) -> None:
+        if self.held is not None and not missing_deliveries(self.held[0], self.fix is not None, len(self.rx)):
+            bundle, self.held = self.held[0], None
+            self._step(bundle)
+
+    def _release(self, why: str) -> None:
+        """Step the held bundle without the deliveries still missing (counted and logged)."""
+        bundle, self.held = self.held[0], None
+        miss = missing_deliveries(bundle, self.fix is not None, len(self.rx))
+        self.deliveries_missing += 1
+        self.get_logger().warn(f"sensor bundle seq {bundle['seq']} stepped without {', '.join(miss)} ({why})",
+                               throttle_duration_sec=1.0)
+        self._step(bundle)
+
+    def _check_held(self) -> None:
+        if self.held is not None and time.monotonic() - self.held[1] > HOLD_TIMEOUT_S:
+            self._release(f"not here after {HOLD_TIMEOUT_S:g} s")
+
+    def _publish_side(self, pub, msg) -> None:
+        """A command beside cmd_vel, acknowledged by every reliable subscriber (the simulator) before cmd_vel goes
+        out: DDS orders no messages across topics, and a lockstep simulator steps on cmd_vel."""
+        pub.publish(msg)
+        if not pub.wait_for_all_acked(Duration(seconds=HOLD_TIMEOUT_S)):
+            self.unacked += 1
+            self.get_logger().warn(f"{pub.topic_name}: not acknowledged within {HOLD_TIMEOUT_S:g} s",
+                                   throttle_duration_sec=1.0)
+
+    def _step(self, bundle: dict) -> None:
         self.gaps.see("sensors", bundle["seq"])
         jump = self.stamp_jumps.check(bundle["stamp"])
         if jump or self.epoch_pending:
@@ -169,7 +239,7 @@ class ForageBehaviourNode(Node):
         if bundle["seq"] == self.last_seq:  # the same tick again (lockstep start-up): answer, don't step twice
             self.cmd.publish(self.last_twist)
             return
-        self.last_seq = bundle["seq"]
+        self.last_seq, self.last_stamp = bundle["seq"], bundle["stamp"]
         fix, rx = self.fix, self.rx
         self.fix, self.rx = None, []
         try:
@@ -181,11 +251,11 @@ class ForageBehaviourNode(Node):
             return
         # cmd_vel last: it is this tick's answer, and a lockstep simulator steps once every robot answered
         if act.gripper:
-            self.grip.publish(String(data=codec.encode("gripper_command", act.gripper)))
+            self._publish_side(self.grip, String(data=codec.encode("gripper_command", act.gripper)))
         if act.radio_tx is not None:
             m = UInt8MultiArray()
             m.data = bytes(act.radio_tx)
-            self.tx.publish(m)
+            self._publish_side(self.tx, m)
         for ev in act.events:
             self.events.publish(String(data=codec.encode("experiment_event", ev)))
         tw = Twist()

@@ -89,6 +89,13 @@ MIRRORS = (("scan", LaserScan, topics.IR_SCAN), ("battery", BatteryState, topics
            ("current", Float32MultiArray, topics.MOTOR_CURRENT), ("force", Float32MultiArray, topics.GRIPPER_FORCE))
 
 
+def delivery_manifest(tick, r: int) -> dict[str, int]:
+    """What ``publish_deliveries`` sends robot ``r`` with ``tick`` (the bundle's ``deliveries``): DDS orders no
+    messages across topics, so a robot that answers a bundle before they have come would take them a tick late."""
+    return {"position": int(r in tick.positions), "radio": len(tick.radio_rx.get(r, ())),
+            "ir": len(tick.ir_rx.get(r, ())), "reinforcement": len(tick.reinforcement.get(r, ()))}
+
+
 def robot_level(silent_s: float, answer_timeout_s: float, watchdog_stopped: bool, new_lockstep_timeouts: int,
                 absent: bool) -> tuple[bytes, str]:
     """A robot's /diagnostics level and message: ERROR when it stopped answering (no cmd_vel for
@@ -256,7 +263,8 @@ class SimNode(Node):
         if not self._one_voice(r, "radio packet", info):
             return
         data = shared_conv.packet_bytes(msg)
-        # a packet can land a control tick late (DDS orders no messages across topics): tolerated, the rate is not
+        # a packet can still land a control tick late (DDS orders no messages across topics, and a robot waits for
+        # its acknowledgement only so long): tolerated, the rate is not
         if not self.world.radio_send(r, data, late_tolerance_s=self.world.control_dt):
             self._reject(r, "radio_dropped", f"{len(data)}-byte packet dropped (size, rate or range rules)")
 
@@ -380,6 +388,8 @@ class SimNode(Node):
             self.answered[r] = False
         if periodic:
             self.publish_deliveries(tick)
+            for r, bundle in tick.sensors.items():  # the handshake's repeats keep the first tick's manifest
+                bundle["deliveries"] = delivery_manifest(tick, r)
         for r, bundle in tick.sensors.items():
             self.pub[r, "sensors"].publish(String(data=codec.encode("sensors", bundle, validate_payload=False)))
         if periodic:
