@@ -17,6 +17,11 @@ from msgs_json.rosenv import clean_stale_fastdds_shm, ensure_local_dds
 ensure_local_dds()
 _LOCK = None
 
+try:  # matplotlib builds its font cache on first use by running fc-list: do that here, not inside a fast-tier test
+    import matplotlib.font_manager  # noqa: F401
+except ImportError:
+    pass
+
 
 def _claim_domain() -> int:
     global _LOCK

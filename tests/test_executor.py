@@ -11,6 +11,7 @@ import fcntl
 import json
 import os
 import pty
+import secrets
 import shutil
 import signal
 import socket
@@ -144,6 +145,12 @@ def ray_cluster(spawns):
     pytest.importorskip("ray")
     port = _free_port()
     tmp = tempfile.mkdtemp(prefix="sbray")  # short: Ray's socket paths live under it
+    # Ray >= 2.61 requires token authentication by default: this cluster's token, for the head and every client the
+    # tests start (they inherit the environment); older Ray ignores the variable
+    token = Path(tmp) / "auth_token"
+    token.write_text(secrets.token_hex(32))
+    saved = os.environ.get("RAY_AUTH_TOKEN_PATH")
+    os.environ["RAY_AUTH_TOKEN_PATH"] = str(token)
     head = Proc([str(Path(sys.executable).parent / "ray"), "start", "--head", "--block", f"--port={port}",
                  "--num-cpus=2", "--include-dashboard=false", "--disable-usage-stats", f"--temp-dir={tmp}",
                  "--object-store-memory=200000000"],
@@ -161,6 +168,10 @@ def ray_cluster(spawns):
                 pass
         head.stop()  # whatever is left of its process group
         shutil.rmtree(tmp, ignore_errors=True)
+        if saved is None:
+            os.environ.pop("RAY_AUTH_TOKEN_PATH", None)
+        else:
+            os.environ["RAY_AUTH_TOKEN_PATH"] = saved
 
 
 def _busy_worker(head: Proc, task: str) -> int | None:
@@ -248,6 +259,20 @@ def test_ray_sweep_survives_a_killed_worker_and_an_interruption_and_equals_the_l
         assert a == b, f"{name}: Ray and local runs differ: {differences(a, b)}"
     a, b = without_timing(json.loads(local.stdout)), without_timing(json.loads(out))
     assert a == b, f"--json output: Ray and local runs differ: {differences(a, b)}"
+
+
+def test_a_client_without_the_clusters_token_is_refused_with_a_clear_message(ray_cluster, tmp_path):
+    ray = pytest.importorskip("ray")
+    if not hasattr(ray.exceptions, "AuthenticationError"):
+        pytest.skip("this Ray has no token authentication")
+    address, _ = ray_cluster
+    wrong = tmp_path / "token"
+    wrong.write_text(secrets.token_hex(32))
+    p = subprocess.run([SOCBOTS, "forage", "learn", "--trials", "1", "--minutes", "0.05", "--out", "", "--quiet",
+                        "--ray-address", address], capture_output=True, text=True, cwd=str(REPO), timeout=120,
+                       env={**os.environ, "RAY_AUTH_TOKEN_PATH": str(wrong)})
+    assert p.returncode == 1 and "Traceback" not in p.stderr, p.stderr[-3000:]
+    assert f"--ray-address {address}: the cluster refused this machine's token" in p.stderr, p.stderr[-3000:]
 
 
 def test_language_sweep_on_ray_equals_the_local_run(ray_cluster, tmp_path):

@@ -130,7 +130,11 @@ class RayExecutor(Executor):
         if not self.address:
             kw.update(address="local", num_cpus=max(1, self.workers), _node_ip_address="127.0.0.1",
                       object_store_memory=self.object_store_mb * 1024 * 1024)
-        ray.init(**kw)
+        auth_error = getattr(ray.exceptions, "AuthenticationError", ())  # Ray >= 2.61: token authentication
+        try:
+            ray.init(**kw)
+        except auth_error as exc:
+            raise SystemExit(f"--ray-address {self.address}: the cluster refused this machine's token: {exc}") from None
         self._started = True
         return ray
 
