@@ -117,3 +117,21 @@ def test_every_process_gets_local_discovery_and_the_fast_dds_profile_unless_the_
     assert reader is not None and reader.get("is_default_profile") == "true", "no default data_reader profile"
     delay = reader.find("f:times/f:heartbeatResponseDelay", ns)
     assert int(delay.find("f:sec", ns).text) == int(delay.find("f:nanosec", ns).text) == 0, "readers answer late"
+
+
+def test_a_position_fix_survives_its_pose_message_bit_for_bit():
+    """The graph's robot reads its fix from a PoseWithCovarianceStamped (heading as a quaternion); a headless robot
+    gets the world's dict. One seed gives one run only if the two are equal to the last bit."""
+    import math
+    import numpy as np
+    from msgs_json.conversions import fix_to_pose, pose_to_fix
+    from msgs_json.geometry import fix_yaw
+    from sim_bridge.world import World
+    w = World(n_robots=4, seed=5)
+    fixes = [f for _ in range(600) for f in w.step().positions.values()]
+    rng = np.random.default_rng(1)
+    fixes += [{"x": 1.0, "y": 2.0, "theta": fix_yaw(float(a)), "cov": [0.01, 0.02, 0.03]}
+              for a in [math.pi, -math.pi, *rng.uniform(-7.0, 7.0, 20000)]]
+    assert len(fixes) > 20100
+    for f in fixes:
+        assert pose_to_fix(fix_to_pose(f, 12.3)) == {k: f[k] for k in ("x", "y", "theta", "cov")}, f

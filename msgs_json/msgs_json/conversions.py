@@ -11,6 +11,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from std_msgs.msg import UInt8MultiArray
 
+from msgs_json.geometry import fix_yaw
+
 MAP_FRAME = "map"
 
 
@@ -51,7 +53,8 @@ def fix_to_pose(fix: dict, t: float, frame: str = MAP_FRAME) -> PoseWithCovarian
 def pose_to_fix(m: PoseWithCovarianceStamped) -> dict:
     p = m.pose.pose
     c = m.pose.covariance
-    return {"x": p.position.x, "y": p.position.y, "theta": yaw_of(p.orientation), "cov": [c[0], c[7], c[35]]}
+    # the heading as the world gave it: rounded as the world rounds it (fix_yaw), the quaternion's error is gone
+    return {"x": p.position.x, "y": p.position.y, "theta": fix_yaw(yaw_of(p.orientation)), "cov": [c[0], c[7], c[35]]}
 
 
 def packet_msg(data: bytes) -> UInt8MultiArray:

@@ -79,7 +79,7 @@ import numpy as np
 import pymunk
 
 from msgs_json.arena import ConfigError, home_cell, load_config
-from msgs_json.geometry import wrap_angle
+from msgs_json.geometry import fix_yaw, wrap_angle
 from msgs_json.radio import RadioPacketError, check_packet
 from sim_bridge.raycast import cast
 from sim_bridge import world_kernel as _wk  # compiled sensing and stepping (numba)
@@ -610,8 +610,9 @@ class World:
         most ``radio.max_rate_hz`` per robot (simulated time); otherwise dropped (False) and counted.
 
         ``late_tolerance_s`` (the simulator node: one control tick) lets a packet come that much before its slot
-        when the one before it was taken late (DDS does not order messages across topics, so a robot's packet can
-        land a tick after its answer), while the long-run rate stays at most ``max_rate_hz`` (a GCRA: each packet
+        when the one before it was taken late (DDS does not order messages across topics; a robot waits for its
+        packet's acknowledgement before it answers, but only so long, so a packet can still land a tick after the
+        answer), while the long-run rate stays at most ``max_rate_hz`` (a GCRA: each packet
         books the next slot one period after its own or the booked one, whichever is later). Headless, 0: the
         packets must be a whole period apart."""
         r = self._robot(rid, "radio_send")
@@ -1256,7 +1257,7 @@ class World:
             sd2 = pc["range_noise_sd"] ** 2 / (det * det)  # (J^T J)^-1 = J^-1 J^-T, J^-1 = [[by,-ay],[-bx,ax]]/det
             cxx = sd2 * (by * by + ay * ay)
             cyy = sd2 * (bx * bx + ax * ax)
-            out[r.rid] = {"x": float(fx), "y": float(fy), "theta": wrap_angle(float(th) + pc["heading_noise_sd"] * float(nz[2])),
+            out[r.rid] = {"x": float(fx), "y": float(fy), "theta": fix_yaw(float(th) + pc["heading_noise_sd"] * float(nz[2])),
                           "cov": [cxx, cyy, float(pc["heading_noise_sd"] ** 2)]}
         return out
 
