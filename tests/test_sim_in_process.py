@@ -89,6 +89,58 @@ def test_each_bundle_names_the_position_fix_published_with_its_tick(context):
 
 
 @pytest.mark.timeout(120)
+def test_a_robot_answers_a_repeated_bundle_only_when_its_first_answer_may_have_been_lost(context):
+    """The lockstep start-up handshake repeats the first tick's sensors. A cmd_vel carries no tick, so a second
+    answer to a bundle would count, in the simulator, as the answer to the next tick, and the robot would run a
+    tick behind (the graph then leaves the headless run with the same seed). An answer that went out while the
+    simulator's subscription was matched is delivered; only an answer that went out unmatched is repeated."""
+    import time
+    from robot_nodes.forage_node import ForageBehaviourNode
+    from sim_bridge.world import World
+    tick = World(n_robots=1, seed=2).step()
+    robot = ForageBehaviourNode(1, policy=None, context=context)
+    test = Node("repeat_test", context=context)
+    sensors = test.create_publisher(String, "/robot_1/" + topics.SENSORS, qos.SENSOR_PUBLISH)
+    ex = SingleThreadedExecutor(context=context)
+    for n in (robot, test):
+        ex.add_node(n)
+
+    def spin_until(what, cond, timeout=20.0):
+        deadline = time.monotonic() + timeout
+        while not cond():
+            assert time.monotonic() < deadline, f"no {what} within {timeout:g} s"
+            ex.spin_once(timeout_sec=0.02)
+
+    def settle():
+        for _ in range(25):
+            ex.spin_once(timeout_sec=0.005)
+    bundle = dict(tick.sensors[1], deliveries={"position": 0, "radio": 0, "ir": 0, "reinforcement": 0})
+    try:
+        spin_until("match of the test's sensors publisher", lambda: sensors.get_subscription_count() >= 1)
+        # nobody listens to cmd_vel yet: the first answer goes out unmatched
+        sensors.publish(String(data=codec.encode("sensors", bundle)))
+        spin_until("the robot's step of the first bundle", lambda: robot.last_seq == bundle["seq"])
+        assert not robot.last_answer_matched, "an answer with no subscriber matched counted as delivered"
+        answers = []
+        test.create_subscription(Twist, "/robot_1/" + topics.CMD_VEL, answers.append, qos.COMMAND)
+        spin_until("match of the robot's cmd_vel publisher", lambda: robot.cmd.get_subscription_count() >= 1)
+        sensors.publish(String(data=codec.encode("sensors", bundle)))  # the handshake's repeat
+        spin_until("an answer to the repeat of a bundle whose answer went out unmatched", lambda: answers)
+        assert robot.last_answer_matched
+        for _ in range(3):  # more repeats, now that the answer was delivered: no second answer
+            sensors.publish(String(data=codec.encode("sensors", bundle)))
+        settle()
+        assert len(answers) == 1, f"{len(answers)} answers to one bundle repeated 4 times after a matched answer"
+        nxt = dict(bundle, seq=bundle["seq"] + 1, stamp=bundle["stamp"] + 0.1)
+        sensors.publish(String(data=codec.encode("sensors", nxt)))
+        spin_until("the answer to the next bundle", lambda: len(answers) == 2)
+    finally:
+        ex.shutdown()
+        for n in (test, robot):
+            n.destroy_node()
+
+
+@pytest.mark.timeout(120)
 def test_a_robot_holds_a_bundle_until_the_fix_it_names_has_come_then_answers(context):
     """DDS orders no messages across topics: a bundle can come before the fix published just before it. The
     behaviour node then waits for the fix (and answers the tick with cmd_vel only once it has stepped)."""
