@@ -343,6 +343,28 @@ def test_forage_control_cli_reports_time_to_80_percent_per_seed_censored(spawns)
         assert s[label]["paired_seeds"] == 2 and s[label]["social_faster_in"].endswith("/2 seeds")
 
 
+def test_forage_control_cli_rule_effects_give_every_rule_removed_and_added_alone(spawns, tmp_path):
+    """`socbots forage control --rule-effects`: per condition, the social policy without it and greedy foraging
+    with it alone, each paired by seed against its base; and a table in the report."""
+    import json
+    import subprocess
+    from graph import SOCBOTS
+    from learner_nodes.social import CONDITIONS
+    from msgs_json.rosenv import child_env
+    out = subprocess.run([SOCBOTS, "forage", "control", "--seeds", "2", "--minutes", "0.5", "--seed", "3", "--out",
+                          str(tmp_path), "--json", "--quiet", "--workers", "2", "--rule-effects"],
+                         capture_output=True, text=True, timeout=300, env=child_env())
+    assert out.returncode == 0, out.stderr[-2000:]
+    res = json.loads(out.stdout)
+    e = res["summary"]["rule_effects"]
+    assert sorted(e) == sorted([f"social_without:{c}" for c in CONDITIONS] + [f"greedy_plus:{c}" for c in CONDITIONS])
+    for name, v in e.items():
+        assert v["paired_seeds"] == 2 and v["base"] == ("social" if name.startswith("social_") else "greedy"), v
+        assert v["paired_diff_s"] is not None and v["paired_se_s"] is not None, (name, v)
+    assert {t["mode"] for t in res["trials"]} == {"greedy", "social"}, "the variants' trials mixed into the control's"
+    assert "Rule by rule (`--rule-effects`)" in (tmp_path / "report.md").read_text()
+
+
 def test_forage_ablate_cli_reports_each_alternative_paired_by_seed(spawns, tmp_path):
     """`socbots forage ablate --json`: per swapped rule, every alternative with its paired difference and SE."""
     import json

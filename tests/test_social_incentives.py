@@ -262,6 +262,32 @@ def test_control_censors_runs_that_never_reach_80_percent_instead_of_dropping_th
     assert s["social_beats_greedy"] is False, "a mean over the runs that reached 80 % alone would say True"
 
 
+def test_rule_effects_remove_one_rule_from_the_social_policy_or_add_it_alone_to_greedy_foraging():
+    from learner_nodes.social import CONDITIONS
+    from socbots_tools.forage_run import rule_effect_policies
+    desired = {c: f"b_{c}" for c in CONDITIONS}
+    pols = rule_effect_policies(desired)
+    assert len(pols) == 2 * len(CONDITIONS)
+    for c in CONDITIONS:
+        assert pols[f"social_without:{c}"] == {k: v for k, v in desired.items() if k != c}
+        assert pols[f"greedy_plus:{c}"] == {c: desired[c]}
+
+
+def test_rule_effects_are_paired_by_seed_against_their_base_and_censored():
+    from socbots_tools.forage_run import summarize_rule_effects
+    control = [_ctrl("greedy", k, 1000.0) for k in range(3)] + [_ctrl("social", k, 1200.0) for k in range(3)]
+    variants = {"social_without:too_near_moving": [_ctrl("fixed", k, 900.0 + k) for k in range(3)],
+                "greedy_plus:too_near_moving": [_ctrl("fixed", k, None if k == 0 else 1100.0) for k in range(3)]}
+    e = summarize_rule_effects(control, variants)
+    w = e["social_without:too_near_moving"]
+    assert w["base"] == "social" and w["paired_seeds"] == 3 and w["faster_than_base_in"] == "3/3 seeds"
+    assert w["paired_diff_s"] == pytest.approx(np.mean([900 - 1200, 901 - 1200, 902 - 1200]))
+    g = e["greedy_plus:too_near_moving"]
+    assert g["base"] == "greedy" and g["faster_than_base_in"] == "0/3 seeds"
+    # the run that never reached 80 % counts as the trial length (60 s x minutes), never as missing
+    assert g["paired_diff_s"] == pytest.approx(np.mean([1800 - 1000, 100, 100]))
+
+
 def test_trial_cache_resumes_with_only_the_missing_trials(tmp_path):
     specs = [TrialConfig(mode="greedy", seed=k, minutes=0.05) for k in range(3)]
     first = run_many(specs[:2], workers=1, progress=False, cache_dir=str(tmp_path))

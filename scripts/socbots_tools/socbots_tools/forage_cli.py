@@ -47,7 +47,7 @@ def _common(p: argparse.ArgumentParser) -> None:
                         "(config.SECTION.KEY) value, e.g. --set forage.sigma_interfere=0.5 "
                         "--set learner.stability_window_s=60 --set config.gripper.knock_loose_speed=0.1")
     p.add_argument("--preset", default="default", help="a named reading of the paper's open choices "
-                   "(socbots_tools.forage_run.PRESETS: default, stop7); --set values apply on top")
+                   "(socbots_tools.forage_run.PRESETS: default, stop7, interference); --set values apply on top")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--cache", default=None, help="keep each finished trial here as JSON; the same command run again "
                    "computes only the missing ones (default: <out>/trials; headless trials only)")
@@ -67,6 +67,9 @@ def register(subparsers) -> None:
     c.add_argument("--stop-fraction", type=float, default=0.8,
                    help="stop a run once this fraction of the pucks is home (default 0.8); 0 runs the full --minutes "
                         "(t80 is still measured)")
+    c.add_argument("--rule-effects", action="store_true",
+                   help="also run, per condition, the social policy without that rule and greedy foraging with that "
+                        "rule alone, paired by seed: which rules make the social policy faster or slower")
     c.set_defaults(func=_control)
 
     lr = sub.add_parser("learn", help="learn the social rules (Fig. 4) with A_d, A_do, A_dov or all")
@@ -193,21 +196,37 @@ def _control(args) -> int:
     import time
     from socbots_tools.trial import TrialConfig
     from socbots_tools.executor import executor_from_args
-    from socbots_tools.forage_run import run_many, summarize_control
+    from learner_nodes.social import DESIRED_POLICY
+    from socbots_tools.forage_run import rule_effect_policies, run_many, summarize_control, summarize_rule_effects
     forage, learner, cfg = _overrides(args)
-    specs = []
+    stop = args.stop_fraction if args.stop_fraction > 0 else None
+    specs, labels = [], []
     for i in range(args.seeds):
         for mode in ("greedy", "social"):
             specs.append(TrialConfig(mode=mode, seed=args.seed + i, minutes=args.minutes, config=args.config,
-                                   config_overrides=cfg, forage=forage, learner=learner,
-                                   stop_fraction=args.stop_fraction if args.stop_fraction > 0 else None,
+                                   config_overrides=cfg, forage=forage, learner=learner, stop_fraction=stop,
                                    snapshot_at_s=60.0 if i == 0 else None))
+            labels.append(mode)
+    if args.rule_effects:
+        for name, pol in rule_effect_policies(DESIRED_POLICY).items():
+            for i in range(args.seeds):
+                specs.append(TrialConfig(mode="fixed", policy=pol, seed=args.seed + i, minutes=args.minutes,
+                                         config=args.config, config_overrides=cfg, forage=forage, learner=learner,
+                                         stop_fraction=stop))
+                labels.append(name)
     args.out, cache = _out_and_cache(args, "control", default_cache=False)
     w0 = time.perf_counter()
     with executor_from_args(args, args.workers) as ex:
         trials = run_many(specs, workers=args.workers, progress=_progress(args), desc="control", cache_dir=cache,
                           executor=ex)
+    variants: dict[str, list[dict]] = {}
+    for label, t in zip(labels, trials):
+        if label not in ("greedy", "social"):
+            variants.setdefault(label, []).append(t)
+    trials = [t for label, t in zip(labels, trials) if label in ("greedy", "social")]
     summary = summarize_control(trials)
+    if args.rule_effects:
+        summary["rule_effects"] = summarize_rule_effects(trials, variants)
     summary["wall_s_total"] = round(time.perf_counter() - w0, 2)
     out = {"experiment": "control", "command": " ".join(["socbots"] + sys.argv[1:]) if sys.argv else "",
            "seed": args.seed, "seeds": args.seeds, "params": {"forage": forage, "learner": learner, "config": cfg},
@@ -230,6 +249,10 @@ def _control(args) -> int:
                       f"reached {g['reached_80']}/{g['n']}")
             print(f"{label:14s} social faster in {m['social_faster_in']} (paired, greedy - social "
                   f"{m['paired_diff_mean_s']:+.0f} s)")
+        for name, e in summary.get("rule_effects", {}).items():
+            se = f"{e['paired_se_s']:.0f}" if e["paired_se_s"] is not None else "-"
+            print(f"{name:34s} first deliveries of 80 %: {e['paired_diff_s']:+.0f} s against {e['base']} "
+                  f"(SE {se}), faster in {e['faster_than_base_in']}")
     return 0
 
 

@@ -220,6 +220,15 @@ def _control_section(control: dict, summary: dict) -> list[str]:
               f"social {rates['social']['mean']:.3f}; paired social - greedy {d['mean']:+.3f} (SE {d['se']:.3f}), "
               f"social higher in {d['social_higher']}/{d['n']} seeds."]
         summary["control"]["deliveries_per_min"] = rates
+    if s.get("rule_effects"):
+        L += ["", "Rule by rule (`--rule-effects`): the social policy without one rule (the base controller acts "
+              "under that condition, as in greedy foraging), and greedy foraging with that rule alone; time to 80 % "
+              "first deliveries, censored, paired by seed against the base (negative: faster).", "",
+              "| variant | base | censored mean (s) | paired difference (s) | SE (s) | faster than base |",
+              "|---|---|---|---|---|---|"]
+        for name, e in s["rule_effects"].items():
+            L.append(f"| {name} | {e['base']} | {_fmt(e['t80_censored_mean_s'], 0)} | {_fmt(e['paired_diff_s'], 0)} | "
+                     f"{_fmt(e['paired_se_s'], 0)} | {e['faster_than_base_in']} |")
     L += ["", f"Paper: {PAPER['control']}.", ""]
     return L
 

@@ -327,6 +327,40 @@ def summarize_learning(trials: list[dict]) -> dict:
     }
 
 
+def rule_effect_policies(desired: dict[str, str]) -> dict[str, dict[str, str]]:
+    """Per condition c: ``desired`` without c's rule (the base controller acts there, as in greedy foraging), and
+    greedy foraging with c's rule alone. ``forage control --rule-effects`` runs them to say which rules make
+    the social policy faster or slower than greedy foraging."""
+    out = {}
+    for c in CONDITIONS:
+        out[f"social_without:{c}"] = {k: v for k, v in desired.items() if k != c}
+        out[f"greedy_plus:{c}"] = {c: desired[c]}
+    return out
+
+
+def _censored(t: dict, key: str = "t80_first_s") -> float:
+    return t[key] if t.get(key) is not None else t["minutes"] * 60.0
+
+
+def summarize_rule_effects(control_trials: list[dict], variant_trials: dict[str, list[dict]]) -> dict:
+    """Each variant's censored time to 80 % first deliveries against its base (social for ``social_without:``,
+    greedy for ``greedy_plus:``), paired by seed: ``paired_diff_s`` is variant minus base (negative: faster)."""
+    base = {mode: {t["seed"]: _censored(t) for t in control_trials if t["mode"] == mode} for mode in ("greedy", "social")}
+    out = {}
+    for name, trials in variant_trials.items():
+        b = base["social" if name.startswith("social_without:") else "greedy"]
+        mine = {t["seed"]: _censored(t) for t in trials}
+        seeds = sorted(set(mine) & set(b))
+        d = [mine[k] - b[k] for k in seeds]
+        out[name] = {"base": "social" if name.startswith("social_without:") else "greedy",
+                     "paired_seeds": len(seeds),
+                     "t80_censored_mean_s": float(np.mean(list(mine.values()))) if mine else None,
+                     "paired_diff_s": float(np.mean(d)) if d else None,
+                     "paired_se_s": float(np.std(d, ddof=1) / np.sqrt(len(d))) if len(d) > 1 else None,
+                     "faster_than_base_in": f"{sum(x < 0 for x in d)}/{len(d)} seeds"}
+    return out
+
+
 def summarize_control(trials: list[dict]) -> dict:
     """Greedy against the hand-written social policy, paired by seed, on the paper's measure.
 
