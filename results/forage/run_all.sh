@@ -28,9 +28,19 @@ nice -n 10 socbots forage sweep --grid region --functions A_dov --trials 2 --min
 nice -n 10 socbots forage sweep --grid region --measure signals --functions A_dov --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-signals --out $R/sweep_premise_region --json > $R/sweep_premise_region/sweep_stdout.json
 nice -n 10 socbots forage sweep --grid mechanisms --measure signals --functions A_dov --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-signals --out $R/sweep_premise_mechanisms --json > $R/sweep_premise_mechanisms/sweep_stdout.json
 nice -n 10 socbots forage sweep --grid combinations --measure signals --functions A_dov --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-signals --out $R/sweep_premise_combinations --json > $R/sweep_premise_combinations/sweep_stdout.json
-# the variant the three premise sweeps rank highest (the most conditions where the desired behaviour earns the most),
-# run through the learning
+# the variant the three premise sweeps ranked highest (the most conditions where the desired behaviour earns the most)
+# before position fixes rounded their heading (fix_yaw), run through the learning
 nice -n 10 socbots forage learn --reinforcement A_dov --trials 10 --minutes 30 --seed 0 --workers 2 --set learner.w=-20 --set forage.yield_max_s=2.5 --set forage.imitation_credit=false --set config.arena.width=3.0 --set config.arena.height=2.4 --set 'config.pucks.cluster_center=[2.33,1.73]' --set config.pucks.cluster_radius=0.3 --set 'config.positioning.stations=[[0.0,-0.3],[3.0,-0.3]]' --out $R/variant_best_premise --json > $R/variant_best_premise/learn_stdout.json
+# the three variants the premise sweeps rank highest since fix_yaw (3 of 6 conditions each), run through the learning
+mkdir -p $R/variant_top_premise_1 $R/variant_top_premise_2 $R/variant_top_premise_3
+nice -n 10 socbots forage learn --reinforcement A_dov --trials 10 --minutes 30 --seed 0 --workers 2 --set forage.info_credit=false --out $R/variant_top_premise_1 --json > $R/variant_top_premise_1/learn_stdout.json
+nice -n 10 socbots forage learn --reinforcement A_dov --trials 10 --minutes 30 --seed 0 --workers 2 --set forage.store_records='"heard"' --set forage.progress_eps_m=0.1 --set forage.sigma_interfere=0.3 --set forage.imitation_credit=false --out $R/variant_top_premise_2 --json > $R/variant_top_premise_2/learn_stdout.json
+nice -n 10 socbots forage learn --reinforcement A_dov --trials 10 --minutes 30 --seed 0 --workers 2 --set learner.m=5 --set forage.yield_until='"interfere"' --out $R/variant_top_premise_3 --json > $R/variant_top_premise_3/learn_stdout.json
+# the control experiment over 40 paired seeds: with every rule removed from the social policy and added alone to
+# greedy foraging (--rule-effects), and for the stop7 reading
+mkdir -p $R/control_40_seeds $R/variant_preset_stop7/control_40_seeds
+nice -n 10 socbots forage control --seeds 40 --minutes 30 --seed 0 --workers 2 --rule-effects --out $R/control_40_seeds --json > $R/control_40_seeds/control_stdout.json
+nice -n 10 socbots forage control --preset stop7 --seeds 40 --minutes 30 --seed 0 --workers 2 --out $R/variant_preset_stop7/control_40_seeds --json > $R/variant_preset_stop7/control_40_seeds/control_stdout.json
 # the same learning experiment over the whole node graph (simulator + 4 robot processes, lockstep), 4 trials
 mkdir -p $R/ros
 nice -n 10 socbots forage learn --reinforcement A_dov --trials 4 --minutes 30 --seed 0 --ros --quiet --json --out $R/ros > $R/ros/learn_stdout.json
