@@ -135,3 +135,15 @@ def test_a_position_fix_survives_its_pose_message_bit_for_bit():
     assert len(fixes) > 20100
     for f in fixes:
         assert pose_to_fix(fix_to_pose(f, 12.3)) == {k: f[k] for k in ("x", "y", "theta", "cov")}, f
+
+
+def test_fix_yaw_keeps_every_finite_heading_inside_plus_minus_pi_and_returns_nan_for_the_rest():
+    """A fuzzed pose once hung the robot in fix_yaw (NaN never lands inside (-pi, pi)); a heading that is not
+    finite comes back as NaN, for the reader to reject."""
+    import math
+    from msgs_json.geometry import fix_yaw
+    for a in (math.pi, -math.pi, math.pi - 1e-10, -math.pi + 1e-10, 1e300, -1e300, 0.0, 7.0):
+        y = fix_yaw(a)
+        assert -math.pi < y < math.pi and y == round(y, 9), (a, y)
+    for a in (math.nan, math.inf, -math.inf):
+        assert math.isnan(fix_yaw(a)), a

@@ -15,8 +15,11 @@ def fix_yaw(a: float) -> float:
     A fix travels as a PoseWithCovarianceStamped, whose heading is a quaternion, and yaw -> quaternion -> yaw is
     not exact in floating point. Rounded on both sides (the world's fix, and the robot's reading of the message),
     the heading a robot over DDS reads is bit for bit the one a headless robot gets, so one seed gives one run.
+    A heading that is not finite comes back not finite (NaN), for the reader to reject.
     """
+    if not math.isfinite(a):
+        return math.nan
     y = round(wrap_angle(a), 9)
-    while not -math.pi < y < math.pi:  # rounding went past +-pi: go round once more
+    if not -math.pi < y < math.pi:  # rounding went past +-pi: once more round lands inside
         y = round(wrap_angle(y), 9)
     return y
