@@ -88,13 +88,21 @@ def test_each_bundle_names_the_position_fix_published_with_its_tick(context):
         assert all(b["deliveries"]["radio"] == b["deliveries"]["ir"] == 0 for b in bundles), "one robot: no packets"
 
 
+def _spin_until(ex, what, cond, timeout=20.0):
+    """Spin ``ex`` until ``cond()``; fail naming ``what`` at the deadline."""
+    import time
+    deadline = time.monotonic() + timeout
+    while not cond():
+        assert time.monotonic() < deadline, f"no {what} within {timeout:g} s"
+        ex.spin_once(timeout_sec=0.02)
+
+
 @pytest.mark.timeout(120)
 def test_a_robot_answers_a_repeated_bundle_only_when_its_first_answer_may_have_been_lost(context):
     """The lockstep start-up handshake repeats the first tick's sensors. A cmd_vel carries no tick, so a second
     answer to a bundle would count, in the simulator, as the answer to the next tick, and the robot would run a
     tick behind (the graph then leaves the headless run with the same seed). An answer that went out while the
     simulator's subscription was matched is delivered; only an answer that went out unmatched is repeated."""
-    import time
     from robot_nodes.forage_node import ForageBehaviourNode
     from sim_bridge.world import World
     tick = World(n_robots=1, seed=2).step()
@@ -104,36 +112,27 @@ def test_a_robot_answers_a_repeated_bundle_only_when_its_first_answer_may_have_b
     ex = SingleThreadedExecutor(context=context)
     for n in (robot, test):
         ex.add_node(n)
-
-    def spin_until(what, cond, timeout=20.0):
-        deadline = time.monotonic() + timeout
-        while not cond():
-            assert time.monotonic() < deadline, f"no {what} within {timeout:g} s"
-            ex.spin_once(timeout_sec=0.02)
-
-    def settle():
-        for _ in range(25):
-            ex.spin_once(timeout_sec=0.005)
     bundle = dict(tick.sensors[1], deliveries={"position": 0, "radio": 0, "ir": 0, "reinforcement": 0})
     try:
-        spin_until("match of the test's sensors publisher", lambda: sensors.get_subscription_count() >= 1)
+        _spin_until(ex, "match of the test's sensors publisher", lambda: sensors.get_subscription_count() >= 1)
         # nobody listens to cmd_vel yet: the first answer goes out unmatched
         sensors.publish(String(data=codec.encode("sensors", bundle)))
-        spin_until("the robot's step of the first bundle", lambda: robot.last_seq == bundle["seq"])
+        _spin_until(ex, "the robot's step of the first bundle", lambda: robot.last_seq == bundle["seq"])
         assert not robot.last_answer_matched, "an answer with no subscriber matched counted as delivered"
         answers = []
         test.create_subscription(Twist, "/robot_1/" + topics.CMD_VEL, answers.append, qos.COMMAND)
-        spin_until("match of the robot's cmd_vel publisher", lambda: robot.cmd.get_subscription_count() >= 1)
+        _spin_until(ex, "match of the robot's cmd_vel publisher", lambda: robot.cmd.get_subscription_count() >= 1)
         sensors.publish(String(data=codec.encode("sensors", bundle)))  # the handshake's repeat
-        spin_until("an answer to the repeat of a bundle whose answer went out unmatched", lambda: answers)
+        _spin_until(ex, "an answer to the repeat of a bundle whose answer went out unmatched", lambda: answers)
         assert robot.last_answer_matched
         for _ in range(3):  # more repeats, now that the answer was delivered: no second answer
             sensors.publish(String(data=codec.encode("sensors", bundle)))
-        settle()
+        for _ in range(25):  # let any answer come
+            ex.spin_once(timeout_sec=0.005)
         assert len(answers) == 1, f"{len(answers)} answers to one bundle repeated 4 times after a matched answer"
         nxt = dict(bundle, seq=bundle["seq"] + 1, stamp=bundle["stamp"] + 0.1)
         sensors.publish(String(data=codec.encode("sensors", nxt)))
-        spin_until("the answer to the next bundle", lambda: len(answers) == 2)
+        _spin_until(ex, "the answer to the next bundle", lambda: len(answers) == 2)
     finally:
         ex.shutdown()
         for n in (test, robot):
@@ -144,7 +143,6 @@ def test_a_robot_answers_a_repeated_bundle_only_when_its_first_answer_may_have_b
 def test_a_robot_holds_a_bundle_until_the_fix_it_names_has_come_then_answers(context):
     """DDS orders no messages across topics: a bundle can come before the fix published just before it. The
     behaviour node then waits for the fix (and answers the tick with cmd_vel only once it has stepped)."""
-    import time
     from geometry_msgs.msg import PoseWithCovarianceStamped
     from msgs_json.conversions import fix_to_pose
     from robot_nodes.forage_node import ForageBehaviourNode
@@ -162,24 +160,18 @@ def test_a_robot_holds_a_bundle_until_the_fix_it_names_has_come_then_answers(con
     ex = SingleThreadedExecutor(context=context)
     for n in (robot, test):
         ex.add_node(n)
-
-    def spin_until(what, cond, timeout=20.0):
-        deadline = time.monotonic() + timeout
-        while not cond():
-            assert time.monotonic() < deadline, f"no {what} within {timeout:g} s"
-            ex.spin_once(timeout_sec=0.02)
     try:
-        spin_until("match of the test's publishers", lambda: sensors.get_subscription_count() >= 1
-                   and position.get_subscription_count() >= 1 and test.count_publishers("/robot_1/cmd_vel") >= 1)
+        _spin_until(ex, "match of the test's publishers", lambda: sensors.get_subscription_count() >= 1
+                    and position.get_subscription_count() >= 1 and test.count_publishers("/robot_1/cmd_vel") >= 1)
         bundle = dict(tick.sensors[1], deliveries={"position": 1, "radio": 0, "ir": 0, "reinforcement": 0})
         sensors.publish(String(data=codec.encode("sensors", bundle)))
-        spin_until("held bundle", lambda: robot.held is not None)
+        _spin_until(ex, "held bundle", lambda: robot.held is not None)
         for _ in range(20):
             ex.spin_once(timeout_sec=0.005)
         assert not stepped and not answers, "the robot stepped and answered before its fix came"
         fix = {"x": 1.0, "y": 1.0, "theta": 0.0, "cov": [0.01, 0.01, 0.01]}
         position.publish(fix_to_pose(fix, tick.time))
-        spin_until("cmd_vel answer after the fix", lambda: answers)
+        _spin_until(ex, "cmd_vel answer after the fix", lambda: answers)
         assert len(stepped) == 1 and stepped[0] is not None and stepped[0]["x"] == pytest.approx(1.0), stepped
         assert robot.deliveries_missing == 0
     finally:

@@ -339,6 +339,7 @@ def rule_effect_policies(desired: dict[str, str]) -> dict[str, dict[str, str]]:
 
 
 def _censored(t: dict, key: str = "t80_first_s") -> float:
+    """A trial's time to 80 % on ``key``, censored: a run that never got there counts as its length."""
     return t[key] if t.get(key) is not None else t["minutes"] * 60.0
 
 
@@ -374,7 +375,7 @@ def summarize_control(trials: list[dict]) -> dict:
         m = {}
         for mode in ("greedy", "social"):
             ts = sorted((t for t in trials if t["mode"] == mode), key=lambda t: t["seed"])
-            cens = [t[key] if t.get(key) is not None else t["minutes"] * 60.0 for t in ts]
+            cens = [_censored(t, key) for t in ts]
             m[mode] = {"n": len(ts), "reached_80": sum(t.get(key) is not None for t in ts),
                        "t80_censored_mean_s": float(np.mean(cens)) if cens else None,
                        "t80_censored_median_s": float(np.median(cens)) if cens else None,
@@ -382,8 +383,7 @@ def summarize_control(trials: list[dict]) -> dict:
         g = {t["seed"]: t for t in trials if t["mode"] == "greedy"}
         sc = {t["seed"]: t for t in trials if t["mode"] == "social"}
         seeds = sorted(set(g) & set(sc))
-        cen = lambda t: t[key] if t.get(key) is not None else t["minutes"] * 60.0  # noqa: E731
-        diffs = [cen(g[k]) - cen(sc[k]) for k in seeds]
+        diffs = [_censored(g[k], key) - _censored(sc[k], key) for k in seeds]
         wins = sum(d > 0 for d in diffs)
         m["paired_seeds"] = len(seeds)
         m["social_faster_seeds"] = wins
