@@ -177,6 +177,22 @@ def test_policy_fraction_at_a_past_time_equals_what_the_learner_held_then():
     assert back.correct_intervals == lrn.correct_intervals
 
 
+def test_correct_history_keeps_only_stretches_longer_than_the_window():
+    """A rule that flips every few seconds for a long run must not grow the learner's history (it is published in
+    every learner_state): stretches too short to count as learned are not kept, and the curve is unchanged."""
+    lrn = mk("A_d", stability_window_s=20.0)
+    c = "too_near_moving"
+    for i in range(5000):  # yield and proceed take the lead in turn, every 2 s
+        lrn.reinforce(c, "yield" if i % 2 == 0 else "proceed", "direct", +2, 2.0 * i)
+        lrn.reinforce(c, "proceed" if i % 2 == 0 else "yield", "direct", -1, 2.0 * i)
+    assert lrn.correct_intervals[c] == [], f"{len(lrn.correct_intervals[c])} short stretches kept"
+    lrn.reinforce(c, "yield", "direct", +50, 10000.0)      # correct from t=10000 ...
+    lrn.reinforce(c, "proceed", "direct", +100, 10030.0)   # ... for 30 s, longer than the window: kept
+    assert lrn.correct_intervals[c] == [[10000.0, 10030.0]]
+    assert lrn.policy_fraction_at(10025.0) == pytest.approx(1 / 6)
+    assert lrn.policy_fraction_at(10015.0) == 0.0
+
+
 def test_all_rules_desired_gives_full_policy():
     lrn = mk("A_dov", stability_window_s=10.0)
     for c, b in DESIRED_POLICY.items():

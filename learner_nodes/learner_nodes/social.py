@@ -143,7 +143,8 @@ class SocialLearner:
         self.observed: dict[str, tuple[str, float]] = {}        # condition -> (behaviour, t)
         self.performed: dict[tuple[str, str], float] = {}       # (c, b) -> last time chosen
         self.correct_since: dict[str, float | None] = {c: None for c in CONDITIONS}
-        # the closed stretches in which a rule was correct, [start, end]: policy_fraction at any past time
+        # the closed stretches in which a rule was correct for longer than the stability window, [start, end]:
+        # policy_fraction at any past time (the shorter ones never counted, so they are not kept)
         self.correct_intervals: dict[str, list[list[float]]] = {c: [] for c in CONDITIONS}
         self.totals = {"direct": 0, "observational": 0, "vicarious": 0}
         self.n_signals = {"direct": 0, "observational": 0, "vicarious": 0}
@@ -354,7 +355,10 @@ class SocialLearner:
         if ok and self.correct_since[c] is None:
             self.correct_since[c] = float(t)
         elif not ok and self.correct_since[c] is not None:
-            self.correct_intervals[c].append([self.correct_since[c], float(t)])
+            # a stretch shorter than the stability window never counted as learned (policy_fraction_at), so only
+            # the longer ones are kept: the history stays bounded by the run's length / window, not by its flips
+            if float(t) - self.correct_since[c] > self.params.stability_window_s:
+                self.correct_intervals[c].append([self.correct_since[c], float(t)])
             self.correct_since[c] = None
             if was is not None:
                 self._event(t, "rule_unlearned", c, self.greedy(c))
