@@ -98,33 +98,41 @@ def _spin_until(ex, what, cond, timeout=20.0):
 
 
 @pytest.mark.timeout(120)
-def test_a_robot_answers_a_repeated_bundle_only_when_its_first_answer_may_have_been_lost(context):
+@pytest.mark.parametrize("kind", ["forage", "troupe", "pattern"])
+def test_a_robot_answers_a_repeated_bundle_only_when_its_first_answer_may_have_been_lost(context, kind):
     """The lockstep start-up handshake repeats the first tick's sensors. A cmd_vel carries no tick, so a second
     answer to a bundle would count, in the simulator, as the answer to the next tick, and the robot would run a
     tick behind (the graph then leaves the headless run with the same seed). An answer that went out while the
     simulator's subscription was matched is delivered; only an answer that went out unmatched is repeated."""
-    from robot_nodes.forage_node import ForageBehaviourNode
     from sim_bridge.world import World
     tick = World(n_robots=1, seed=2).step()
-    robot = ForageBehaviourNode(1, policy=None, context=context)
+    bundle = dict(tick.sensors[1], deliveries={"position": 0, "radio": 0, "ir": 0, "reinforcement": 0})
+    if kind == "forage":
+        from robot_nodes.forage_node import ForageBehaviourNode
+        robot = ForageBehaviourNode(1, policy=None, context=context)
+        stepped = lambda: robot.last_seq == bundle["seq"]  # noqa: E731
+    else:
+        from robot_nodes.pattern_node import PatternNode
+        from robot_nodes.troupe_node import TroupeBehaviourNode
+        robot = (TroupeBehaviourNode if kind == "troupe" else PatternNode)(1, context=context)
+        stepped = lambda: robot.answer.last_tick == (bundle["seq"], bundle["stamp"])  # noqa: E731
     test = Node("repeat_test", context=context)
     sensors = test.create_publisher(String, "/robot_1/" + topics.SENSORS, qos.SENSOR_PUBLISH)
     ex = SingleThreadedExecutor(context=context)
     for n in (robot, test):
         ex.add_node(n)
-    bundle = dict(tick.sensors[1], deliveries={"position": 0, "radio": 0, "ir": 0, "reinforcement": 0})
     try:
         _spin_until(ex, "match of the test's sensors publisher", lambda: sensors.get_subscription_count() >= 1)
         # nobody listens to cmd_vel yet: the first answer goes out unmatched
         sensors.publish(String(data=codec.encode("sensors", bundle)))
-        _spin_until(ex, "the robot's step of the first bundle", lambda: robot.last_seq == bundle["seq"])
-        assert not robot.last_answer_matched, "an answer with no subscriber matched counted as delivered"
+        _spin_until(ex, "the robot's step of the first bundle", stepped)
+        assert not robot.answer.matched, "an answer with no subscriber matched counted as delivered"
         answers = []
         test.create_subscription(Twist, "/robot_1/" + topics.CMD_VEL, answers.append, qos.COMMAND)
         _spin_until(ex, "match of the robot's cmd_vel publisher", lambda: robot.cmd.get_subscription_count() >= 1)
         sensors.publish(String(data=codec.encode("sensors", bundle)))  # the handshake's repeat
         _spin_until(ex, "an answer to the repeat of a bundle whose answer went out unmatched", lambda: answers)
-        assert robot.last_answer_matched
+        assert robot.answer.matched
         for _ in range(3):  # more repeats, now that the answer was delivered: no second answer
             sensors.publish(String(data=codec.encode("sensors", bundle)))
         for _ in range(25):  # let any answer come

@@ -36,6 +36,7 @@ from msgs_json.drops import GapCounter
 from msgs_json.epoch import JumpDetector
 from msgs_json.params import declare_dataclass
 from robot_nodes.foraging import ForagingController, ForagingParams
+from robot_nodes.lockstep_answer import LockstepAnswer
 from msgs_json.seeding import robot_seed_sequences
 from msgs_json.conversions import diagnostics, pose_to_fix
 
@@ -109,8 +110,7 @@ class ForageBehaviourNode(Node):
         self.create_subscription(String, topics.SENSORS, self.on_sensors, qos.SENSOR)
         self.last_seq: int | None = None
         self.last_stamp: float | None = None
-        self.last_twist = Twist()
-        self.last_answer_matched = False  # whether the simulator's subscription was matched when it went out
+        self.answer = LockstepAnswer(self.cmd)  # one cmd_vel per bundle, even when the handshake repeats it
         # a bundle whose deliveries (its manifest) have not all come yet, and when it came (wall)
         self.held: tuple[dict, float] | None = None
         self.deliveries_missing = 0  # bundles stepped without all their deliveries
@@ -192,7 +192,7 @@ class ForageBehaviourNode(Node):
             self.cmd.publish(Twist())
             return
         if bundle["seq"] == self.last_seq and bundle["stamp"] == self.last_stamp and not self.epoch_pending:
-            self._answer_again()  # the same tick again (lockstep start-up): don't step twice
+            self.answer.repeat()  # the same tick again (lockstep start-up): don't step twice
             return
         held = self.held
         if held is not None:
@@ -238,7 +238,7 @@ class ForageBehaviourNode(Node):
             self.new_epoch(bundle["stamp"], self.epoch_pending or f"sensor time jumped {jump}")
             self.epoch_pending = None
         if bundle["seq"] == self.last_seq:  # the same tick again (lockstep start-up): don't step twice
-            self._answer_again()
+            self.answer.repeat()
             return
         self.last_seq, self.last_stamp = bundle["seq"], bundle["stamp"]
         fix, rx = self.fix, self.rx
@@ -261,23 +261,7 @@ class ForageBehaviourNode(Node):
             self.events.publish(String(data=codec.encode("experiment_event", ev)))
         tw = Twist()
         tw.linear.x, tw.angular.z = float(act.v), float(act.w)
-        self.last_twist = tw
-        self._answer(tw)
-
-    def _answer(self, tw: Twist) -> None:
-        self.last_answer_matched = self.cmd.get_subscription_count() > 0
-        self.cmd.publish(tw)
-
-    def _answer_again(self) -> None:
-        """Answer a repeated bundle (the lockstep start-up handshake) only if the last answer may have been lost.
-
-        A cmd_vel carries no tick: a lockstep simulator counts a second answer to its first tick as the answer to
-        the next one, steps without this robot's real answer, and the robot runs a tick behind (its commands, and
-        the run, then differ from the headless run with the same seed). An answer published while the
-        simulator's subscription was matched is delivered (reliable QoS), so only one published unmatched goes
-        out again."""
-        if not self.last_answer_matched:
-            self._answer(self.last_twist)
+        self.answer.send(tw)
 
 
 def make_forage_nodes(args, **kw):

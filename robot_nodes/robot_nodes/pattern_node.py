@@ -1,4 +1,4 @@
-"""A test-pattern driver: answers every sensor bundle with a fixed cmd_vel, optionally beacons over the radio.
+"""A test-pattern driver: answers every sensor bundle once with a fixed cmd_vel, optionally beacons over the radio.
 
 Like turtlesim's draw_square, it exists to exercise the hardware drivers: the graph
 benchmark (every robot answers every sensor message) and the integration tests use it.
@@ -14,6 +14,7 @@ from msgs_json.clock_guard import ClockGuard
 from msgs_json.epoch import JumpDetector
 from msgs_json.codec import PayloadError
 from msgs_json.params import Param, declare_params
+from robot_nodes.lockstep_answer import LockstepAnswer
 
 PARAMETERS = {
     "v": Param(0.0, "forward speed to command, m/s", min=-1.0, max=1.0, live=True),
@@ -29,6 +30,8 @@ class PatternNode(Node):
         self.robot_id = robot_id
         self.p = declare_params(self, PARAMETERS, on_change=lambda _n, _v: self._set_twist())
         self.cmd = self.create_publisher(Twist, topics.CMD_VEL, qos.COMMAND)
+        self.answer = LockstepAnswer(self.cmd)  # one cmd_vel per bundle, even when the handshake repeats it
+        self.answer.watch_epoch(self)
         self.tx = self.create_publisher(UInt8MultiArray, topics.RADIO_TX, qos.COMMAND)
         self.create_subscription(String, topics.SENSORS, self.on_sensors, qos.SENSOR)
         self._set_twist()
@@ -44,15 +47,20 @@ class PatternNode(Node):
         self.twist.angular.z = float(self.p["w"])
 
     def on_sensors(self, msg: String):
-        self.cmd.publish(self.twist)
+        try:
+            bundle = codec.decode("sensors", msg.data, topic=self.resolve_topic_name(topics.SENSORS))
+        except PayloadError as exc:
+            self.rejected += 1
+            self.get_logger().warn(f"{exc}; answered, no beacon this tick", throttle_duration_sec=1.0)
+            self.cmd.publish(self.twist)
+            return
+        if self.answer.is_repeat(bundle["seq"], bundle["stamp"]):  # the same tick again (lockstep start-up)
+            self.answer.repeat()
+            return
+        self.answer.send(self.twist)
         period = float(self.p["beacon_period_s"])
         if period > 0:
-            try:
-                t = float(codec.decode("sensors", msg.data, topic=self.resolve_topic_name(topics.SENSORS))["stamp"])
-            except PayloadError as exc:
-                self.rejected += 1
-                self.get_logger().warn(f"{exc}; no beacon this tick", throttle_duration_sec=1.0)
-                return
+            t = float(bundle["stamp"])
             if self.stamp_jumps.check(t):
                 self.next_beacon = 0.0
             if t + 1e-9 >= self.next_beacon:

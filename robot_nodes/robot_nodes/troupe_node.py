@@ -1,6 +1,7 @@
 """The troupe member's behaviour node: performs the learner's chosen action through cmd_vel.
 
-It answers every sensor bundle with a cmd_vel (so a lockstep simulator can go on) from a
+It answers every sensor bundle once with a cmd_vel (so a lockstep simulator can go on; see
+:mod:`robot_nodes.lockstep_answer`) from a
 :class:`robot_nodes.troupe.MotionPlan`, which a ``troupe/action`` message (from the learner
 node in the same process) starts at the time of the latest sensor bundle.
 """
@@ -18,6 +19,7 @@ from msgs_json.clock_guard import ClockGuard
 from msgs_json.epoch import JumpDetector
 from msgs_json.codec import PayloadError
 from msgs_json.params import Param, declare_params
+from robot_nodes.lockstep_answer import LockstepAnswer
 from robot_nodes.troupe import MotionPlan
 
 PARAMETERS = {
@@ -43,16 +45,23 @@ class TroupeBehaviourNode(Node):
         self.clock_guard = ClockGuard(self)  # refuses /clock stamps rclpy cannot hold
         self.stamp_jumps = JumpDetector()  # a restarted simulator: the motion under way is dropped
         self.cmd = self.create_publisher(Twist, topics.CMD_VEL, qos.COMMAND)
+        self.answer = LockstepAnswer(self.cmd)  # one cmd_vel per bundle, even when the handshake repeats it
+        self.answer.watch_epoch(self)
         self.events = self.create_publisher(String, topics.BEHAVIOUR_EVENTS, qos.EVENT)
         self.create_subscription(String, topics.SENSORS, self.on_sensors, qos.SENSOR)
         self.create_subscription(UInt8, topics.TROUPE_ACTION, self.on_action, qos.COMMAND)
 
     def on_sensors(self, msg: String):
         try:
-            self.t = float(codec.decode("sensors", msg.data, topic=self.resolve_topic_name(topics.SENSORS))["stamp"])
+            bundle = codec.decode("sensors", msg.data, topic=self.resolve_topic_name(topics.SENSORS))
         except PayloadError as exc:
             self.rejected += 1
             self.get_logger().warn(f"{exc}; going on with the last time", throttle_duration_sec=1.0)
+        else:
+            if self.answer.is_repeat(bundle["seq"], bundle["stamp"]):  # the same tick again (lockstep start-up)
+                self.answer.repeat()
+                return
+            self.t = float(bundle["stamp"])
         if self.stamp_jumps.check(self.t):
             self.plan.action = None
             self.get_logger().warn(f"new epoch at t={self.t:.2f} s (sensor time jumped): the motion under way is "
@@ -60,7 +69,7 @@ class TroupeBehaviourNode(Node):
         v, w = self.plan.command(self.t)
         tw = Twist()
         tw.linear.x, tw.angular.z = v, w
-        self.cmd.publish(tw)
+        self.answer.send(tw)
 
     def on_action(self, msg: UInt8):
         a = int(msg.data)
