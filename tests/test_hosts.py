@@ -151,10 +151,8 @@ def test_lockstep_graph_across_five_hosts_matches_the_one_host_run_in_tick_struc
     for rid in range(1, 5):
         for name, s in (("one host", a), ("across hosts", b)):
             c = s["counts"][f"robot_{rid}"]
-            # every tick the simulator waited for was answered: all but the last, whose answer may come after the
-            # simulator stopped (the start-up handshake may add an answer to a repeat of the first bundle)
-            assert c.get("cmd_vel_received", 0) >= s["ticks"] - 1, \
-                f"{name}: robot_{rid} answered {c} of the {s['ticks'] - 1} ticks the simulator waited for"
+            # every tick answered exactly once (a repeat of the start-up handshake's bundle is not answered again)
+            assert c.get("cmd_vel_received", 0) == s["ticks"], f"{name}: robot_{rid} answered {c} of {s['ticks']} ticks"
             assert not c.get("lockstep_timeouts") and not c.get("watchdog_stops"), f"{name}: robot_{rid}: {c}"
         wa, wb = a["world_stats"][str(rid)], b["world_stats"][str(rid)]
         # the same world: constant commands in lockstep give the same collisions

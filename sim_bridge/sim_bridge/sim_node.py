@@ -14,6 +14,7 @@ Loop (one control tick = ``world.control_dt`` of simulated time, 0.1 s by defaul
    /clock at most ``clock_rate_hz`` per wall second; /sim/world, /sim/day_phase and
    /diagnostics at their rates;
 4. free-running: sleep (spinning) until the wall time that ``rtf`` gives the next tick.
+A run with a duration ends with the tick that reaches it; in lockstep, once that tick has been answered too.
 """
 from __future__ import annotations
 
@@ -321,6 +322,9 @@ class SimNode(Node):
                 self.drain(executor, budget)  # what the robots sent with their answers
             self.step()
             if duration and self.world.time - sim_start >= duration - 1e-9:
+                if lockstep:  # the last tick is answered too: every robot answers every tick, the counts say so
+                    self._wait_lockstep(executor)
+                    self.drain(executor, budget)
                 self.get_logger().info(f"duration {duration:g} s reached")
                 break
             rtf = float(self.p["rtf"])  # live: `ros2 param set /sim rtf 5`
