@@ -147,3 +147,20 @@ def test_fix_yaw_keeps_every_finite_heading_inside_plus_minus_pi_and_returns_nan
         assert -math.pi < y < math.pi and y == round(y, 9), (a, y)
     for a in (math.nan, math.inf, -math.inf):
         assert math.isnan(fix_yaw(a)), a
+
+
+def test_a_child_process_that_dies_of_a_fatal_signal_leaves_its_python_stack(spawns, monkeypatch):
+    """child_env (every process SocBots starts) turns on Python's fault handler unless the user set it: a segfault
+    in a C extension at shutdown then leaves the stack of the crashing thread in the child's log, not just an exit
+    status."""
+    import subprocess
+    import sys
+    from msgs_json.rosenv import child_env
+    monkeypatch.setenv("PYTHONFAULTHANDLER", "")
+    assert child_env()["PYTHONFAULTHANDLER"] == "", "the user's own PYTHONFAULTHANDLER was overridden"
+    monkeypatch.delenv("PYTHONFAULTHANDLER")
+    code = "import ctypes\ndef crash_in_a_c_call():\n    ctypes.string_at(0)\ncrash_in_a_c_call()\n"
+    p = subprocess.run([sys.executable, "-c", code], env=child_env(), capture_output=True, text=True, timeout=60)
+    assert p.returncode == -11, f"the child was to die of SIGSEGV: exit {p.returncode}\n{p.stderr[-2000:]}"
+    assert "Fatal Python error: Segmentation fault" in p.stderr and "crash_in_a_c_call" in p.stderr, \
+        f"no Python stack in the child's stderr:\n{p.stderr[-2000:]}"

@@ -40,6 +40,9 @@ def child_env(extra: dict[str, str] | None = None) -> dict[str, str]:
     env = dict(os.environ)
     ensure_local_dds(env)
     env.setdefault("PYTHONUNBUFFERED", "1")
+    # a child that dies of a fatal signal (SIGSEGV in a C extension, SIGABRT) prints every thread's Python stack to
+    # its stderr, i.e. into its log, instead of vanishing with only an exit status
+    env.setdefault("PYTHONFAULTHANDLER", "1")
     if extra:
         env.update(extra)
     return env
