@@ -9,6 +9,9 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 S=.venv/bin/socbots
 R=results/scaleout
+# before any file is touched: every row needs the namespaces, and four need a link impairment backend
+.venv/bin/python -c 'import sys; from socbots_tools.hosts import impairment_unavailable as why
+m = why(); m and sys.exit(f"results/scaleout/run_all.sh: {m}; nothing was run or changed")'
 COMMON="forage learn --ros --reinforcement A_dov --trials 3 --minutes 10 --seed 0 --quiet --json"
 PACE="--ros-args -p lockstep:=false -p rtf:=2.0"
 mkdir -p $R/one_host $R/hosts_0ms $R/hosts_20ms $R/hosts_loss5 $R/hosts_20ms_loss5 $R/one_host_repeat
