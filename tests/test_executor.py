@@ -216,8 +216,10 @@ def _run_with_pty(argv: list[str], timeout: float) -> tuple[int, str, str]:
 
 def test_ray_sweep_survives_a_killed_worker_and_an_interruption_and_equals_the_local_run(ray_cluster, tmp_path):
     address, head = ray_cluster
-    n = 12  # half-minute trials take 0.1-0.8 s: enough of them left, after two, to interrupt the sweep in time
-    base = [SOCBOTS, "forage", "learn", "--trials", str(n), "--minutes", "0.5", "--seed", "3", "--workers", "2",
+    # trials long enough (2 simulated minutes, about half a second each) that the six left after two have been kept
+    # cannot all finish between the test's look and its Ctrl-C (half-minute trials, 0.1 s each, twice did)
+    n = 8
+    base = [SOCBOTS, "forage", "learn", "--trials", str(n), "--minutes", "2", "--seed", "3", "--workers", "2",
             "--json"]
     local = subprocess.run(base + ["--out", str(tmp_path / "local"), "--quiet"], capture_output=True, text=True,
                            cwd=str(REPO), timeout=120)
