@@ -216,9 +216,10 @@ def _run_with_pty(argv: list[str], timeout: float) -> tuple[int, str, str]:
 
 def test_ray_sweep_survives_a_killed_worker_and_an_interruption_and_equals_the_local_run(ray_cluster, tmp_path):
     address, head = ray_cluster
-    # trials long enough (2 simulated minutes, about half a second each) that the six left after two have been kept
-    # cannot all finish between the test's look and its Ctrl-C (half-minute trials, 0.1 s each, twice did)
-    n = 8
+    # enough work left after two trials have been kept (14 trials of 2 simulated minutes, about 3 s on the test
+    # cluster's 2 CPUs) that the sweep cannot finish between the test's look and its Ctrl-C, even when the test
+    # process waits for a core (6 and 12 half-minute trials, and 8 of 2 minutes, each did once in the full suite)
+    n = 16
     base = [SOCBOTS, "forage", "learn", "--trials", str(n), "--minutes", "2", "--seed", "3", "--workers", "2",
             "--json"]
     local = subprocess.run(base + ["--out", str(tmp_path / "local"), "--quiet"], capture_output=True, text=True,
