@@ -9,7 +9,7 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 S=.venv/bin/socbots
 R=results/scaleout
-# before any file is touched: every row needs the namespaces, and four need a link impairment backend
+# before any file is touched: four of the six rows need a link impairment backend (and the namespaces)
 .venv/bin/python -c 'import sys; from socbots_tools.hosts import impairment_unavailable as why
 m = why(); m and sys.exit(f"results/scaleout/run_all.sh: {m}; nothing was run or changed")'
 COMMON="forage learn --ros --reinforcement A_dov --trials 3 --minutes 10 --seed 0 --quiet --json"
