@@ -23,6 +23,7 @@ class LockstepAnswer:
         self.last = Twist()
         self.matched = False  # whether a subscription was matched when the last answer went out
         self.last_tick: tuple[int, float] | None = None  # the (seq, stamp) of the last bundle seen by is_repeat
+        self.epoch: int | None = None  # the simulator's /sim/epoch id, once watch_epoch has heard it
 
     def is_repeat(self, seq: int, stamp: float) -> bool:
         """Whether a bundle is the last one again (the handshake's repeat); otherwise it becomes the last one."""
@@ -38,13 +39,12 @@ class LockstepAnswer:
 
     def watch_epoch(self, node) -> None:
         """Forget the last bundle whenever ``/sim/epoch`` changes (a restarted simulator)."""
-        seen: list[int] = []
+        node.create_subscription(UInt32, topics.SIM_EPOCH, self._on_epoch, qos.LATCHED)
 
-        def on_epoch(msg: UInt32) -> None:
-            if seen and int(msg.data) != seen[-1]:
-                self.forget()
-            seen[:] = [int(msg.data)]
-        node.create_subscription(UInt32, topics.SIM_EPOCH, on_epoch, qos.LATCHED)
+    def _on_epoch(self, msg: UInt32) -> None:
+        if self.epoch is not None and int(msg.data) != self.epoch:
+            self.forget()
+        self.epoch = int(msg.data)
 
     def send(self, tw: Twist) -> None:
         """Answer a new bundle."""

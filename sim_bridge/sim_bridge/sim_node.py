@@ -318,13 +318,11 @@ class SimNode(Node):
         while rclpy.ok(context=self.context):
             self.drain(executor, budget)
             if lockstep:
-                self._wait_lockstep(executor)
-                self.drain(executor, budget)  # what the robots sent with their answers
+                self._wait_lockstep(executor, budget)
             self.step()
             if duration and self.world.time - sim_start >= duration - 1e-9:
                 if lockstep:  # the last tick is answered too: every robot answers every tick, the counts say so
-                    self._wait_lockstep(executor)
-                    self.drain(executor, budget)
+                    self._wait_lockstep(executor, budget)
                 self.get_logger().info(f"duration {duration:g} s reached")
                 break
             rtf = float(self.p["rtf"])  # live: `ros2 param set /sim rtf 5`
@@ -345,7 +343,8 @@ class SimNode(Node):
             if self.handled == before:
                 return
 
-    def _wait_lockstep(self, executor) -> None:
+    def _wait_lockstep(self, executor, budget: int) -> None:
+        """Wait for every present robot's answer to the last tick, then take what the robots sent with it."""
         deadline = time.monotonic() + float(self.p["lockstep_timeout_s"])
         while rclpy.ok(context=self.context):
             waiting = [r for r in self.ids if not self.answered[r] and r not in self.absent]
@@ -357,6 +356,7 @@ class SimNode(Node):
                     self._reject(r, "lockstep_timeouts", "no answer to the previous sensors; going on without it")
                 break
             executor.spin_once(timeout_sec=0.01)
+        self.drain(executor, budget)  # what the robots sent with their answers
 
     def step(self) -> None:
         w = self.world
