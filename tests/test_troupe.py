@@ -9,7 +9,7 @@ from std_msgs.msg import String
 from graph import SOCBOTS
 from msgs_json import codec
 from msgs_json.rosenv import child_env
-from robot_nodes.troupe import MOTIONS, MotionPlan, judge
+from robot_nodes.troupe import MOTIONS, InstructorSchedule, MotionPlan, judge
 
 
 def trajectory(v, w, seconds=1.2, dt=0.1, noise=0.0):
@@ -69,10 +69,13 @@ def test_two_member_troupe_converges_in_the_graph_and_reports_its_dialect(spawns
     assert res["converged"] and res["iterations"] <= 80, res
     dialect = res["dialect"]
     assert sorted(dialect) == ["0", "1"] and sorted(dialect.values()) == [0, 1], f"not a one-to-one dialect: {dialect}"
-    # the instructor judged, from the robots' motion alone, exactly the actions they performed
-    # (matched by simulated time: an action starts between the IR signal and the judging window). The test's
-    # subscription may match a robot's publisher a little after the first iterations (the events are volatile),
-    # so each member is checked from the first event the test heard from it: every iteration after that.
+    # the instructor judged, from the robots' motion alone, exactly the actions they performed, matched by
+    # simulated time: one action starts between the IR signal and the reinforcement. (Not by the judging window's
+    # start: the IR -> leader -> radio -> follower -> behaviour chain is not part of the lockstep, so a follower's
+    # action starts 0.1-0.3 simulated s after the IR here, at 8x real time and beside two CPU hogs, and a loaded
+    # fresh-clone CI run once had it later than 0.7 s.) The test's subscription may match a robot's publisher a
+    # little after the first iterations (the events are volatile), so each member is checked from the first event
+    # the test heard from it: every iteration after that.
     history = json.loads((tmp_path / "troupe.json").read_text())["history"]
     for j, rid in enumerate((1, 2)):
         events = [codec.decode("experiment_event", m.data) for m in ros.got(f"/robot_{rid}/behaviour/events")]
@@ -81,7 +84,11 @@ def test_two_member_troupe_converges_in_the_graph_and_reports_its_dialect(spawns
         checked = [rec for rec in history if rec["t_ir"] >= heard_from]
         assert len(checked) >= len(history) // 2, \
             f"robot_{rid}'s events were heard only from t={heard_from} s: {len(checked)} of {len(history)} iterations"
+        window = InstructorSchedule().reinforce_at
         for rec in checked:
-            started = [e["behaviour"] for e in events if rec["t_ir"] <= e["stamp"] <= rec["t_ir"] + 0.7]
+            started = [e["behaviour"] for e in events if rec["t_ir"] <= e["stamp"] < rec["t_ir"] + window]
+            near = [(round(e["stamp"] - rec["t_ir"], 2), e["behaviour"]) for e in events
+                    if abs(e["stamp"] - rec["t_ir"]) < 5.0]
             assert started == [rec["judged"][j]], \
-                f"iteration {rec['iteration']}: robot_{rid} performed {started}, judged {rec['judged'][j]}"
+                (f"iteration {rec['iteration']}: robot_{rid} performed {started} in the {window} s after the IR "
+                 f"signal, judged {rec['judged'][j]}; its actions within 5 s (s after the IR, motion): {near}")
