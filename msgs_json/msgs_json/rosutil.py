@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import array
 import importlib
+import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -87,6 +89,44 @@ def ros_args_with_defaults(args: Sequence[str] | None, defaults: dict | None = N
 
 
 WAKE_PERIOD_S = 0.5  # wall seconds
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class SignalHold:
+    """Takes note of SIGINT and SIGTERM from its making until ``release()``, which then installs rclpy's signal
+    handlers and delivers the first signal noted, through them, as if it had come just then.
+
+    A process's nodes are in the ROS graph as soon as each is made, so a supervisor can see a robot's learner
+    and stop it while its factory is still building the rest. Had the stop come then, rclpy's handler had shut
+    the context down under the build, or the KeyboardInterrupt had ended it, and the nodes built so far were
+    never added to the session: never destroyed, so the learner never saved its checkpoint. Held, the stop
+    comes once every node is in the session, whose close() destroys them. A signal mask cannot do this: threads
+    made before it (numpy's) would take the signal, and Python raises the KeyboardInterrupt in the main thread
+    anyway. Builds do not wait for anything (waits belong in the spin), so a stop is held for a moment only.
+    Outside the main thread, where Python cannot set signal handlers, it holds nothing.
+    """
+
+    def __init__(self, signals=STOP_SIGNALS):
+        self.noted: list[int] = []
+        self._old: dict = {}
+        if threading.current_thread() is threading.main_thread():
+            self._old = {s: signal.signal(s, self._note) for s in signals}
+
+    def _note(self, signum, frame):
+        self.noted.append(signum)
+
+    def release(self, rclpy_handlers: bool = True) -> None:
+        """Put the handlers back, install rclpy's (``rclpy_handlers``), and deliver the first signal noted."""
+        old, self._old = self._old, {}
+        if not old:
+            return
+        for s, h in old.items():
+            signal.signal(s, h)
+        if rclpy_handlers:
+            from rclpy.signals import SignalHandlerOptions, install_signal_handlers
+            install_signal_handlers(SignalHandlerOptions.ALL)  # what rclpy.init installs, as it installs it
+        if self.noted:
+            signal.raise_signal(self.noted[0])
 
 
 def stopped_by_signal(context=None) -> bool:
@@ -174,12 +214,15 @@ def spin_node(factory: Callable[..., Any], args: Sequence[str] | None = None, de
     ``errors``, ends the process with a one-line message and exit status 2.
     """
     from msgs_json.params import ParameterError
-    with RosSession(args, defaults, executor=executor) as session:
+    held = SignalHold()  # a stop while rclpy starts and the nodes are built comes once they are in the session
+    with RosSession(args, defaults, executor=executor, signals=False) as session:  # held.release() installs them
         try:
             session.add(factory())
         except (ParameterError, *errors) as exc:
             print(f"{prog or sys.argv[0]}: {exc}", file=sys.stderr)
             return 2
+        finally:
+            held.release()
         if spin is not None:
             spin(session)
         else:

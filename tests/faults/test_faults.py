@@ -6,6 +6,7 @@ harmful thing, and checks from outside what must hold. Deadline-polled; each tak
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 
@@ -16,6 +17,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String, UInt8MultiArray
 
 from graph import SOCBOTS, wait_until
+from msgs_json.rosenv import child_env
 from msgs_json import qos, topics
 
 pytestmark = [pytest.mark.graph]  # every fault test starts processes or holds a simulator for long
@@ -153,6 +155,45 @@ def test_a_context_shut_down_without_a_wake_up_still_ends_spin_node(spawns):
     assert done.returncode == 0 and "destroyed" in done.stdout, done.stdout + done.stderr
 
 
+_SLOW_BUILD = """
+import sys, time
+from rclpy.node import Node
+from msgs_json.rosutil import spin_node
+
+class Probe(Node):
+    def destroy_node(self):
+        print("destroyed", flush=True)
+        super().destroy_node()
+
+def build():  # the first node is in the graph; the rest of the process is still being built
+    first = Probe("slow_build_probe")
+    print("built", flush=True)
+    time.sleep(1.0)
+    second = Probe("slow_build_probe_2")  # on a context rclpy's handler had shut down, this raised
+    print("factory returned", flush=True)
+    return [first, second]
+
+sys.exit(spin_node(build))
+"""
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_while_the_nodes_are_built_still_destroys_every_node(spawns, sig):
+    import sys
+    p = subprocess.Popen([sys.executable, "-c", _SLOW_BUILD], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True, env=child_env())
+    try:
+        assert p.stdout.readline().strip() == "built", p.stderr.read()  # readline waits for it: no sleep
+        p.send_signal(sig)
+        out, err = p.communicate(timeout=30)
+    finally:
+        p.kill()
+    assert p.returncode == 0, f"exit {p.returncode} after {sig.name} during the build\n{out}\n{err}"
+    assert "factory returned" in out, f"{sig.name} cut the build short:\n{out}\n{err}"
+    assert out.count("destroyed") == 2, \
+        f"the nodes built around {sig.name} were not both destroyed (so not saved):\n{out}\n{err}"
+
+
 KINDS = {  # argv, and the node that shows it is up
     "troupe_leader": (lambda ck: robot_argv(1, "--role", "leader", "--checkpoint", ck), "learner"),
     "pattern_robot": (lambda ck: robot_argv(1, "--behaviour", "pattern"), "pattern"),
@@ -165,13 +206,17 @@ KINDS = {  # argv, and the node that shows it is up
 def test_every_other_process_kind_exits_cleanly_on_a_signal(ros, procs, tmp_path, kind, sig):
     ckpt = tmp_path / "member.json"
     argv, node = KINDS[kind]
-    p = procs.start(argv(str(ckpt)), name=kind)
-    wait_until(lambda: not p.alive() or node in ros.node.get_node_names(), 30, f"{kind}'s {node} node in the graph")
+    # the node that shows this process is up gets a name of its own: another test's process of the same kind,
+    # still in the graph, must not pass for it (its signal had then come while this one was importing)
+    own = f"{node}_{os.getpid()}_{tmp_path.name}".replace("-", "_")
+    p = procs.start([*argv(str(ckpt)), "--ros-args", "-r", f"{node}:__node:={own}"], name=kind)
+    wait_until(lambda: not p.alive() or own in ros.node.get_node_names(), 30, f"{kind}'s {node} node ({own}) in the graph")
     assert p.alive(), p.describe()
     p.kill(sig)
     assert p.wait(15) == 0, f"{kind} did not exit 0 on {sig.name}\n{p.describe()}"
     assert "Traceback" not in p.output(), p.describe()
     if kind == "troupe_leader":
+        assert ckpt.exists(), f"the leader exited 0 on {sig.name} without saving {ckpt.name}\n{p.describe()}"
         assert json.loads(ckpt.read_text())["checkpoint"]["algorithm"] == "interval_estimation/leader"
 
 
