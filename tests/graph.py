@@ -17,7 +17,7 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
-from msgs_json.rosenv import child_env, die_with_parent
+from msgs_json.rosenv import child_env, supervised_child
 
 REPO = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
@@ -44,7 +44,7 @@ class Proc:
         self.log = tempfile.NamedTemporaryFile(prefix=f"socbots-{self.name}-", suffix=".log", delete=False)
         self.argv = argv
         self.popen = subprocess.Popen(argv, stdout=self.log, stderr=subprocess.STDOUT, env=child_env(env),
-                                      cwd=cwd or str(REPO), start_new_session=True, preexec_fn=die_with_parent())
+                                      cwd=cwd or str(REPO), start_new_session=True, preexec_fn=supervised_child())
 
     def output(self) -> str:
         self.log.flush()

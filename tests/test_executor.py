@@ -185,6 +185,19 @@ def _busy_worker(head: Proc, task: str) -> int | None:
     return None
 
 
+def _signal_masks(pid: int) -> dict:
+    """SigBlk/SigIgn/SigCgt of each thread of ``pid`` (hex masks; bit 1 is SIGINT), as /proc shows them."""
+    out = {}
+    try:
+        for tid in sorted(os.listdir(f"/proc/{pid}/task"), key=int):
+            with open(f"/proc/{pid}/task/{tid}/status") as f:
+                out[tid] = {k: v.strip() for k, v in (ln.split(":", 1) for ln in f)
+                            if k in ("Name", "SigBlk", "SigIgn", "SigCgt")}
+    except OSError as exc:
+        out["error"] = str(exc)
+    return out
+
+
 def _run_with_pty(argv: list[str], timeout: float) -> tuple[int, str, str]:
     """Run argv with stderr on a pseudo-terminal (so tqdm draws its bar); returns (rc, stdout, terminal text)."""
     master, slave = pty.openpty()
@@ -218,7 +231,7 @@ def test_ray_sweep_survives_a_killed_worker_and_an_interruption_and_equals_the_l
     address, head = ray_cluster
     # enough work left after two trials have been kept (14 trials of 2 simulated minutes, about 3 s on the test
     # cluster's 2 CPUs) that the sweep cannot finish between the test's look and its Ctrl-C, even when the test
-    # process waits for a core (6 and 12 half-minute trials, and 8 of 2 minutes, each did once in the full suite)
+    # process waits for a core
     n = 16
     base = [SOCBOTS, "forage", "learn", "--trials", str(n), "--minutes", "2", "--seed", "3", "--workers", "2",
             "--json"]
@@ -237,21 +250,16 @@ def test_ray_sweep_survives_a_killed_worker_and_an_interruption_and_equals_the_l
         os.kill(victim, signal.SIGKILL)  # Ray must run that trial again elsewhere
         wait_until(lambda: len(list(cache.glob("*.json"))) >= 2 or not first.alive(), 90, "two finished trials")
         assert first.alive(), f"the sweep finished before it could be interrupted\n{first.describe()}"
+        masks = _signal_masks(first.popen.pid)  # for the skip below: how the sweep stood toward SIGINT
         first.kill(signal.SIGINT)  # Ctrl-C
         rc = first.wait(30)
     finally:
         first.stop()
-    if rc == 0:
-        # Seen in 4 of 5 full-suite runs on 2026-12-20 (never when this file runs alone, even beside two CPU
-        # hogs): the sweep was alive at the look and finished every trial anyway, exit 0. Cause not found. The
-        # Ray run is still checked against the local one; the interruption and the resume are then not checked,
-        # and the skip says so.
-        a = without_timing(json.loads((tmp_path / "local" / "learn_A_dov.json").read_text()))
-        b = without_timing(json.loads((tmp_path / "ray" / "learn_A_dov.json").read_text()))
-        assert a == b, f"learn_A_dov.json: Ray and local runs differ: {differences(a, b)}"
-        pytest.skip("the sweep finished all its trials although it was sent Ctrl-C while running (exit 0): "
-                    "interruption and resume not checked in this run")
-    assert rc == 130, first.describe()
+    # (this ended in exit 0 whenever pytest itself had been started as a background job (`cmd &`) of a shell
+    # without job control: the sweep inherited an ignored SIGINT. tests/graph.Proc now starts children with it at
+    # its default, as supervised_child() does for the launcher's)
+    assert rc == 130, f"the sweep did not stop on Ctrl-C (exit {rc}); its signal masks then: {masks}\n" \
+        f"{first.describe()}"
     wait_until(lambda: _busy_worker(head, "run_trial") is None, 30, "the interrupted sweep's trials to stop on the "
                "cluster")
     assert _stat(victim) is None, "the killed worker is still there"

@@ -42,9 +42,9 @@ def test_sim_without_robots_option_takes_the_count_from_parameters_and_checks_it
 def test_children_die_with_a_killed_launcher(spawns):
     parent = subprocess.Popen([sys.executable, "-c", textwrap.dedent("""
         import signal, subprocess, sys
-        from msgs_json.rosenv import die_with_parent
+        from msgs_json.rosenv import supervised_child
         c = subprocess.Popen([sys.executable, "-c", "import signal; signal.pause()"], start_new_session=True,
-                             preexec_fn=die_with_parent())
+                             preexec_fn=supervised_child())
         print(c.pid, flush=True)
         signal.pause()  # until killed
     """)], stdout=subprocess.PIPE, text=True)
@@ -63,6 +63,24 @@ def test_children_die_with_a_killed_launcher(spawns):
     finally:
         if not gone():
             os.kill(child, signal.SIGKILL)
+
+
+def test_a_supervised_child_heeds_sigint_even_when_its_launcher_was_started_with_it_ignored(spawns):
+    # as a shell without job control starts `socbots run ... &`: SIGINT ignored, and children inherit that
+    out = subprocess.run([sys.executable, "-c", textwrap.dedent("""
+        import signal, subprocess, sys
+        from msgs_json.rosenv import supervised_child
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        probe = [sys.executable, "-c", "import signal; print(signal.getsignal(signal.SIGINT) is signal.SIG_IGN)"]
+        plain = subprocess.run(probe, capture_output=True, text=True).stdout.strip()
+        supervised = subprocess.run(probe, capture_output=True, text=True, preexec_fn=supervised_child()).stdout.strip()
+        print(plain, supervised)
+    """)], capture_output=True, text=True, timeout=30)
+    assert out.returncode == 0, out.stderr
+    plain, supervised = out.stdout.split()
+    assert plain == "True", "the premise: a plain child of a process that ignores SIGINT ignores it too"
+    assert supervised == "False", "a child started with supervised_child() still ignores SIGINT, so Ctrl-C or the " \
+        "launcher's stop cannot end it"
 
 
 def test_stale_shared_memory_is_removed_and_live_segments_are_kept(tmp_path):

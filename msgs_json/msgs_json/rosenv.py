@@ -57,22 +57,33 @@ def split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:
     return argv[:i], argv[i:]
 
 
-def die_with_parent():
-    """A ``preexec_fn`` for child processes: the kernel sends the child SIGTERM when its parent dies
-    (``PR_SET_PDEATHSIG``), so a launcher killed with SIGKILL leaves no children running; SIGTERM ends a
-    robot with its final checkpoint. Linux only (elsewhere: None, nothing is set)."""
+def supervised_child():
+    """A ``preexec_fn`` for a child process that this one supervises and stops with a signal.
+
+    - The kernel sends the child SIGTERM when its parent dies (``PR_SET_PDEATHSIG``), so a launcher killed
+      with SIGKILL leaves no children running; SIGTERM ends a robot with its final checkpoint (Linux only).
+    - SIGINT and SIGTERM start at their defaults in the child, as in a terminal's foreground job. A shell
+      without job control starts a background command (``socbots run ... &`` in a script, a CI runner) with
+      SIGINT ignored, and every child inherits that across exec: a Python child then never raises
+      KeyboardInterrupt, so the SIGINT that stops it (the launcher's stop, a test's Ctrl-C) did nothing
+      until the grace period's SIGKILL.
+    """
     import ctypes
     import signal
     try:
         prctl = ctypes.CDLL(None, use_errno=True).prctl
     except (OSError, AttributeError):
-        return None
+        prctl = None
     parent = os.getpid()
+    stops = (signal.SIGINT, signal.SIGTERM)
 
     def preexec():  # runs in the child between fork and exec: no imports, no locks
-        prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
-        if os.getppid() != parent:  # the parent died before prctl took effect
-            os._exit(1)
+        for s in stops:
+            signal.signal(s, signal.SIG_DFL)
+        if prctl is not None:
+            prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
+            if os.getppid() != parent:  # the parent died before prctl took effect
+                os._exit(1)
     return preexec
 
 

@@ -17,7 +17,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from msgs_json.rosenv import child_env, clean_stale_fastdds_shm, die_with_parent
+from msgs_json.rosenv import child_env, clean_stale_fastdds_shm, supervised_child
 
 
 def socbots_argv(*args: str) -> list[str]:
@@ -36,7 +36,7 @@ class Child:
     def start(self, env: dict):
         self.log = open(self.log_path, "w")
         self.popen = subprocess.Popen(self.argv, stdout=self.log, stderr=subprocess.STDOUT, env=env,
-                                      start_new_session=True, preexec_fn=die_with_parent())
+                                      start_new_session=True, preexec_fn=supervised_child())
         return self
 
     def alive(self) -> bool:
