@@ -12,6 +12,33 @@ from msgs_json.rosenv import child_env
 from robot_nodes.troupe import MOTIONS, InstructorSchedule, MotionPlan, judge
 
 
+def judged_as_performed(ros, rid, j, history):
+    """Robot ``rid`` (column j of the judgements) judged as what it performed, in every iteration of ``history``
+    from the first action event the test heard from it. Returns (its action events, the iterations checked).
+
+    Matched by simulated time: exactly one action starts between the IR signal and the reinforcement. (Not by
+    the judging window's start: the IR -> leader -> radio -> follower -> behaviour chain is outside the
+    lockstep, so a follower's action starts 0.1-0.3 simulated s after the IR here at 8x real time beside two
+    CPU hogs, and once later than 0.7 s in a loaded fresh-clone CI run, where the instructor still judged it
+    right.) The test's subscription may match a robot's publisher a little after the first iterations (the
+    events are volatile), hence "from the first event heard".
+    """
+    events = [codec.decode("experiment_event", m.data) for m in ros.got(f"/robot_{rid}/behaviour/events")]
+    acted = [e for e in events if e["event"] == "action"]
+    heard_from = acted[0]["stamp"] if acted else float("inf")
+    window = InstructorSchedule().reinforce_at
+    checked = 0
+    for rec in history:
+        if rec["t_ir"] + window <= heard_from:
+            continue
+        started = [e["behaviour"] for e in acted if rec["t_ir"] <= e["stamp"] < rec["t_ir"] + window]
+        near = [(round(e["stamp"] - rec["t_ir"], 2), e["behaviour"]) for e in acted if abs(e["stamp"] - rec["t_ir"]) < 5]
+        assert started == [rec["judged"][j]], \
+            (f"iteration {rec['iteration']}: robot_{rid} performed {started} in the {window} s after the IR signal, "
+             f"judged {rec['judged'][j]}; its actions within 5 s (s after the IR, motion): {near}")
+        checked += 1
+    return acted, checked
+
 def trajectory(v, w, seconds=1.2, dt=0.1, noise=0.0):
     x = y = th = 0.0
     out = [(0.0, x, y, th)]
@@ -69,26 +96,10 @@ def test_two_member_troupe_converges_in_the_graph_and_reports_its_dialect(spawns
     assert res["converged"] and res["iterations"] <= 80, res
     dialect = res["dialect"]
     assert sorted(dialect) == ["0", "1"] and sorted(dialect.values()) == [0, 1], f"not a one-to-one dialect: {dialect}"
-    # the instructor judged, from the robots' motion alone, exactly the actions they performed, matched by
-    # simulated time: one action starts between the IR signal and the reinforcement. (Not by the judging window's
-    # start: the IR -> leader -> radio -> follower -> behaviour chain is not part of the lockstep, so a follower's
-    # action starts 0.1-0.3 simulated s after the IR here, at 8x real time and beside two CPU hogs, and a loaded
-    # fresh-clone CI run once had it later than 0.7 s.) The test's subscription may match a robot's publisher a
-    # little after the first iterations (the events are volatile), so each member is checked from the first event
-    # the test heard from it: every iteration after that.
+    # the instructor judged, from the robots' motion alone, exactly the actions they performed
     history = json.loads((tmp_path / "troupe.json").read_text())["history"]
     for j, rid in enumerate((1, 2)):
-        events = [codec.decode("experiment_event", m.data) for m in ros.got(f"/robot_{rid}/behaviour/events")]
-        assert events, f"the test heard no action event from robot_{rid}"
-        heard_from = events[0]["stamp"]
-        checked = [rec for rec in history if rec["t_ir"] >= heard_from]
-        assert len(checked) >= len(history) // 2, \
-            f"robot_{rid}'s events were heard only from t={heard_from} s: {len(checked)} of {len(history)} iterations"
-        window = InstructorSchedule().reinforce_at
-        for rec in checked:
-            started = [e["behaviour"] for e in events if rec["t_ir"] <= e["stamp"] < rec["t_ir"] + window]
-            near = [(round(e["stamp"] - rec["t_ir"], 2), e["behaviour"]) for e in events
-                    if abs(e["stamp"] - rec["t_ir"]) < 5.0]
-            assert started == [rec["judged"][j]], \
-                (f"iteration {rec['iteration']}: robot_{rid} performed {started} in the {window} s after the IR "
-                 f"signal, judged {rec['judged'][j]}; its actions within 5 s (s after the IR, motion): {near}")
+        acted, checked = judged_as_performed(ros, rid, j, history)
+        assert acted, f"the test heard no action event from robot_{rid}"
+        assert checked >= len(history) // 2, \
+            f"robot_{rid}'s events were heard for only {checked} of {len(history)} iterations"

@@ -7,11 +7,10 @@ import pytest
 from std_msgs.msg import String
 
 from graph import SOCBOTS
-from msgs_json import codec
 from msgs_json.rosenv import child_env
 from robot_nodes.troupe_bootstrap import BootstrapPlan
 from robot_nodes.troupe_compose import judge_compose, motions
-from test_troupe import trajectory
+from test_troupe import judged_as_performed, trajectory
 
 
 def _troupe(tmp_path, robots, *args):
@@ -21,24 +20,6 @@ def _troupe(tmp_path, robots, *args):
     logs = "\n".join(f"--- {p.name}\n{p.read_text()[-1500:]}" for p in sorted((tmp_path / "logs").glob("*.log")))
     assert out.returncode == 0, f"troupe {' '.join(args)} did not converge:\n{out.stdout}\n{out.stderr}\n{logs}"
     return json.loads(out.stdout), json.loads((tmp_path / "troupe.json").read_text())["history"]
-
-
-def _judged_as_performed(ros, rid, j, history):
-    """Robot ``rid`` (column j) judged as what it performed, in every iteration of ``history`` from the first
-    action event the test heard from it (its subscription may match the robot's publisher a little after the
-    first iterations: the events are volatile). Returns (its action events, the iterations checked)."""
-    events = [codec.decode("experiment_event", m.data) for m in ros.got(f"/robot_{rid}/behaviour/events")]
-    acted = [e for e in events if e["event"] == "action"]
-    heard_from = acted[0]["stamp"] if acted else float("inf")
-    checked = 0
-    for rec in history:
-        if rec["t_ir"] + 0.7 < heard_from:
-            continue
-        started = [e["behaviour"] for e in acted if rec["t_ir"] <= e["stamp"] <= rec["t_ir"] + 0.7]
-        assert started == [rec["judged"][j]], \
-            f"iteration {rec['iteration']}: robot_{rid} performed {started}, judged {rec['judged'][j]}"
-        checked += 1
-    return acted, checked
 
 
 def test_bootstrap_plan_phases():
@@ -65,7 +46,7 @@ def test_bootstrapped_troupe_converges_in_the_graph_and_the_newcomer_waits(spawn
     before = [h for h in history if h["t_ir"] < joined_at]
     after = [h for h in history if h["t_ir"] > joined_at]
     assert before and all(len(h["judged"]) == 2 for h in before) and all(len(h["judged"]) == 3 for h in after)
-    acted, checked = _judged_as_performed(ros, 3, 2, after)
+    acted, checked = judged_as_performed(ros, 3, 2, after)
     assert acted and all(e["stamp"] > joined_at for e in acted), \
         f"robot_3 acted before it joined at t={joined_at}: {[e['stamp'] for e in acted][:5]}"
     assert checked == len(after), f"only {checked} of robot_3's {len(after)} iterations could be checked"
@@ -93,6 +74,6 @@ def test_compositional_troupe_converges_in_the_graph_with_a_factored_dialect(spa
         assert words[s][1] == words[2 + s][1], f"speed band {s} has two words: {words}"
     assert {words[0][0], words[2][0]} == {0, 1} and {words[0][1], words[1][1]} == {0, 1}, f"words not distinct: {words}"
     for j, rid in enumerate((1, 2)):
-        _, checked = _judged_as_performed(ros, rid, j, history)
+        _, checked = judged_as_performed(ros, rid, j, history)
         assert checked >= len(history) // 2, \
             f"robot_{rid}: its events were heard for only {checked} of {len(history)} iterations"
