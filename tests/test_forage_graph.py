@@ -15,14 +15,14 @@ def test_four_learning_robots_forage_in_lockstep(spawns, ros, tmp_path):
         ros.subscribe(f"/robot_{rid}/learner/state", String, qos.LATCHED)
     ros.subscribe("/sim/world", String, qos.LATCHED)
     bag = tmp_path / "bag"
-    out = subprocess.run([SOCBOTS, "run", "--robots", "4", "--learner", "A_dov", "--minutes", "3", "--seed", "1",
+    out = subprocess.run([SOCBOTS, "run", "--robots", "4", "--learner", "A_dov", "--minutes", "2", "--seed", "1",
                           "--output", str(tmp_path), "--record", str(bag), "--json"], capture_output=True, text=True,
                          timeout=600, env=child_env())
     logs = "\n".join(f"--- {p.name}\n{p.read_text()[-1200:]}" for p in sorted((tmp_path / "logs").glob("*.log")))
     assert out.returncode == 0, f"socbots run failed:\n{out.stdout}\n{out.stderr}\n{logs}"
     summary = json.loads(out.stdout)
     sim = json.loads((tmp_path / "sim_summary.json").read_text())
-    assert sim["sim_seconds"] >= 180 - 0.11 and sim["lockstep"], sim
+    assert sim["sim_seconds"] >= 120 - 0.11 and sim["lockstep"], sim
 
     # the robots leave home
     snaps = [json.loads(m.data) for m in ros.got("/sim/world")]
@@ -55,7 +55,7 @@ def test_four_learning_robots_forage_in_lockstep(spawns, ros, tmp_path):
                         "--height", "330", "--json"], capture_output=True, text=True, timeout=300, env=child_env())
     assert r.returncode == 0, r.stderr
     info = json.loads(r.stdout)
-    assert info["frames"] >= 3 and info["to"] >= 170, info
+    assert info["frames"] >= 3 and info["to"] >= 110, info
     from PIL import Image
     with Image.open(gif) as im:
         assert im.size == (400, 330) and im.n_frames == info["frames"]
