@@ -109,6 +109,7 @@ class SignalHold:
     def __init__(self, signals=STOP_SIGNALS):
         self.noted: list[int] = []
         self._old: dict = {}
+        self._released = False
         if threading.current_thread() is threading.main_thread():
             self._old = {s: signal.signal(s, self._note) for s in signals}
 
@@ -116,11 +117,12 @@ class SignalHold:
         self.noted.append(signum)
 
     def release(self, rclpy_handlers: bool = True) -> None:
-        """Put the handlers back, install rclpy's (``rclpy_handlers``), and deliver the first signal noted."""
-        old, self._old = self._old, {}
-        if not old:
+        """Put the handlers back, install rclpy's (``rclpy_handlers``), and deliver the first signal noted.
+        Only the first call does anything."""
+        if self._released:
             return
-        for s, h in old.items():
+        self._released = True
+        for s, h in self._old.items():
             signal.signal(s, h)
         if rclpy_handlers:
             from rclpy.signals import SignalHandlerOptions, install_signal_handlers
@@ -215,20 +217,23 @@ def spin_node(factory: Callable[..., Any], args: Sequence[str] | None = None, de
     """
     from msgs_json.params import ParameterError
     held = SignalHold()  # a stop while rclpy starts and the nodes are built comes once they are in the session
-    with RosSession(args, defaults, executor=executor, signals=False) as session:  # held.release() installs them
-        try:
-            session.add(factory())
-        except (ParameterError, *errors) as exc:
-            print(f"{prog or sys.argv[0]}: {exc}", file=sys.stderr)
-            return 2
-        finally:
-            held.release()
-        if spin is not None:
-            spin(session)
-        else:
-            if session.nodes:  # a wall-clock wake-up: see stopped_by_signal
-                from rclpy.clock import Clock, ClockType
-                session.nodes[0].create_timer(WAKE_PERIOD_S, lambda: None,
-                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
-            session.executor.spin()
+    try:
+        with RosSession(args, defaults, executor=executor, signals=False) as session:  # held.release() installs them
+            try:
+                session.add(factory())
+            except (ParameterError, *errors) as exc:
+                print(f"{prog or sys.argv[0]}: {exc}", file=sys.stderr)
+                return 2
+            finally:
+                held.release()
+            if spin is not None:
+                spin(session)
+            else:
+                if session.nodes:  # a wall-clock wake-up: see stopped_by_signal
+                    from rclpy.clock import Clock, ClockType
+                    session.nodes[0].create_timer(WAKE_PERIOD_S, lambda: None,
+                                                  clock=Clock(clock_type=ClockType.STEADY_TIME))
+                session.executor.spin()
+    finally:
+        held.release(rclpy_handlers=False)  # rclpy.init failed: the process's own handlers back (else a no-op)
     return 0
