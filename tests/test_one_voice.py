@@ -4,7 +4,7 @@ import threading
 
 import pytest
 import rclpy
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import TwistStamped
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 
@@ -53,8 +53,8 @@ def test_gid_executor_tells_two_processes_apart_and_the_sim_refuses_the_second(c
     own = rclpy.create_node("own", context=sim_ctx)  # same participant as the sim: stands for robot 1's process
     foreign = rclpy.create_node("intruder", context=other_ctx)
     try:
-        p_own = own.create_publisher(Twist, "/robot_1/cmd_vel", qos.COMMAND)
-        p_foreign = foreign.create_publisher(Twist, "/robot_1/cmd_vel", qos.COMMAND)
+        p_own = own.create_publisher(TwistStamped, "/robot_1/cmd_vel", qos.COMMAND)
+        p_foreign = foreign.create_publisher(TwistStamped, "/robot_1/cmd_vel", qos.COMMAND)
         wait_until(lambda: sim.count_publishers("/robot_1/cmd_vel") == 2, 10, "both cmd_vel publishers discovered")
         wait_until(lambda: p_foreign.get_subscription_count() == 1 and p_own.get_subscription_count() == 1, 10,
                    "the simulator's cmd_vel subscription matched by both publishers")
@@ -62,7 +62,7 @@ def test_gid_executor_tells_two_processes_apart_and_the_sim_refuses_the_second(c
         sent = []
 
         def send_own():
-            p_own.publish(Twist())
+            p_own.publish(TwistStamped())
             sent.append(1)
             return sim.counts[1]["cmd_vel_received"] >= 1
         wait_until(send_own, 10, "robot 1's first cmd_vel taken")
@@ -71,7 +71,7 @@ def test_gid_executor_tells_two_processes_apart_and_the_sim_refuses_the_second(c
         received = sim.counts[1]["cmd_vel_received"]
 
         def flood():
-            p_foreign.publish(Twist())
+            p_foreign.publish(TwistStamped())
             return sim.counts[1]["foreign_publisher"] >= 20
         wait_until(flood, 10, "20 foreign cmd_vel messages refused and counted")
         assert sim.counts[1]["cmd_vel_received"] == received, "a foreign cmd_vel was taken as robot 1's"
@@ -91,7 +91,7 @@ def test_messages_a_queue_dropped_are_counted_from_sequence_gaps(context):
     try:
         me = {"publisher_gid": b"P" * 16}
         for seq in (1, 2, 3, 7, 8, 20):  # 3 then 11 lost in the queue
-            sim.on_cmd_vel(1, Twist(), {**me, "publication_sequence_number": seq})
+            sim.on_cmd_vel(1, TwistStamped(), {**me, "publication_sequence_number": seq})
         assert sim.counts[1]["cmd_vel_queue_drops"] == 3 + 11
         vals = {kv.key: kv.value for st in sim.diagnostics_msg().status if st.name == "sim: robot_1" for kv in st.values}
         assert vals.get("cmd_vel_queue_drops") == "14", vals

@@ -195,8 +195,8 @@ def test_simulator_survives_and_counts_arbitrary_messages(sim, topic, request):
         before = _sim_rejects(sim, r) if r else sum(sim.global_counts.values())
         _call(sub, msg)
         after = _sim_rejects(sim, r) if r else sum(sim.global_counts.values())
-        if topic.endswith("cmd_vel") and not _finite(msg.linear.x, msg.angular.z):
-            assert after == before + 1, f"non-finite cmd_vel {msg.linear.x, msg.angular.z} not counted"
+        if topic.endswith("cmd_vel") and not _finite(msg.twist.linear.x, msg.twist.angular.z):
+            assert after == before + 1, f"non-finite cmd_vel {msg.twist.linear.x, msg.twist.angular.z} not counted"
         elif topic.endswith("gripper/command") and not valid("gripper_command", msg.data):
             assert after == before + 1, f"invalid gripper command {msg.data[:80]!r} not counted"
         elif topic.endswith("radio/tx") and len(msg.data) != 6:

@@ -2,7 +2,7 @@
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String, UInt8MultiArray
@@ -109,7 +109,7 @@ def test_bad_input_is_rejected_counted_and_never_stalls_the_world(ros, procs):
     ros.subscribe("/clock", Clock, qos.CLOCK)
     ros.subscribe("/diagnostics", DiagnosticArray)
     ros.subscribe("/robot_1/ground_truth", Odometry, qos.SENSOR)
-    cmd = ros.publisher("/robot_1/cmd_vel", Twist)
+    cmd = ros.publisher("/robot_1/cmd_vel", TwistStamped)
     grip = ros.publisher("/robot_1/gripper/command", String)
     tx = ros.publisher("/robot_1/radio/tx", UInt8MultiArray)
     ros.wait_for_subscribers("/robot_1/cmd_vel", 1, timeout=30)
@@ -117,11 +117,11 @@ def test_bad_input_is_rejected_counted_and_never_stalls_the_world(ros, procs):
     ros.wait_for("/clock", 1, timeout=30, procs=[sim])
     ros.wait_for("/robot_1/ground_truth", 1, timeout=30, procs=[sim])
     start = ros.got("/robot_1/ground_truth")[-1].pose.pose.position
-    bad = Twist()
-    bad.linear.x = float("nan")
-    huge = Twist()
-    huge.linear.x = 1e9
-    huge.angular.z = -float("inf")
+    bad = TwistStamped()
+    bad.twist.linear.x = float("nan")
+    huge = TwistStamped()
+    huge.twist.linear.x = 1e9
+    huge.twist.angular.z = -float("inf")
     seven = UInt8MultiArray()
     seven.data = bytes(7)
     for i in range(1000):  # a flood, as fast as we can publish

@@ -3,7 +3,7 @@ import contextlib
 import math
 
 import pytest
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import TwistStamped
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -13,20 +13,33 @@ from msgs_json import codec, qos, topics
 
 
 class FakeRobot(Node):
-    """Answers every sensor bundle with a fixed forward speed, as a robot process's behaviour node would."""
+    """Answers every sensor bundle with a fixed forward speed, stamped with the bundle's tick, as a robot
+    process's behaviour node would. ``echo``: also answer each bundle a second time, and answer the previous
+    bundle again after it (a duplicate and a stale answer per tick)."""
 
-    def __init__(self, robot_id: int, v: float, **kwargs):
+    def __init__(self, robot_id: int, v: float, echo: bool = False, **kwargs):
         super().__init__("fake_robot", namespace=topics.robot_ns(robot_id), **kwargs)
         self.v = v
+        self.echo = echo
         self.stamps: list[float] = []
-        self.cmd = self.create_publisher(Twist, topics.CMD_VEL, qos.COMMAND)
+        self.cmd = self.create_publisher(TwistStamped, topics.CMD_VEL, qos.COMMAND)
         self.create_subscription(String, topics.SENSORS, self.on_sensors, qos.SENSOR)
 
+    def answer(self, t: float, v: float) -> None:
+        from msgs_json.conversions import stamp
+        m = TwistStamped()
+        m.header.stamp = stamp(t)
+        m.twist.linear.x = v
+        self.cmd.publish(m)
+
     def on_sensors(self, msg):
-        self.stamps.append(codec.decode("sensors", msg.data)["stamp"])
-        tw = Twist()
-        tw.linear.x = self.v
-        self.cmd.publish(tw)
+        t = codec.decode("sensors", msg.data)["stamp"]
+        if self.echo and self.stamps:
+            self.answer(self.stamps[-1], -self.v)  # stale: the last tick's, reversing
+        self.stamps.append(t)
+        self.answer(t, self.v)
+        if self.echo:
+            self.answer(t, -self.v)  # a duplicate, reversing
 
 
 @contextlib.contextmanager
@@ -65,6 +78,25 @@ def test_the_simulator_and_a_fake_robot_on_one_executor_run_lockstep_and_the_rob
 
 
 @pytest.mark.timeout(120)
+def test_the_simulator_takes_one_answer_per_tick_and_drops_duplicate_and_stale_ones(context):
+    """A second answer to a bundle, and an answer to the last bundle that comes after the next one, name a tick
+    the simulator is not waiting on: counted and dropped, never taken for the next tick's (here both reverse,
+    so a robot that had taken them would not drive forward)."""
+    with lockstep_with(context, lambda ctx: FakeRobot(1, 0.1, echo=True, context=ctx), 3.0) as (sim, robot, ex):
+        g0 = sim.world.ground_truth(1)
+        sim.run(ex)
+        c = sim.summary()["counts"]["robot_1"]
+        ticks = sim.summary()["ticks"]
+    assert c.get("lockstep_timeouts", 0) == 0, c
+    assert c["cmd_vel_received"] == ticks, f"{c['cmd_vel_received']} answers taken for {ticks} ticks: {c}"
+    assert c.get("duplicate_answers", 0) + c.get("stale_answers", 0) >= ticks, \
+        f"the robot sent two extra answers per tick, but only these were dropped: {c}"
+    g1 = sim.world.ground_truth(1)
+    moved = math.hypot(g1["x"] - g0["x"], g1["y"] - g0["y"])
+    assert 0.15 < moved < 0.35, f"taking only each tick's first answer (0.1 m/s for 3 s), the robot drove {moved:.3f} m"
+
+
+@pytest.mark.timeout(120)
 def test_each_bundle_names_the_position_fix_published_with_its_tick(context):
     from geometry_msgs.msg import PoseWithCovarianceStamped
     bundles, fixes = [], []
@@ -99,48 +131,50 @@ def _spin_until(ex, what, cond, timeout=20.0):
 
 @pytest.mark.timeout(120)
 @pytest.mark.parametrize("kind", ["forage", "troupe", "pattern"])
-def test_a_robot_answers_a_repeated_bundle_only_when_its_first_answer_may_have_been_lost(context, kind):
-    """The lockstep start-up handshake repeats the first tick's sensors. A cmd_vel carries no tick, so a second
-    answer to a bundle would count, in the simulator, as the answer to the next tick, and the robot would run a
-    tick behind (the graph then leaves the headless run with the same seed). An answer that went out while the
-    simulator's subscription was matched is delivered; only an answer that went out unmatched is repeated."""
+def test_a_robot_answers_every_repeat_of_a_bundle_with_its_tick_and_steps_it_once(context, kind):
+    """The lockstep start-up handshake repeats the first tick's sensors. A robot answers each repeat again (its
+    first answer may have gone out before the simulator's subscription matched, e.g. when a recorder's matched
+    first), with the same stamp, the bundle's: the simulator takes one answer per tick. It steps the bundle once."""
+    from msgs_json.conversions import stamp
     from sim_bridge.world import World
     tick = World(n_robots=1, seed=2).step()
     bundle = dict(tick.sensors[1], deliveries={"position": 0, "radio": 0, "ir": 0, "reinforcement": 0})
+    steps = []
     if kind == "forage":
         from robot_nodes.forage_node import ForageBehaviourNode
         robot = ForageBehaviourNode(1, policy=None, context=context)
-        stepped = lambda: robot.last_seq == bundle["seq"]  # noqa: E731
+        robot.controller.step = lambda t, b, fix, rx, inner=robot.controller.step: (steps.append(t), inner(t, b, fix, rx))[1]
     else:
         from robot_nodes.pattern_node import PatternNode
         from robot_nodes.troupe_node import TroupeBehaviourNode
         robot = (TroupeBehaviourNode if kind == "troupe" else PatternNode)(1, context=context)
-        stepped = lambda: robot.answer.last_tick == (bundle["seq"], bundle["stamp"])  # noqa: E731
+        robot.answer.is_repeat = lambda seq, t, inner=robot.answer.is_repeat: (
+            inner(seq, t) or steps.append(t) or False)
     test = Node("repeat_test", context=context)
     sensors = test.create_publisher(String, "/robot_1/" + topics.SENSORS, qos.SENSOR_PUBLISH)
+    answers = []
+    test.create_subscription(TwistStamped, "/robot_1/" + topics.CMD_VEL, answers.append, qos.COMMAND)
     ex = SingleThreadedExecutor(context=context)
     for n in (robot, test):
         ex.add_node(n)
     try:
-        _spin_until(ex, "match of the test's sensors publisher", lambda: sensors.get_subscription_count() >= 1)
-        # nobody listens to cmd_vel yet: the first answer goes out unmatched
-        sensors.publish(String(data=codec.encode("sensors", bundle)))
-        _spin_until(ex, "the robot's step of the first bundle", stepped)
-        assert not robot.answer.matched, "an answer with no subscriber matched counted as delivered"
-        answers = []
-        test.create_subscription(Twist, "/robot_1/" + topics.CMD_VEL, answers.append, qos.COMMAND)
-        _spin_until(ex, "match of the robot's cmd_vel publisher", lambda: robot.cmd.get_subscription_count() >= 1)
-        sensors.publish(String(data=codec.encode("sensors", bundle)))  # the handshake's repeat
-        _spin_until(ex, "an answer to the repeat of a bundle whose answer went out unmatched", lambda: answers)
-        assert robot.answer.matched
-        for _ in range(3):  # more repeats, now that the answer was delivered: no second answer
+        _spin_until(ex, "match of the test's sensors publisher and the robot's cmd_vel publisher",
+                    lambda: sensors.get_subscription_count() >= 1 and robot.cmd.get_subscription_count() >= 1)
+        for k in range(4):  # the bundle, then three repeats
             sensors.publish(String(data=codec.encode("sensors", bundle)))
-        for _ in range(25):  # let any answer come
-            ex.spin_once(timeout_sec=0.005)
-        assert len(answers) == 1, f"{len(answers)} answers to one bundle repeated 4 times after a matched answer"
+            _spin_until(ex, f"the answer to the bundle's {k}th repeat", lambda k=k: len(answers) == k + 1)
+        want = stamp(bundle["stamp"])
+        assert all((a.header.stamp.sec, a.header.stamp.nanosec) == (want.sec, want.nanosec) for a in answers), \
+            f"answers to one bundle stamped {[(a.header.stamp.sec, a.header.stamp.nanosec) for a in answers]}, " \
+            f"not the bundle's {want}"
+        assert all(a.header.frame_id == "robot_1/base_link" for a in answers), answers[0].header
+        assert len(steps) == 1, f"one bundle repeated 3 times was stepped {len(steps)} times"
         nxt = dict(bundle, seq=bundle["seq"] + 1, stamp=bundle["stamp"] + 0.1)
         sensors.publish(String(data=codec.encode("sensors", nxt)))
-        _spin_until(ex, "the answer to the next bundle", lambda: len(answers) == 2)
+        _spin_until(ex, "the answer to the next bundle", lambda: len(answers) == 5)
+        want = stamp(nxt["stamp"])
+        assert (answers[-1].header.stamp.sec, answers[-1].header.stamp.nanosec) == (want.sec, want.nanosec)
+        assert len(steps) == 2
     finally:
         ex.shutdown()
         for n in (test, robot):
@@ -164,7 +198,7 @@ def test_a_robot_holds_a_bundle_until_the_fix_it_names_has_come_then_answers(con
     sensors = test.create_publisher(String, "/robot_1/" + topics.SENSORS, qos.SENSOR_PUBLISH)
     position = test.create_publisher(PoseWithCovarianceStamped, "/robot_1/" + topics.POSITION, qos.SENSOR_PUBLISH)
     answers = []
-    test.create_subscription(Twist, "/robot_1/" + topics.CMD_VEL, answers.append, qos.COMMAND)
+    test.create_subscription(TwistStamped, "/robot_1/" + topics.CMD_VEL, answers.append, qos.COMMAND)
     ex = SingleThreadedExecutor(context=context)
     for n in (robot, test):
         ex.add_node(n)

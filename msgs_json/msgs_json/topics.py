@@ -6,7 +6,7 @@ Per-robot topics are relative names resolved in the robot's namespace
 from __future__ import annotations
 
 # per robot, relative to /robot_<id>
-CMD_VEL = "cmd_vel"  # geometry_msgs/Twist, in
+CMD_VEL = "cmd_vel"  # geometry_msgs/TwistStamped, in (in lockstep, stamped with the tick it answers)
 GRIPPER_COMMAND = "gripper/command"  # std_msgs/String JSON (gripper_command), in
 RADIO_TX = "radio/tx"  # std_msgs/UInt8MultiArray, 6 bytes, in
 SENSORS = "sensors"  # std_msgs/String JSON (sensors), out

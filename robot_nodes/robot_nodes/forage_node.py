@@ -25,7 +25,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PoseWithCovarianceStamped, Twist
+from geometry_msgs.msg import PoseWithCovarianceStamped, Twist, TwistStamped
 from std_msgs.msg import String, UInt32, UInt8MultiArray
 
 from learner_nodes.social_learner_node import ForageLearnerNode
@@ -99,7 +99,7 @@ class ForageBehaviourNode(Node):
         self.fix: dict | None = None
         self.rx: list[tuple[int, bytes]] = []
         self.rejected = 0
-        self.cmd = self.create_publisher(Twist, topics.CMD_VEL, qos.COMMAND)
+        self.cmd = self.create_publisher(TwistStamped, topics.CMD_VEL, qos.COMMAND)
         self.grip = self.create_publisher(String, topics.GRIPPER_COMMAND, qos.COMMAND)
         self.tx = self.create_publisher(UInt8MultiArray, topics.RADIO_TX, qos.COMMAND)
         self.events = self.create_publisher(String, topics.BEHAVIOUR_EVENTS, qos.EVENT)
@@ -110,7 +110,7 @@ class ForageBehaviourNode(Node):
         self.create_subscription(String, topics.SENSORS, self.on_sensors, qos.SENSOR)
         self.last_seq: int | None = None
         self.last_stamp: float | None = None
-        self.answer = LockstepAnswer(self.cmd)  # one cmd_vel per bundle, even when the handshake repeats it
+        self.answer = LockstepAnswer(self.cmd, robot_id)  # each cmd_vel stamped with the tick it answers
         # a bundle whose deliveries (its manifest) have not all come yet, and when it came (wall)
         self.held: tuple[dict, float] | None = None
         self.deliveries_missing = 0  # bundles stepped without all their deliveries
@@ -188,8 +188,8 @@ class ForageBehaviourNode(Node):
         try:
             bundle = codec.decode("sensors", msg.data, topic=self.resolve_topic_name(topics.SENSORS))
         except PayloadError as exc:
-            self._bad(f"{exc}; stopping for this tick")
-            self.cmd.publish(Twist())
+            self._bad(f"{exc}; stopping (answered with the last stamp: the simulator drops it)")
+            self.answer.send(Twist())
             return
         if bundle["seq"] == self.last_seq and bundle["stamp"] == self.last_stamp and not self.epoch_pending:
             self.answer.repeat()  # the same tick again (lockstep start-up): don't step twice
@@ -248,7 +248,7 @@ class ForageBehaviourNode(Node):
         except (ArithmeticError, ValueError, TypeError, KeyError, IndexError) as exc:
             # a schema-valid bundle the controller cannot use (e.g. extreme values): this tick is lost, not the robot
             self._bad(f"sensor bundle seq {bundle['seq']} not usable ({type(exc).__name__}: {exc}); stopping for this tick")
-            self.cmd.publish(Twist())
+            self.answer.send(Twist(), bundle["stamp"])
             return
         # cmd_vel last: it is this tick's answer, and a lockstep simulator steps once every robot answered
         if act.gripper:
@@ -261,7 +261,7 @@ class ForageBehaviourNode(Node):
             self.events.publish(String(data=codec.encode("experiment_event", ev)))
         tw = Twist()
         tw.linear.x, tw.angular.z = float(act.v), float(act.w)
-        self.answer.send(tw)
+        self.answer.send(tw, bundle["stamp"])
 
 
 def make_forage_nodes(args, **kw):

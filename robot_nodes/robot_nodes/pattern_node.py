@@ -6,7 +6,7 @@ benchmark (every robot answers every sensor message) and the integration tests u
 from __future__ import annotations
 
 from rclpy.node import Node
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import Twist, TwistStamped
 from std_msgs.msg import String, UInt8MultiArray
 
 from msgs_json import codec, qos, radio, topics
@@ -29,8 +29,8 @@ class PatternNode(Node):
         super().__init__("pattern", namespace=topics.robot_ns(robot_id), **kwargs)
         self.robot_id = robot_id
         self.p = declare_params(self, PARAMETERS, on_change=lambda _n, _v: self._set_twist())
-        self.cmd = self.create_publisher(Twist, topics.CMD_VEL, qos.COMMAND)
-        self.answer = LockstepAnswer(self.cmd)  # one cmd_vel per bundle, even when the handshake repeats it
+        self.cmd = self.create_publisher(TwistStamped, topics.CMD_VEL, qos.COMMAND)
+        self.answer = LockstepAnswer(self.cmd, robot_id)  # each cmd_vel stamped with the tick it answers
         self.answer.watch_epoch(self)
         self.tx = self.create_publisher(UInt8MultiArray, topics.RADIO_TX, qos.COMMAND)
         self.create_subscription(String, topics.SENSORS, self.on_sensors, qos.SENSOR)
@@ -51,13 +51,14 @@ class PatternNode(Node):
             bundle = codec.decode("sensors", msg.data, topic=self.resolve_topic_name(topics.SENSORS))
         except PayloadError as exc:
             self.rejected += 1
-            self.get_logger().warn(f"{exc}; answered, no beacon this tick", throttle_duration_sec=1.0)
-            self.cmd.publish(self.twist)
+            self.get_logger().warn(f"{exc}; answered with the last stamp, no beacon this tick",
+                                   throttle_duration_sec=1.0)
+            self.answer.send(self.twist)
             return
         if self.answer.is_repeat(bundle["seq"], bundle["stamp"]):  # the same tick again (lockstep start-up)
             self.answer.repeat()
             return
-        self.answer.send(self.twist)
+        self.answer.send(self.twist, bundle["stamp"])
         period = float(self.p["beacon_period_s"])
         if period > 0:
             t = float(bundle["stamp"])

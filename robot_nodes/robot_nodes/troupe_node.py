@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 
 from rclpy.node import Node
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import Twist, TwistStamped
 from std_msgs.msg import String, UInt8
 
 from learner_nodes.troupe_learner_node import TroupeLearnerNode, parse_compose
@@ -44,14 +44,15 @@ class TroupeBehaviourNode(Node):
         self.rejected = 0
         self.clock_guard = ClockGuard(self)  # refuses /clock stamps rclpy cannot hold
         self.stamp_jumps = JumpDetector()  # a restarted simulator: the motion under way is dropped
-        self.cmd = self.create_publisher(Twist, topics.CMD_VEL, qos.COMMAND)
-        self.answer = LockstepAnswer(self.cmd)  # one cmd_vel per bundle, even when the handshake repeats it
+        self.cmd = self.create_publisher(TwistStamped, topics.CMD_VEL, qos.COMMAND)
+        self.answer = LockstepAnswer(self.cmd, robot_id)  # each cmd_vel stamped with the tick it answers
         self.answer.watch_epoch(self)
         self.events = self.create_publisher(String, topics.BEHAVIOUR_EVENTS, qos.EVENT)
         self.create_subscription(String, topics.SENSORS, self.on_sensors, qos.SENSOR)
         self.create_subscription(UInt8, topics.TROUPE_ACTION, self.on_action, qos.COMMAND)
 
     def on_sensors(self, msg: String):
+        tick = None  # a bundle that did not decode is answered with the last stamp (the simulator drops it)
         try:
             bundle = codec.decode("sensors", msg.data, topic=self.resolve_topic_name(topics.SENSORS))
         except PayloadError as exc:
@@ -62,6 +63,7 @@ class TroupeBehaviourNode(Node):
                 self.answer.repeat()
                 return
             self.t = float(bundle["stamp"])
+            tick = self.t
         if self.stamp_jumps.check(self.t):
             self.plan.action = None
             self.get_logger().warn(f"new epoch at t={self.t:.2f} s (sensor time jumped): the motion under way is "
@@ -69,7 +71,7 @@ class TroupeBehaviourNode(Node):
         v, w = self.plan.command(self.t)
         tw = Twist()
         tw.linear.x, tw.angular.z = v, w
-        self.answer.send(tw)
+        self.answer.send(tw, tick)
 
     def on_action(self, msg: UInt8):
         a = int(msg.data)

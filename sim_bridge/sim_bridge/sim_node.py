@@ -8,8 +8,9 @@ Loop (one control tick = ``world.control_dt`` of simulated time, 0.1 s by defaul
 1. handle at most a bounded number of queued callbacks (commands, gripper, radio,
    instructor), so a flood can never stall the physics (DDS keeps the newest, KEEP_LAST);
 2. in lockstep, wait until every present robot has answered the previous tick's
-   sensors with a cmd_vel, or ``lockstep_timeout_s`` of wall time (counted; that robot
-   is then not waited for until it answers again);
+   sensors with a cmd_vel (a TwistStamped stamped with that tick: other stamps are stale,
+   second answers duplicates, both counted and dropped), or ``lockstep_timeout_s`` of wall
+   time (counted; that robot is then not waited for until it answers again);
 3. step the world one tick; publish sensors, fixes, radio/IR deliveries, ground truth;
    /clock at most ``clock_rate_hz`` per wall second; /sim/world, /sim/day_phase and
    /diagnostics at their rates;
@@ -27,7 +28,7 @@ from collections import defaultdict
 
 import rclpy
 from rclpy.node import Node
-from geometry_msgs.msg import PoseWithCovarianceStamped, Twist
+from geometry_msgs.msg import PoseWithCovarianceStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -131,6 +132,8 @@ class SimNode(Node):
         self.counts: dict[int, dict[str, int]] = {r: defaultdict(int) for r in self.ids}
         self.last_cmd_t = {r: 0.0 for r in self.ids}
         self.answered = {r: False for r in self.ids}
+        self.lockstep = bool(p["lockstep"])
+        self.tick_stamp = (0, 0)  # (sec, nanosec) of the last tick published: the stamp its answers carry
         self.absent: set[int] = set()  # not answering in lockstep: not waited for until they answer
         self.watchdog_stopped: set[int] = set()
         self._reported_timeouts = {r: 0 for r in self.ids}  # lockstep timeouts up to the last /diagnostics
@@ -140,7 +143,7 @@ class SimNode(Node):
         self.gaps = GapCounter()  # messages the robots' command queues dropped
         for r in self.ids:
             ns = topics.robot_ns(r)
-            self._robot_sub(Twist, f"{ns}/{topics.CMD_VEL}", lambda m, i, r=r: self.on_cmd_vel(r, m, i))
+            self._robot_sub(TwistStamped, f"{ns}/{topics.CMD_VEL}", lambda m, i, r=r: self.on_cmd_vel(r, m, i))
             self._robot_sub(String, f"{ns}/{topics.GRIPPER_COMMAND}", lambda m, i, r=r: self.on_gripper(r, m, i))
             self._robot_sub(UInt8MultiArray, f"{ns}/{topics.RADIO_TX}", lambda m, i, r=r: self.on_radio(r, m, i))
             self.pub[r, "sensors"] = self._pub(String, f"{ns}/{topics.SENSORS}", qos.SENSOR_PUBLISH)
@@ -231,11 +234,22 @@ class SimNode(Node):
         who = "instructor" if r is None else f"robot_{r}"
         self.get_logger().warn(f"{who}: {cause}: {detail}", throttle_duration_sec=1.0)
 
-    def on_cmd_vel(self, r: int, msg: Twist, info=None):
+    def on_cmd_vel(self, r: int, msg: TwistStamped, info=None):
         self.handled += 1
         if not self._one_voice(r, "cmd_vel", info):
             return  # never a lockstep answer
-        v, w = conv.twist_to_cmd(msg)
+        if self.lockstep:  # an answer counts for the tick its stamp names, once
+            st = msg.header.stamp
+            # counted, not logged: a handshake repeat answered again comes as a duplicate, or as stale once the
+            # simulator has gone on; a robot that is late is logged by its lockstep timeout
+            if (st.sec, st.nanosec) != self.tick_stamp:
+                self.counts[r]["stale_answers"] += 1
+                self.absent.discard(r)  # a late robot is waited for again from the next tick
+                return
+            if self.answered[r]:
+                self.counts[r]["duplicate_answers"] += 1
+                return
+        v, w = conv.twist_to_cmd(msg.twist)
         self.last_cmd_t[r] = self.world.time
         self.counts[r]["cmd_vel_received"] += 1
         self.answered[r] = True
@@ -304,7 +318,7 @@ class SimNode(Node):
         self.get_logger().info(f"parameter {name} set to {value!r}")
 
     def run(self, executor) -> None:
-        lockstep = bool(self.p["lockstep"])
+        lockstep = self.lockstep = bool(self.p["lockstep"])
         budget = int(self.p["max_callbacks_per_tick"]) or 4 * len(self.ids) + 8
         duration = float(self.p["duration_s"])
         if lockstep or float(self.p["startup_timeout_s"]) > 0:
@@ -384,6 +398,8 @@ class SimNode(Node):
         ``periodic=False`` (the start-up handshake) republishes the sensors only.
         """
         t = tick.time
+        st = conv.stamp(t)
+        self.tick_stamp = (st.sec, st.nanosec)
         wall = time.monotonic()
         if wall - self._last_clock_wall >= 1.0 / float(self.p["clock_rate_hz"]):
             self.clock_pub.publish(conv.clock(t))
@@ -524,7 +540,7 @@ class SimNode(Node):
             for k, v in (stats.get(r) or {}).items():
                 vals[f"world_{k}"] = v
             for k in ("rejected_cmd_vel", "rejected_gripper", "radio_dropped", "foreign_publisher", "lockstep_timeouts",
-                      "watchdog_stops", *_QUEUE_DROPS.values()):
+                      "stale_answers", "duplicate_answers", "watchdog_stops", *_QUEUE_DROPS.values()):
                 vals.setdefault(k, 0)
             timeouts = self.counts[r].get("lockstep_timeouts", 0)
             level, message = robot_level(self.world.time - self.last_cmd_t[r], float(self.p["answer_timeout_s"]),

@@ -12,7 +12,7 @@ import subprocess
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import TwistStamped
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String, UInt8MultiArray
 
@@ -277,7 +277,7 @@ def tiny_disk(spawns, tmp_path):
 
 def test_a_full_checkpoint_disk_is_logged_once_retried_and_never_crashes_the_robot(ros, procs, tiny_disk):
     cmd = topics.robot_topic(1, topics.CMD_VEL)
-    _watch(ros, (cmd, Twist, qos.COMMAND))
+    _watch(ros, (cmd, TwistStamped, qos.COMMAND))
     ckpt = tiny_disk / "learner_1.json"
     procs.start(sim_argv(1, "4"), name="sim")
     bot = procs.start(robot_argv(1, "--checkpoint", str(ckpt)), name="robot_1")
@@ -299,7 +299,7 @@ def test_spoofed_headers_never_reach_a_receiver_and_a_second_cmd_vel_publisher_i
     procs.start(robot_argv(1, "--behaviour", "pattern"), name="robot_1")
     # this test process is robot 3's only voice; it also tries to drive robot 1, which has its own
     tx3 = ros.publisher(topics.robot_topic(3, topics.RADIO_TX), UInt8MultiArray)
-    intruder = ros.publisher(topics.robot_topic(1, topics.CMD_VEL), Twist)
+    intruder = ros.publisher(topics.robot_topic(1, topics.CMD_VEL), TwistStamped)
     ros.wait_for_subscribers(topics.robot_topic(3, topics.RADIO_TX), 1, 30)
     wait_until(lambda: robot_diag(ros, 1).get("cmd_vel_received", "0") != "0", 30, "robot 1's driver answering")
 
@@ -310,7 +310,7 @@ def test_spoofed_headers_never_reach_a_receiver_and_a_second_cmd_vel_publisher_i
         tx3.publish(spoof)
         tx3.publish(own)
         for _ in range(5):
-            intruder.publish(Twist())
+            intruder.publish(TwistStamped())
         d1, d3 = robot_diag(ros, 1), robot_diag(ros, 3)
         return (int(d1.get("foreign_publisher", 0)) >= 20 and int(d3.get("world_radio_dropped_sender", 0)) >= 3
                 and any(bytes(m.data)[1] == 0xBB for m in ros.got(rx1)))
