@@ -134,6 +134,7 @@ class SimNode(Node):
         self.answered = {r: False for r in self.ids}
         self.lockstep = bool(p["lockstep"])
         self.tick_stamp = (0, 0)  # (sec, nanosec) of the last tick published: the stamp its answers carry
+        self.stale_since_answer = {r: 0 for r in self.ids}
         self.absent: set[int] = set()  # not answering in lockstep: not waited for until they answer
         self.watchdog_stopped: set[int] = set()
         self._reported_timeouts = {r: 0 for r in self.ids}  # lockstep timeouts up to the last /diagnostics
@@ -244,6 +245,7 @@ class SimNode(Node):
             # simulator has gone on; a robot that is late is logged by its lockstep timeout
             if (st.sec, st.nanosec) != self.tick_stamp:
                 self.counts[r]["stale_answers"] += 1
+                self.stale_since_answer[r] += 1
                 self.absent.discard(r)  # a late robot is waited for again from the next tick
                 return
             if self.answered[r]:
@@ -252,6 +254,7 @@ class SimNode(Node):
         v, w = conv.twist_to_cmd(msg.twist)
         self.last_cmd_t[r] = self.world.time
         self.counts[r]["cmd_vel_received"] += 1
+        self.stale_since_answer[r] = 0
         self.answered[r] = True
         self.absent.discard(r)
         if not (math.isfinite(v) and math.isfinite(w)):
@@ -367,7 +370,10 @@ class SimNode(Node):
             if time.monotonic() > deadline:
                 for r in waiting:
                     self.absent.add(r)
-                    self._reject(r, "lockstep_timeouts", "no answer to the previous sensors; going on without it")
+                    stale = self.stale_since_answer[r]
+                    self._reject(r, "lockstep_timeouts", "no answer to the previous sensors; going on without it"
+                                 + (f" ({stale} stale answers since its last one: is its cmd_vel stamped with the "
+                                    "sensor bundle's stamp?)" if stale > 1 else ""))
                 break
             executor.spin_once(timeout_sec=0.01)
         self.drain(executor, budget)  # what the robots sent with their answers
