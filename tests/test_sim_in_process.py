@@ -10,6 +10,7 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
 from msgs_json import codec, qos, topics
+from msgs_json.conversions import stamp
 
 
 class FakeRobot(Node):
@@ -26,7 +27,6 @@ class FakeRobot(Node):
         self.create_subscription(String, topics.SENSORS, self.on_sensors, qos.SENSOR)
 
     def answer(self, t: float, v: float) -> None:
-        from msgs_json.conversions import stamp
         m = TwistStamped()
         m.header.stamp = stamp(t)
         m.twist.linear.x = v
@@ -135,7 +135,6 @@ def test_a_robot_answers_every_repeat_of_a_bundle_with_its_tick_and_steps_it_onc
     """The lockstep start-up handshake repeats the first tick's sensors. A robot answers each repeat again (its
     first answer may have gone out before the simulator's subscription matched, e.g. when a recorder's matched
     first), with the same stamp, the bundle's: the simulator takes one answer per tick. It steps the bundle once."""
-    from msgs_json.conversions import stamp
     from sim_bridge.world import World
     tick = World(n_robots=1, seed=2).step()
     bundle = dict(tick.sensors[1], deliveries={"position": 0, "radio": 0, "ir": 0, "reinforcement": 0})

@@ -321,7 +321,7 @@ class SimNode(Node):
         self.get_logger().info(f"parameter {name} set to {value!r}")
 
     def run(self, executor) -> None:
-        lockstep = self.lockstep = bool(self.p["lockstep"])
+        lockstep = self.lockstep
         budget = int(self.p["max_callbacks_per_tick"]) or 4 * len(self.ids) + 8
         duration = float(self.p["duration_s"])
         if lockstep or float(self.p["startup_timeout_s"]) > 0:

@@ -156,7 +156,7 @@ def test_a_context_shut_down_without_a_wake_up_still_ends_spin_node(spawns):
 
 
 _SLOW_BUILD = """
-import sys, time
+import sys
 from rclpy.node import Node
 from msgs_json.rosutil import spin_node
 
@@ -168,7 +168,7 @@ class Probe(Node):
 def build():  # the first node is in the graph; the rest of the process is still being built
     first = Probe("slow_build_probe")
     print("built", flush=True)
-    time.sleep(1.0)
+    sys.stdin.readline()  # until the test has sent its signal
     second = Probe("slow_build_probe_2")  # on a context rclpy's handler had shut down, this raised
     print("factory returned", flush=True)
     return [first, second]
@@ -180,12 +180,12 @@ sys.exit(spin_node(build))
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_signal_while_the_nodes_are_built_still_destroys_every_node(spawns, sig):
     import sys
-    p = subprocess.Popen([sys.executable, "-c", _SLOW_BUILD], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True, env=child_env())
+    p = subprocess.Popen([sys.executable, "-c", _SLOW_BUILD], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, env=child_env())
     try:
         assert p.stdout.readline().strip() == "built", p.stderr.read()  # readline waits for it: no sleep
         p.send_signal(sig)
-        out, err = p.communicate(timeout=30)
+        out, err = p.communicate("signal sent\n", timeout=30)  # the build goes on
     finally:
         p.kill()
     assert p.returncode == 0, f"exit {p.returncode} after {sig.name} during the build\n{out}\n{err}"
