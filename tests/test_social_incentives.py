@@ -386,7 +386,7 @@ def test_sweep_signals_measure_runs_every_variant_with_uniform_choices(tmp_path)
         run_sweep(grid, trials=1, functions=["A_dov"], measure="nonsense")
 
 
-@pytest.mark.parametrize("name", ["mechanisms", "combinations"])
+@pytest.mark.parametrize("name", ["mechanisms", "combinations", "hardware"])
 def test_built_in_grids_list_only_variants_the_parameters_and_the_arena_schema_accept(name):
     from learner_nodes.social import SocialLearnerParams
     from msgs_json.arena import load_config

@@ -105,8 +105,9 @@ def register(subparsers) -> None:
     sw = _cached_parser(sub, "sweep", "the sensitivity study: every variant of a grid for A_d, A_do and A_dov",
                         "socbots_tools.forage_sweep")
     sw.add_argument("--grid", required=True, help="grid JSON file, 'region' (each open magnitude at half and "
-                    "double its default), 'mechanisms' (the other open choices, one at a time) or 'combinations' (40 random "
-                    "combinations of 2-4 of those)")
+                    "double its default), 'mechanisms' (the other open choices, one at a time), 'combinations' (40 random "
+                    "combinations of 2-4 of those) or 'hardware' (the R2's sensing, radio and drive imperfections, "
+                    "one at a time)")
     sw.add_argument("--trials", type=int, default=10, help="trials per variant and function (default 10)")
     sw.add_argument("--minutes", type=float, default=None, help="simulated minutes per trial (default: the grid's, "
                     "else 30)")

@@ -16,6 +16,9 @@ the other choices the paper leaves open, one at a time: the readings of the beha
 progress estimator's period and threshold, the weights within the paper's constraints, the interference
 mechanisms of the basis behaviours, more pucks and a smaller workspace (:data:`MECHANISM_VARIANTS`).
 ``--grid combinations`` draws 40 combinations of 2-4 of those one-at-a-time variants (:func:`combination_grid`).
+``--grid hardware`` lists the R2's imperfections one at a time: IR dropout and noise, radio loss and latency,
+position-fix noise, wheel slip, slippery bodies, the crowded home at dusk, and all the noise at once
+(:data:`HARDWARE_VARIANTS`).
 
 Every trial is kept as one JSON file under ``--cache``; a rerun of the same command computes only the
 missing trials. The table has one row per (variant, function): trials converged, the mean fraction of the
@@ -98,8 +101,46 @@ MECHANISM_VARIANTS: tuple[dict, ...] = (
 )
 
 
+#: the R2's imperfect hardware, one choice at a time: what the paper says made the robots behave inconsistently
+#: ("their inability to accurately sense external state", "radio transmission delays", sec. 7) and the crowded
+#: home at dusk. Not in the combinations grid, so that grid draws what it drew before this one existed.
+HARDWARE_VARIANTS: tuple[dict, ...] = (
+    {"name": "default"},
+    # sec. 6.3: the learning "is activated whenever" a condition holds, with no exception for the trip home at
+    # dusk, when all four converge on the home region (sec. 5: just "large enough for all of them to park")
+    {"name": "social_at_night on", "set": {"forage.social_at_night": True}},
+    # "unintentional deserters": IR readings lost (each ray misses with this probability per reading) ...
+    {"name": "ir.dropout 0.1", "set": {"config.ir.dropout": 0.1}},
+    {"name": "ir.dropout 0.3", "set": {"config.ir.dropout": 0.3}},
+    # ... or noisy (Gaussian on hits, m)
+    {"name": "ir.noise_sd 0.05", "set": {"config.ir.noise_sd": 0.05}},
+    # "radio transmission delays in communication": lost and late radio messages (beacons, broadcasts, V)
+    {"name": "radio.loss 0.3", "set": {"config.radio.loss": 0.3}},
+    {"name": "radio.latency 0.5", "set": {"config.radio.latency": 0.5}},
+    # ultrasound triangulation: a worse position fix moves the sigma_observe / sigma_interfere conditions
+    {"name": "positioning.range_noise_sd 0.1", "set": {"config.positioning.range_noise_sd": 0.1}},
+    # wheel slip: a noisier drive, and half the traction (a robot pushing another stalls at half the force)
+    {"name": "robot.wheel_speed_noise 0.05", "set": {"config.robot.wheel_speed_noise": 0.05}},
+    {"name": "robot.drive_max_force 10", "set": {"config.robot.drive_max_force": 10.0}},
+    # slippery bodies: robots in contact slide off each other instead of locking
+    {"name": "robot.friction 0.2", "set": {"config.robot.friction": 0.2}},
+    # all the sensing and radio noise above at once, with the IR reaction latency of the preset interference
+    {"name": "noisy R2", "set": {"config.ir.dropout": 0.1, "config.ir.noise_sd": 0.05, "config.radio.loss": 0.3,
+                                 "config.radio.latency": 0.5, "config.positioning.range_noise_sd": 0.1,
+                                 "config.robot.wheel_speed_noise": 0.05, "forage.ir_latency_s": 0.3}},
+)
+
+
+def _listed_grid(variants, functions, minutes: float) -> dict:
+    return {"functions": list(functions), "minutes": minutes, "variants": [dict(v) for v in variants]}
+
+
+def hardware_grid(functions=("A_dov",), minutes: float = 30.0) -> dict:
+    return _listed_grid(HARDWARE_VARIANTS, functions, minutes)
+
+
 def mechanism_grid(functions=("A_dov",), minutes: float = 30.0) -> dict:
-    return {"functions": list(functions), "minutes": minutes, "variants": [dict(v) for v in MECHANISM_VARIANTS]}
+    return _listed_grid(MECHANISM_VARIANTS, functions, minutes)
 
 
 def combination_grid(n: int = 40, seed: int = 1, functions=("A_dov",), minutes: float = 30.0) -> dict:
@@ -203,6 +244,8 @@ def load_grid(path: str) -> dict:
         return mechanism_grid()
     if path == "combinations":
         return combination_grid()
+    if path == "hardware":
+        return hardware_grid()
     with open(path) as f:
         grid = json.load(f)
     if not isinstance(grid, dict) or not isinstance(grid.get("variants"), list) or not grid["variants"]:
