@@ -20,7 +20,7 @@ IMPORT_KEYS = {
     "numpy": "python3-numpy", "matplotlib": "python3-matplotlib", "PIL": "python3-pil", "tqdm": "python3-tqdm",
     "rosbags": "python3-rosbags-pip", "jsonschema": "python3-jsonschema", "pymunk": "python3-pymunk-pip",
     "yaml": "python3-yaml", "imageio_ffmpeg": "python3-imageio-ffmpeg-pip", "foxglove": "python3-foxglove-sdk-pip",
-    "numba": "python3-numba", "ray": "python3-ray-pip",
+    "numba": "python3-numba", "ray": "python3-ray-pip", "jsonschema_rs": "python3-jsonschema-rs-pip",
 }
 # `socbots bench --profile` only: a test/dev extra (pyproject), and the command says so if it is missing
 ALLOWED_UNDECLARED = {("socbots_tools", "pyinstrument")}

@@ -80,3 +80,16 @@ python3-ray-pip:
   ubuntu:
     pip:
       packages: [ray]
+python3-jsonschema-rs-pip:
+  debian:
+    pip:
+      packages: [jsonschema-rs]
+  fedora:
+    pip:
+      packages: [jsonschema-rs]
+  osx:
+    pip:
+      packages: [jsonschema-rs]
+  ubuntu:
+    pip:
+      packages: [jsonschema-rs]
