@@ -219,3 +219,25 @@ def test_a_robot_holds_a_bundle_until_the_fix_it_names_has_come_then_answers(con
         ex.shutdown()
         for n in (test, robot):
             n.destroy_node()
+
+
+def test_a_stamp_a_header_cannot_hold_is_answered_with_the_last_stamp_counted_and_reported(context):
+    """A schema-valid bundle stamp such as 1e308 does not fit a builtin_interfaces/Time: the answer keeps the last
+    stamp (the simulator drops it as stale or a duplicate), and the forage node reports the count on /diagnostics."""
+    from geometry_msgs.msg import Twist
+    from robot_nodes.forage_node import ForageBehaviourNode
+    robot = ForageBehaviourNode(1, policy=None, context=context)
+    sent, diags = [], []
+    robot.answer.publisher = type("P", (), {"publish": staticmethod(sent.append)})()
+    robot.diag_pub = type("P", (), {"publish": staticmethod(diags.append)})()
+    try:
+        robot.answer.send(Twist(), 2.5)
+        robot.answer.send(Twist(), 1e308)
+        robot.answer.send(Twist(), float("nan"))
+        stamps = [(m.header.stamp.sec, m.header.stamp.nanosec) for m in sent]
+        assert stamps == [(2, 500_000_000)] * 3, f"answers stamped {stamps}, not all with the last good stamp"
+        robot.publish_diagnostics()
+        values = {kv.key: kv.value for kv in diags[-1].status[0].values}
+        assert values.get("unstampable_stamps") == "2", f"/diagnostics values: {values}"
+    finally:
+        robot.destroy_node()

@@ -154,7 +154,8 @@ class ForageBehaviourNode(Node):
 
     def publish_diagnostics(self) -> None:
         vals = {"rejected": self.rejected, "epochs": self.epochs, "deliveries_missing": self.deliveries_missing,
-                "side_commands_unacknowledged": self.unacked, **self.clock_guard.counts,
+                "side_commands_unacknowledged": self.unacked, "unstampable_stamps": self.answer.unstampable,
+                **self.clock_guard.counts,
                 **{f"{s}_dropped": self.gaps.dropped[s] for s in ("sensors", "position", "radio_rx")}}
         t = self.get_clock().now().nanoseconds * 1e-9
         self.diag_pub.publish(diagnostics(t, [(f"robot_{self.robot_id}: behaviour", DiagnosticStatus.OK, "ok", vals,
