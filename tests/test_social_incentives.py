@@ -516,3 +516,19 @@ def test_a_front_bump_backs_off_bump_backoff_m():
     t, more = run(c, t, 30, sensors())
     back = 1 + sum(1 for a in more if a.v < 0)
     assert back * 0.1 * 1.5 * c.p.v_slow == pytest.approx(0.18, abs=0.02), f"backed off for {back} ticks"
+
+
+def test_part_differences_take_each_source_per_variant_and_count_variants_on_the_same_trials_once():
+    from socbots_tools.forage_signals import part_differences
+
+    def conds(dy, vy, dp, vp):
+        cell = lambda d, v: {"direct": d, "observational": 0.0, "vicarious": v, "total": d + v}  # noqa: E731
+        return {"too_near_moving": {"behaviours": {"yield": cell(dy, vy), "proceed": cell(dp, vp)}}}
+    rows = [("default", conds(0.3, 0.3, 1.4, 0.3)), ("grid/default", conds(0.3, 0.3, 1.4, 0.3)),
+            ("grid/a", conds(1.0, 0.9, 1.2, 0.1)), ("grid/b", conds(0.2, 0.0, 0.4, 0.5))]
+    d = part_differences(rows, "too_near_moving", "yield", "proceed")
+    assert d["n"] == 3, f"the two rows of the same trials were not counted once: {d['rows']}"
+    assert [r["variant"] for r in d["rows"]] == ["default", "grid/a", "grid/b"]
+    assert d["direct"] == {"median": pytest.approx(-0.2), "min": pytest.approx(-1.1), "max": pytest.approx(-0.2)}
+    assert d["vicarious"]["median"] == pytest.approx(0.0) and d["vicarious"]["max"] == pytest.approx(0.8)
+    assert d["a_ahead_on_direct_plus_vicarious"] == 1, "only grid/a has yield ahead on D + V (-0.2 + 0.8)"

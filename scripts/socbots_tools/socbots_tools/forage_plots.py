@@ -151,3 +151,30 @@ def ablation_bars(ab: dict, path: str) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def part_differences(diff: dict, path: str) -> None:
+    """One point per measured variant: the direct part of behaviour a's reinforcement per choice minus b's (x)
+    against the vicarious part's difference (y); above the diagonal x + y = 0, a earns more on the two together."""
+    plt = _plt()
+    grids = sorted({r["variant"].split("/")[0] for r in diff["rows"]})
+    fig, ax = plt.subplots(figsize=(6.5, 4.6))
+    for g in grids:
+        pts = [r for r in diff["rows"] if r["variant"].split("/")[0] == g]
+        ax.scatter([r["direct"] for r in pts], [r["vicarious"] for r in pts], s=14, alpha=0.75, label=g)
+    xs = [r["direct"] for r in diff["rows"]] + [r["vicarious"] for r in diff["rows"]]
+    lo, hi = min(xs + [-0.5]) - 0.2, max(xs + [0.5]) + 0.2
+    ax.plot([lo, hi], [-lo, -hi], color="k", lw=0.8)
+    ax.fill_between([lo, hi], [-lo, -hi], [hi, hi], color="tab:green", alpha=0.08)
+    ax.axhline(0, color="gray", lw=0.5)
+    ax.axvline(0, color="gray", lw=0.5)
+    ax.set_xlim(lo, hi)
+    ax.set_ylim(lo, hi)
+    ax.set_xlabel(f"direct part, {diff['a']} - {diff['b']} (weighted, per choice)")
+    ax.set_ylabel(f"vicarious part, {diff['a']} - {diff['b']}")
+    ax.set_title(f"{diff['condition']}: {diff['n']} variants; green: {diff['a']} earns more on D + V", fontsize=9)
+    ax.legend(fontsize=7, loc="lower left")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

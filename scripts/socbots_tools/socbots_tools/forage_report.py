@@ -50,6 +50,7 @@ def build_report(out: str) -> dict:
     if learn:
         L += _learning_section(learn, summary)
     L += _sweep_section(out, summary)
+    L += _vicarious_section(out, figs, summary)
     L += _variants_section(out)
     L += _performance_section(control, learn)
     if figs:
@@ -297,6 +298,41 @@ def _sweep_section(out: str, summary: dict) -> list[str]:
               f"in {len(reg.get('holds', []))} of {len(reg.get('holds', [])) + len(reg.get('fails', []))} variants"
               + (f": {', '.join(reg['holds'])}." if reg.get("holds") else "."), ""]
     return L
+
+
+def _premise_rows(out: str) -> list[tuple[str, dict]]:
+    """Every measured learning premise in ``out``: signals.json, the premise sweeps' rows, and the variants'."""
+    rows = []
+    for path, label in [(os.path.join(out, "signals.json"), "default")] + [
+            (os.path.join(out, d, "signals.json"), d) for d in sorted(os.listdir(out))]:
+        sg = _load(path) if os.path.isfile(path) else None
+        if sg:
+            rows.append((label if label == "default" else f"variants/{label}", sg["conditions"]))
+    for name in sorted(os.listdir(out)):
+        sw = _load(os.path.join(out, name, "sweep.json")) if os.path.isdir(os.path.join(out, name)) else None
+        if sw and sw.get("measure") == "signals":
+            rows += [(f"{name}/{r['variant']}", r["conditions"]) for r in sw["rows"]]
+    return rows
+
+
+def _vicarious_section(out: str, figs: list[str], summary: dict) -> list[str]:
+    """Too near a moving agent, what a yield earns beside going on, by source, over every measured variant."""
+    from socbots_tools.forage_plots import part_differences as plot
+    from socbots_tools.forage_signals import part_differences
+    d = part_differences(_premise_rows(out), "too_near_moving", "yield", "proceed")
+    if d["n"] < 2:
+        return []
+    plot(d, os.path.join(out, "yield_vs_proceed.png"))
+    figs.append("yield_vs_proceed.png")
+    summary["yield_vs_proceed"] = {k: v for k, v in d.items() if k != "rows"}
+    f = lambda s: f"median {d[s]['median']:+.2f} (from {d[s]['min']:+.2f} to {d[s]['max']:+.2f})"  # noqa: E731
+    return ["## Too near a moving agent: what a yield earns beside going on, by source", "",
+            f"Over the {d['n']} distinct variants whose learning premise was measured (`signals.json` and every "
+            "premise sweep and variant in this directory; variants measured on the same trials count once), the "
+            "weighted reinforcement one yield earns minus what one proceed earns, per choice: direct "
+            f"{f('direct')}, observational {f('observational')}, vicarious {f('vicarious')}. Yield earns more on "
+            f"direct and vicarious together in {d['a_ahead_on_direct_plus_vicarious']} of {d['n']}. Figure: "
+            "`yield_vs_proceed.png`.", ""]
 
 
 def _refused(sw: dict) -> list[str]:

@@ -97,3 +97,26 @@ def format_table(out: dict) -> str:
         lines.append(f"| {c} | {r['desired']} | " + " | ".join(cells) + f" | {'yes' if r['desired_is_best'] else 'no'} "
                      f"| {'yes' if r['alternatives_negative'] else 'no'} |")
     return "\n".join(lines)
+
+
+def part_differences(conditions_list: list[tuple[str, dict]], condition: str, a: str, b: str) -> dict:
+    """Per measured variant, what behaviour ``a`` earns per choice under ``condition`` minus what ``b`` earns, by
+    source (the weighted direct, observational and vicarious parts, as in ``summarize``'s cells). The input is
+    ``(label, conditions)`` pairs, ``conditions`` as ``summarize`` returns it; variants measured on the same
+    trials (the same numbers) count once. Returns the rows and, per source, the median and range."""
+    rows, seen = [], set()
+    for label, conds in conditions_list:
+        cell = conds.get(condition, {}).get("behaviours", {})
+        if a not in cell or b not in cell or cell[a].get("total") is None or cell[b].get("total") is None:
+            continue
+        key = tuple(round(cell[x][s], 9) for x in (a, b) for s in SOURCES)
+        if key in seen:
+            continue
+        seen.add(key)
+        rows.append({"variant": label, **{s: cell[a][s] - cell[b][s] for s in SOURCES}})
+    out = {"condition": condition, "a": a, "b": b, "n": len(rows), "rows": rows}
+    for s in SOURCES:
+        v = [r[s] for r in rows]
+        out[s] = {"median": float(np.median(v)), "min": float(min(v)), "max": float(max(v))} if v else None
+    out["a_ahead_on_direct_plus_vicarious"] = sum(r["direct"] + r["vicarious"] > 0 for r in rows)
+    return out
