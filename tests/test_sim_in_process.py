@@ -241,3 +241,55 @@ def test_a_stamp_a_header_cannot_hold_is_answered_with_the_last_stamp_counted_an
         assert values.get("unstampable_stamps") == "2", f"/diagnostics values: {values}"
     finally:
         robot.destroy_node()
+
+
+@pytest.mark.timeout(120)
+def test_a_troupe_leader_answers_a_tick_only_after_its_learner_handled_the_ir_it_delivered(context):
+    """DDS orders no messages across topics: the bundle of the tick that delivered the IR code can come before the
+    code. The leader then holds its answer until its learner has chosen, its signal packet is out and its action
+    has come: the answer to that tick already drives the action, which starts at the tick's stamp, and the packet
+    arrives before the answer."""
+    from std_msgs.msg import UInt8, UInt8MultiArray
+    from robot_nodes.troupe_node import make_troupe_nodes
+    from sim_bridge.world import World
+    args = type("A", (), {"id": 1, "role": "leader", "seed": 0, "size": 2})()
+    behaviour, learner = make_troupe_nodes(args, context=context)
+    tick = World(n_robots=1, seed=2).step()
+    bundle = dict(tick.sensors[1], deliveries={"position": 0, "radio": 0, "ir": 1, "reinforcement": 0})
+    test = Node("troupe_hold_test", context=context)
+    sensors = test.create_publisher(String, "/robot_1/" + topics.SENSORS, qos.SENSOR_PUBLISH)
+    ir = test.create_publisher(UInt8, "/robot_1/" + topics.IR_RX, qos.EVENT)
+    order, answers, actions = [], [], []
+    test.create_subscription(TwistStamped, "/robot_1/" + topics.CMD_VEL,
+                             lambda m: (order.append("answer"), answers.append(m)), qos.COMMAND)
+    test.create_subscription(UInt8MultiArray, "/robot_1/" + topics.RADIO_TX, lambda m: order.append("signal"),
+                             qos.COMMAND)
+    test.create_subscription(String, "/robot_1/" + topics.BEHAVIOUR_EVENTS,
+                             lambda m: actions.append(codec.decode("experiment_event", m.data)), qos.EVENT)
+    ex = SingleThreadedExecutor(context=context)
+    for n in (behaviour, learner, test):
+        ex.add_node(n)
+    try:
+        _spin_until(ex, "match of the test's publishers and subscriptions with the leader's",
+                    lambda: sensors.get_subscription_count() >= 1 and ir.get_subscription_count() >= 1
+                    and behaviour.cmd.get_subscription_count() >= 1 and learner.radio_pub.get_subscription_count() >= 1
+                    and behaviour.events.get_subscription_count() >= 1)
+        sensors.publish(String(data=codec.encode("sensors", bundle)))
+        _spin_until(ex, "the leader holding the bundle that names an IR code", lambda: behaviour.held is not None)
+        for _ in range(20):
+            ex.spin_once(timeout_sec=0.005)
+        assert not answers, "the leader answered the tick before its IR code had come"
+        ir.publish(UInt8(data=1))
+        _spin_until(ex, "the answer to the held bundle", lambda: answers)
+        _spin_until(ex, "the action event", lambda: actions)
+        assert order[:2] == ["signal", "answer"], f"the signal packet must come before the answer: {order}"
+        want = stamp(bundle["stamp"])
+        assert (answers[0].header.stamp.sec, answers[0].header.stamp.nanosec) == (want.sec, want.nanosec)
+        assert actions[0]["stamp"] == bundle["stamp"], f"the action started at {actions[0]['stamp']}, not the tick"
+        assert answers[0].twist.linear.x != 0 or answers[0].twist.angular.z != 0, \
+            f"the answer to the tick does not drive the chosen action: {answers[0].twist}"
+        assert behaviour.deliveries_missing == 0
+    finally:
+        ex.shutdown()
+        for n in (test, behaviour, learner):
+            n.destroy_node()

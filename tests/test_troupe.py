@@ -14,30 +14,34 @@ from robot_nodes.troupe import MOTIONS, InstructorSchedule, MotionPlan, judge
 
 def judged_as_performed(ros, rid, j, history):
     """Robot ``rid`` (column j of the judgements) judged as what it performed, in every iteration of ``history``
-    from the first action event the test heard from it. Returns (its action events, the iterations checked).
+    from the first action event the test heard from it, and its action starting the same number of ticks after
+    the IR signal in every one of them. Returns (its action events, the iterations checked).
 
-    Matched by simulated time: exactly one action starts between the IR signal and the reinforcement. (Not by
-    the judging window's start: the IR -> leader -> radio -> follower -> behaviour chain is outside the
-    lockstep, so a follower's action starts 0.1-0.3 simulated s after the IR here at 8x real time beside two
-    CPU hogs, and once later than 0.7 s in a loaded fresh-clone CI run, where the instructor still judged it
-    right.) The test's subscription may match a robot's publisher a little after the first iterations (the
-    events are volatile), hence "from the first event heard".
+    In lockstep the IR -> leader -> radio -> follower -> behaviour chain is tick-exact (the simulator waits for the
+    instructor, and a robot answers a tick only once its learner has handled what the tick delivered), so a
+    member's action starts at a fixed delay after the IR: one tick for the leader, one more per radio hop. The
+    test's subscription may match a robot's publisher a little after the first iterations (the events are
+    volatile), hence "from the first event heard".
     """
     events = [codec.decode("experiment_event", m.data) for m in ros.got(f"/robot_{rid}/behaviour/events")]
     acted = [e for e in events if e["event"] == "action"]
     heard_from = acted[0]["stamp"] if acted else float("inf")
     window = InstructorSchedule().reinforce_at
-    checked = 0
+    checked, delays = 0, set()
     for rec in history:
         if rec["t_ir"] + window <= heard_from:
             continue
-        started = [e["behaviour"] for e in acted if rec["t_ir"] <= e["stamp"] < rec["t_ir"] + window]
+        started = [e for e in acted if rec["t_ir"] <= e["stamp"] < rec["t_ir"] + window]
         near = [(round(e["stamp"] - rec["t_ir"], 2), e["behaviour"]) for e in acted if abs(e["stamp"] - rec["t_ir"]) < 5]
-        assert started == [rec["judged"][j]], \
-            (f"iteration {rec['iteration']}: robot_{rid} performed {started} in the {window} s after the IR signal, "
-             f"judged {rec['judged'][j]}; its actions within 5 s (s after the IR, motion): {near}")
+        assert [e["behaviour"] for e in started] == [rec["judged"][j]], \
+            (f"iteration {rec['iteration']}: robot_{rid} performed {[e['behaviour'] for e in started]} in the "
+             f"{window} s after the IR signal, judged {rec['judged'][j]}; its actions within 5 s (s after the IR, "
+             f"motion): {near}")
+        delays.add(round(started[0]["stamp"] - rec["t_ir"], 6))
         checked += 1
+    assert len(delays) <= 1, f"robot_{rid}'s actions started {sorted(delays)} s after the IR: not a fixed tick"
     return acted, checked
+
 
 def trajectory(v, w, seconds=1.2, dt=0.1, noise=0.0):
     x = y = th = 0.0
@@ -80,26 +84,35 @@ def test_motion_plan_acts_then_undoes():
         p.begin(len(MOTIONS), 0.0)
 
 
-def test_two_member_troupe_converges_in_the_graph_and_reports_its_dialect(spawns, ros, tmp_path):
-    for rid in (1, 2):
-        ros.subscribe(f"/robot_{rid}/behaviour/events", String)
-    # at rtf max a quiet machine runs the whole troupe in a second or two, faster than this test's subscriptions
-    # match the robots': lockstep at most 8x real time leaves time for discovery
+def _run_troupe(out_dir):
     out = subprocess.run([SOCBOTS, "troupe", "--size", "2", "--members", "2", "--seed", "1", "--max-iterations", "80",
-                          "--output", str(tmp_path), "--json", "--rtf", "8",
+                          "--output", str(out_dir), "--json", "--rtf", "max",
                           "--wait-for-subscriber", "/robot_1/behaviour/events",
                           "--wait-for-subscriber", "/robot_2/behaviour/events"],
                          capture_output=True, text=True, timeout=600, env=child_env())
-    logs = "\n".join(f"--- {p.name}\n{p.read_text()[-1500:]}" for p in sorted((tmp_path / "logs").glob("*.log")))
+    logs = "\n".join(f"--- {p.name}\n{p.read_text()[-1500:]}" for p in sorted((out_dir / "logs").glob("*.log")))
     assert out.returncode == 0, f"troupe did not converge:\n{out.stdout}\n{out.stderr}\n{logs}"
-    res = json.loads(out.stdout)
+    return json.loads(out.stdout), json.loads((out_dir / "troupe.json").read_text())["history"]
+
+
+def test_two_member_troupe_converges_in_the_graph_tick_exact_and_the_same_seed_repeats_it(spawns, ros, tmp_path):
+    for rid in (1, 2):
+        ros.subscribe(f"/robot_{rid}/behaviour/events", String)
+    res, history = _run_troupe(tmp_path / "a")
     assert res["converged"] and res["iterations"] <= 80, res
     dialect = res["dialect"]
     assert sorted(dialect) == ["0", "1"] and sorted(dialect.values()) == [0, 1], f"not a one-to-one dialect: {dialect}"
-    # the instructor judged, from the robots' motion alone, exactly the actions they performed
-    history = json.loads((tmp_path / "troupe.json").read_text())["history"]
+    # the instructor judged, from the robots' motion alone, exactly the actions they performed, each starting a
+    # fixed number of ticks after the IR signal
     for j, rid in enumerate((1, 2)):
         acted, checked = judged_as_performed(ros, rid, j, history)
         assert acted, f"the test heard no action event from robot_{rid}"
         assert checked >= len(history) // 2, \
             f"robot_{rid}'s events were heard for only {checked} of {len(history)} iterations"
+    # the same seed, the same run: every iteration's IR time, input, judgements, reward and the leader's signal
+    res2, history2 = _run_troupe(tmp_path / "b")
+    first = next((i for i, (x, y) in enumerate(zip(history, history2)) if x != y), None)
+    assert history2 == history, (f"a second run with seed 1 differs from iteration {first}: "
+                                 f"{history[first] if first is not None else len(history)} against "
+                                 f"{history2[first] if first is not None else len(history2)}")
+    assert res2["dialect"] == dialect

@@ -14,7 +14,7 @@ from test_troupe import judged_as_performed, trajectory
 
 
 def _troupe(tmp_path, robots, *args):
-    out = subprocess.run([SOCBOTS, "troupe", *args, "--output", str(tmp_path), "--json", "--rtf", "8",
+    out = subprocess.run([SOCBOTS, "troupe", *args, "--output", str(tmp_path), "--json", "--rtf", "max",
                           *[a for rid in robots for a in ("--wait-for-subscriber", f"/robot_{rid}/behaviour/events")]],
                          capture_output=True, text=True, timeout=600, env=child_env())
     logs = "\n".join(f"--- {p.name}\n{p.read_text()[-1500:]}" for p in sorted((tmp_path / "logs").glob("*.log")))

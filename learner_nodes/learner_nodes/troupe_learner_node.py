@@ -92,6 +92,12 @@ class TroupeLearnerNode(Node):
         else:
             self.learner = Leader(self.k, self.cfg) if role == "leader" else Follower(self.k, self.cfg)
         self.last: tuple | None = None  # what the next reinforcement is for
+        # deliveries handled and actions sent, cumulative: the behaviour node answers a tick only once the learner
+        # has handled what the tick delivered and its action has come (TroupeBehaviourNode.learner)
+        self.handled = {"ir": 0, "radio": 0, "reinforcement": 0}
+        self.actions_sent = 0
+        self.on_handled = None  # called after each delivery is handled (the behaviour node's hold check)
+        self.unacked = 0  # radio packets the simulator did not acknowledge in time
         self.updates = 0
         self.iteration = 0
         self.rejected = 0
@@ -122,7 +128,31 @@ class TroupeLearnerNode(Node):
         self.rejected += 1
         self.get_logger().warn(what, throttle_duration_sec=1.0)
 
+    def _handled(self, kind: str) -> None:
+        self.handled[kind] += 1
+        if self.on_handled is not None:
+            self.on_handled()
+
+    def _send_action(self, action: int) -> None:
+        self.actions_sent += 1
+        self.action_pub.publish(UInt8(data=action))
+
+    def _send_radio(self, pkt: UInt8MultiArray) -> None:
+        """The packet reaches the simulator before the tick is answered (DDS orders no messages across topics)."""
+        from rclpy.duration import Duration
+        self.radio_pub.publish(pkt)
+        if not self.radio_pub.wait_for_all_acked(Duration(seconds=0.5)):
+            self.unacked += 1
+            self.get_logger().warn(f"{self.radio_pub.topic_name}: not acknowledged within 0.5 s",
+                                   throttle_duration_sec=1.0)
+
     def on_input(self, msg: UInt8):
+        try:
+            self._on_input(msg)
+        finally:
+            self._handled("ir")
+
+    def _on_input(self, msg: UInt8):
         inp = int(msg.data)
         if not 0 <= inp < self.k:
             return self._bad(f"IR input {inp} outside 0..{self.k - 1}; ignored")
@@ -133,8 +163,8 @@ class TroupeLearnerNode(Node):
         self.iteration += 1
         pkt = UInt8MultiArray()
         pkt.data = radio.pack("signal", self.robot_id, signal=signal, iteration=self.iteration % 256)
-        self.radio_pub.publish(pkt)
-        self.action_pub.publish(UInt8(data=action))
+        self._send_radio(pkt)
+        self._send_action(action)
         self.event("choice", {"input": inp, "action": action, "signal": signal})
 
     def on_members(self, msg: UInt8MultiArray):
@@ -145,6 +175,12 @@ class TroupeLearnerNode(Node):
         self.present = present
 
     def on_radio(self, msg: UInt8MultiArray):
+        try:
+            self._on_radio(msg)
+        finally:
+            self._handled("radio")
+
+    def _on_radio(self, msg: UInt8MultiArray):
         if not self.present:
             return
         try:
@@ -160,10 +196,16 @@ class TroupeLearnerNode(Node):
             return self._bad(f"signal {signal} outside 0..{self.k - 1}; ignored")
         action = self.learner.choose(signal, self.rng)
         self.last = (signal, action)
-        self.action_pub.publish(UInt8(data=action))
+        self._send_action(action)
         self.event("choice", {"signal": signal, "action": action, "from": sender})
 
     def on_reinforcement(self, msg: Int8):
+        try:
+            self._on_reinforcement(msg)
+        finally:
+            self._handled("reinforcement")
+
+    def _on_reinforcement(self, msg: Int8):
         if self.last is None:
             return  # nothing chosen since the last reinforcement (e.g. the signal was lost)
         reward = 1 if int(msg.data) > 0 else 0
@@ -201,8 +243,8 @@ class TroupeLearnerNode(Node):
         self.iteration += 1
         pkt = UInt8MultiArray()
         pkt.data = radio.pack("words", self.robot_id, direction=words[0], speed=words[1], iteration=self.iteration % 256)
-        self.radio_pub.publish(pkt)
-        self.action_pub.publish(UInt8(data=acts[0] * self.comps[1] + acts[1]))
+        self._send_radio(pkt)
+        self._send_action(acts[0] * self.comps[1] + acts[1])
         self.event("choice", {"input": inp, "actions": acts, "words": words})
 
     def _compose_radio(self, layout: str, sender: int, fields: dict):
@@ -213,7 +255,7 @@ class TroupeLearnerNode(Node):
             return self._bad(f"words {words} outside the vocabularies {list(self.comps)}; ignored")
         acts = self.learner.choose(words, self.rng.random(2).tolist())
         self.last = (words, acts)
-        self.action_pub.publish(UInt8(data=acts[0] * self.comps[1] + acts[1]))
+        self._send_action(acts[0] * self.comps[1] + acts[1])
         self.event("choice", {"words": words, "actions": acts, "from": sender})
 
     def tables(self) -> list[list[float]]:

@@ -36,6 +36,7 @@ DAY_PHASE = "/sim/day_phase"  # std_msgs/Float32 in [0,1); day while < day_lengt
 INSTRUCTOR_IR = "/instructor/ir"  # std_msgs/UInt8, in to the simulator
 INSTRUCTOR_REINFORCEMENT = "/instructor/reinforcement"  # std_msgs/Int8, in to the simulator
 INSTRUCTOR_EVENTS = "/instructor/events"  # std_msgs/String JSON (experiment_event), one per troupe iteration
+INSTRUCTOR_TICK = "/instructor/tick"  # std_msgs/Header, in to a lockstep simulator: the instructor has handled a tick
 INSTRUCTOR_MEMBERS = "/instructor/members"  # std_msgs/UInt8MultiArray, latched: robot ids in a bootstrapped troupe
 
 

@@ -15,7 +15,7 @@ import sys
 import numpy as np
 from rclpy.node import Node
 from nav_msgs.msg import Odometry
-from std_msgs.msg import Int8, String, UInt8, UInt8MultiArray
+from std_msgs.msg import Header, Int8, String, UInt8, UInt8MultiArray
 
 from learner_nodes.language import Config, ConvergenceTracker, InputSource, Task
 from msgs_json import codec, qos, radio, topics
@@ -26,7 +26,8 @@ from msgs_json.conversions import yaw_of
 
 class InstructorNode(Node):
     def __init__(self, size: int = 2, members: int = 2, seed: int = 0, max_iterations: int = 200,
-                 summary: str = "", bootstrap=None, compose: tuple[int, int] | None = None, **kwargs):
+                 summary: str = "", bootstrap=None, compose: tuple[int, int] | None = None, lockstep: bool = False,
+                 **kwargs):
         super().__init__("instructor", **kwargs)
         cfg = Config()
         self.compose = compose  # (D, S): inputs and actions are the D*S (direction, speed band) combinations
@@ -50,9 +51,17 @@ class InstructorNode(Node):
         self.event_pub = self.create_publisher(String, topics.INSTRUCTOR_EVENTS, qos.EVENT)
         if self.plan is not None:
             self._bootstrap_start()
+        # lockstep (a simulator with lockstep_instructor): every member's ground truth, reliably, and an answer on
+        # /instructor/tick once all of a tick's have come, after what was decided there has been acknowledged
+        self.lockstep = bool(lockstep)
+        self.latest: dict[int, tuple[int, int]] = {}  # member -> (sec, nanosec) of its last ground truth
+        self.sent_unacked = False  # an IR code or reinforcement published since the last answer
+        self.unacked = 0  # ... that the simulator did not acknowledge in time (counted and logged)
+        if self.lockstep:
+            self.tick_pub = self.create_publisher(Header, topics.INSTRUCTOR_TICK, qos.COMMAND)
         for m in self.member_ids:
             self.create_subscription(Odometry, topics.robot_topic(m, topics.GROUND_TRUTH),
-                                     lambda msg, m=m: self.on_truth(m, msg), qos.SENSOR)
+                                     lambda msg, m=m: self.on_truth(m, msg), qos.COMMAND if lockstep else qos.SENSOR)
         self.create_subscription(UInt8MultiArray, topics.robot_topic(1, topics.RADIO_TX), self.on_leader_radio,
                                  qos.COMMAND)
         self.signal: int | None = None
@@ -71,6 +80,27 @@ class InstructorNode(Node):
             self.signal = [int(f["direction"]), int(f["speed"])]
 
     def on_truth(self, member: int, msg: Odometry):
+        self._decide(member, msg)
+        if self.lockstep and not self.done:
+            st = msg.header.stamp
+            self.latest[member] = (st.sec, st.nanosec)
+            if all(self.latest.get(m) == self.latest[member] for m in self.member_ids):
+                self._answer(msg.header.stamp)
+
+    def _answer(self, stamp) -> None:
+        """This tick is handled: what went out in it first reaches the simulator (DDS orders no messages across
+        topics), then the answer. A repeat of the tick (the lockstep start-up handshake) is answered again."""
+        if self.sent_unacked:
+            self.sent_unacked = False
+            from rclpy.duration import Duration
+            for pub in (self.ir_pub, self.reinf_pub):
+                if not pub.wait_for_all_acked(Duration(seconds=0.5)):
+                    self.unacked += 1
+                    self.get_logger().warn(f"{pub.topic_name}: not acknowledged within 0.5 s",
+                                           throttle_duration_sec=1.0)
+        self.tick_pub.publish(Header(stamp=stamp, frame_id="instructor"))
+
+    def _decide(self, member: int, msg: Odometry):
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         p = msg.pose.pose
         if member in self.core.members:  # robots that have not joined yet are not judged
@@ -84,11 +114,13 @@ class InstructorNode(Node):
             self.signal = None
             self.reinforced = False
             self.ir_pub.publish(UInt8(data=inp))
+            self.sent_unacked = True
             self.next_ir = t + s.period
         elif c.t_ir is not None and t >= c.t_ir + s.reinforce_at and not self.reinforced:
             self.reinforced = True
             rec = c.finish(self.signal)
             self.reinf_pub.publish(Int8(data=1 if rec["reward"] else -1))
+            self.sent_unacked = True
             rec["judged"] = [None if a is None else self.names[a] for a in rec["judged"]]
             rec["want"] = [self.names[a] for a in rec["want"]]
             ev = {"stamp": t, "robot": 0, "event": "iteration", "reinforcement": 1 if rec["reward"] else -1,
@@ -172,7 +204,8 @@ def run(args, ros_args) -> int:
         print(f"socbots instructor: {exc}", file=sys.stderr)
         return 2
     return spin_node(lambda: InstructorNode(args.size, args.members, args.seed, args.max_iterations, args.summary,
-                                            plan, compose), ros_args, defaults={"use_sim_time": True},
+                                            plan, compose, lockstep=bool(getattr(args, "lockstep", False))),
+                     ros_args, defaults={"use_sim_time": True},
                      prog="socbots instructor")
 
 
@@ -186,8 +219,15 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-iterations", type=int, default=200)
     p.add_argument("--summary", default="")
+    add_lockstep_argument(p)
     add_bootstrap_arguments(p)
     return run(p.parse_args(argv), ros_args)
+
+
+def add_lockstep_argument(p) -> None:
+    p.add_argument("--lockstep", action="store_true",
+                   help="answer every tick on /instructor/tick, for a lockstep simulator with lockstep_instructor "
+                        "(its IR and reinforcement are then taken at a fixed tick)")
 
 
 def add_bootstrap_arguments(p) -> None:

@@ -3,12 +3,21 @@
 It answers every sensor bundle once with a cmd_vel (so a lockstep simulator can go on; see
 :mod:`robot_nodes.lockstep_answer`) from a
 :class:`robot_nodes.troupe.MotionPlan`, which a ``troupe/action`` message (from the learner
-node in the same process) starts at the time of the latest sensor bundle.
+node in the same process) starts at the time of the sensor bundle it answers next.
+
+With its learner node beside it (``learner``), a bundle is answered only once the learner has handled what
+the bundle's ``deliveries`` manifest says came with its tick (the leader's IR code, a follower's radio packets,
+the reinforcement) and the action it chose has come: the action then starts at that tick, the leader's signal
+(acknowledged by the simulator first) goes out in it, and in lockstep the whole IR -> leader -> radio -> follower
+chain is tick-exact. A hold lasts at most ``HOLD_TIMEOUT_S`` of wall time (then the bundle is answered without,
+counted as ``deliveries_missing``).
 """
 from __future__ import annotations
 
 import dataclasses
+import time
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from geometry_msgs.msg import Twist, TwistStamped
 from std_msgs.msg import String, UInt8
@@ -27,6 +36,11 @@ PARAMETERS = {
     "compose": Param("", "compositional troupe 'D,S': the D x S (direction, speed band) motions of troupe_compose; "
                      "'' = the flat motions"),
 }
+
+
+HOLD_TIMEOUT_S = 0.5  # wall seconds a bundle waits for its learner's handling and action
+# the deliveries each role's learner handles (TroupeLearnerNode subscribes to these)
+LEARNER_DELIVERIES = {"leader": ("ir", "reinforcement"), "follower": ("radio", "reinforcement")}
 
 
 class TroupeBehaviourNode(Node):
@@ -50,24 +64,75 @@ class TroupeBehaviourNode(Node):
         self.events = self.create_publisher(String, topics.BEHAVIOUR_EVENTS, qos.EVENT)
         self.create_subscription(String, topics.SENSORS, self.on_sensors, qos.SENSOR)
         self.create_subscription(UInt8, topics.TROUPE_ACTION, self.on_action, qos.COMMAND)
+        self.learner = None  # the learner node of this process (make_troupe_nodes): bundles wait for its handling
+        self.expected = {"ir": 0, "radio": 0, "reinforcement": 0}  # deliveries named by the bundles, cumulative
+        self.actions_got = 0
+        self.pending: int | None = None  # an action that came: it starts at the next bundle answered
+        self.held: tuple[dict, float] | None = None  # (bundle, wall time) waiting for the learner
+        self.deliveries_missing = 0  # bundles answered before the learner had handled their deliveries
+        self.create_timer(HOLD_TIMEOUT_S / 4, self._check_held, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def attach_learner(self, learner) -> None:
+        self.learner = learner
+        learner.on_handled = self._check_held
+
+    def _waiting(self) -> bool:
+        ln = self.learner
+        if ln is None:
+            return False
+        kinds = LEARNER_DELIVERIES.get(ln.role, ())
+        return any(ln.handled[k] < self.expected[k] for k in kinds) or self.actions_got < ln.actions_sent
+
+    def _check_held(self) -> None:
+        if self.held is None:
+            return
+        if not self._waiting():
+            bundle, self.held = self.held[0], None
+            self._step(bundle)
+        elif time.monotonic() - self.held[1] > HOLD_TIMEOUT_S:
+            self._release(f"its learner's handling and action not here after {HOLD_TIMEOUT_S:g} s")
+
+    def _release(self, why: str) -> None:
+        bundle, self.held = self.held[0], None
+        self.deliveries_missing += 1
+        self.get_logger().warn(f"sensor bundle seq {bundle['seq']} answered without {why}", throttle_duration_sec=1.0)
+        self._step(bundle)
 
     def on_sensors(self, msg: String):
-        tick = None  # a bundle that did not decode is answered with the last stamp (the simulator drops it)
         try:
             bundle = codec.decode("sensors", msg.data, topic=self.resolve_topic_name(topics.SENSORS))
-        except PayloadError as exc:
+        except PayloadError as exc:  # answered with the last time and stamp (the simulator drops it)
             self.rejected += 1
             self.get_logger().warn(f"{exc}; going on with the last time", throttle_duration_sec=1.0)
-        else:
-            if self.answer.is_repeat(bundle["seq"], bundle["stamp"]):  # the same tick again (lockstep start-up)
+            self._answer(None)
+            return
+        if self.answer.is_repeat(bundle["seq"], bundle["stamp"]):  # the same tick again (lockstep start-up)
+            if self.held is None:
                 self.answer.repeat()
-                return
-            self.t = float(bundle["stamp"])
-            tick = self.t
+            return
+        if self.held is not None:
+            self._release(f"the handling it waited for (bundle seq {bundle['seq']} came first)")
+        for k, n in (bundle.get("deliveries") or {}).items():
+            if k in self.expected:
+                self.expected[k] += int(n)
+        if self._waiting():
+            self.held = (bundle, time.monotonic())
+            return
+        self._step(bundle)
+
+    def _step(self, bundle: dict) -> None:
+        self.t = float(bundle["stamp"])
+        self._answer(self.t)
+
+    def _answer(self, tick: float | None) -> None:
         if self.stamp_jumps.check(self.t):
             self.plan.action = None
+            self.pending = None
             self.get_logger().warn(f"new epoch at t={self.t:.2f} s (sensor time jumped): the motion under way is "
                                    "dropped")
+        if self.pending is not None and tick is not None:
+            self._begin(self.pending)
+            self.pending = None
         v, w = self.plan.command(self.t)
         tw = Twist()
         tw.linear.x, tw.angular.z = v, w
@@ -75,10 +140,15 @@ class TroupeBehaviourNode(Node):
 
     def on_action(self, msg: UInt8):
         a = int(msg.data)
+        self.actions_got += 1
         if not 0 <= a < len(self.plan.motions):
             self.rejected += 1
             self.get_logger().warn(f"action {a} unknown; ignored", throttle_duration_sec=1.0)
-            return
+        else:
+            self.pending = a
+        self._check_held()
+
+    def _begin(self, a: int) -> None:
         self.plan.begin(a, self.t)
         ev = {"stamp": self.t, "robot": self.robot_id, "event": "action", "behaviour": self.plan.motions[a][0]}
         self.events.publish(String(data=codec.encode("experiment_event", ev)))
@@ -87,9 +157,11 @@ class TroupeBehaviourNode(Node):
 def make_troupe_nodes(args, **kw):
     # --size, --checkpoint and --force-fresh are the learner's parameter defaults: -p size:=3 or a params file wins
     compose = getattr(args, "compose", "") or ""
-    return [TroupeBehaviourNode(args.id, compose=compose, **kw),
-            TroupeLearnerNode(args.id, args.role, seed=args.seed, size=args.size,
-                              checkpoint_path=getattr(args, "checkpoint", "") or "",
-                              force_fresh=bool(getattr(args, "force_fresh", False)),
-                              join_on_announcement=bool(getattr(args, "join_on_announcement", False)),
-                              compose=compose, **kw)]
+    behaviour = TroupeBehaviourNode(args.id, compose=compose, **kw)
+    learner = TroupeLearnerNode(args.id, args.role, seed=args.seed, size=args.size,
+                                checkpoint_path=getattr(args, "checkpoint", "") or "",
+                                force_fresh=bool(getattr(args, "force_fresh", False)),
+                                join_on_announcement=bool(getattr(args, "join_on_announcement", False)),
+                                compose=compose, **kw)
+    behaviour.attach_learner(learner)
+    return [behaviour, learner]

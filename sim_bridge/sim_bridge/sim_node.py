@@ -33,7 +33,7 @@ from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from sensor_msgs.msg import BatteryState, LaserScan
-from std_msgs.msg import Float32, Float32MultiArray, Int8, String, UInt8, UInt32, UInt8MultiArray
+from std_msgs.msg import Float32, Float32MultiArray, Header, Int8, String, UInt8, UInt32, UInt8MultiArray
 from visualization_msgs.msg import MarkerArray
 
 from msgs_json import codec, qos, topics
@@ -55,6 +55,9 @@ PARAMETERS = {
     "rtf": Param(1.0, "real-time factor to pace at (in lockstep: at most); 0 = as fast as possible", min=0.0,
                  max=1000.0, live=True),
     "lockstep": Param(False, "advance a tick only when every robot answered the previous sensors"),
+    "lockstep_instructor": Param(False, "in lockstep, also wait at every tick that publishes ground truth for the "
+                                 "instructor's answer on /instructor/tick, so its IR and reinforcement are taken at "
+                                 "a fixed tick"),
     "lockstep_timeout_s": Param(1.0, "wall seconds to wait for a robot's answer before going on without it",
                                 min=0.01, max=600.0, live=True),
     "startup_timeout_s": Param(30.0, "wall seconds to wait for every robot's cmd_vel publisher before starting",
@@ -136,6 +139,10 @@ class SimNode(Node):
         self.tick_stamp = (0, 0)  # (sec, nanosec) of the last tick published: the stamp its answers carry
         self.stale_since_answer = {r: 0 for r in self.ids}
         self.absent: set[int] = set()  # not answering in lockstep: not waited for until they answer
+        # the lockstep instructor (lockstep_instructor): due at a tick that published ground truth, answered once
+        self.instructor_lockstep = self.lockstep and bool(p["lockstep_instructor"])
+        self.instructor_due = self.instructor_answered = self.instructor_absent = False
+        self._last_truths: list = []  # the last ground truth published: the handshake repeats it for the instructor
         self.watchdog_stopped: set[int] = set()
         self._reported_timeouts = {r: 0 for r in self.ids}  # lockstep timeouts up to the last /diagnostics
         self.pub: dict[tuple[int, str], object] = {}
@@ -158,6 +165,8 @@ class SimNode(Node):
             self.pub[r, "reinf"] = self._pub(Int8, f"{ns}/{topics.REINFORCEMENT}", qos.EVENT)
         self._sub(UInt8, topics.INSTRUCTOR_IR, self.on_instructor_ir, qos.COMMAND)
         self._sub(Int8, topics.INSTRUCTOR_REINFORCEMENT, self.on_instructor_reinf, qos.COMMAND)
+        if self.instructor_lockstep:
+            self._sub(Header, topics.INSTRUCTOR_TICK, self.on_instructor_tick, qos.COMMAND)
         self.clock_pub = self._pub(Clock, topics.CLOCK, qos.CLOCK)
         self.world_pub = self._pub(String, topics.WORLD, qos.LATCHED)
         self.markers_pub = self._pub(MarkerArray, topics.MARKERS, qos.LATCHED)
@@ -296,6 +305,18 @@ class SimNode(Node):
         if not self.world.instructor_reinforcement(int(msg.data)):
             self._reject(None, "reinforcement_rate_limited", f"reinforcement {msg.data} over the channel's rate")
 
+    def on_instructor_tick(self, msg: Header):
+        """The lockstep instructor's answer: it has handled the ground truth of the tick its stamp names (and sent,
+        acknowledged, whatever it decided there). An answer to another tick is counted; it brings an instructor that
+        was given up on back."""
+        self.handled += 1
+        self.instructor_absent = False
+        st = msg.stamp
+        if (st.sec, st.nanosec) != self.tick_stamp or not self.instructor_due:
+            self.global_counts["instructor_stale_answers"] += 1
+            return
+        self.instructor_answered = True
+
     # ---- the loop ------------------------------------------------------------------------------------
     def wait_for_robots(self, executor) -> None:
         deadline = time.monotonic() + float(self.p["startup_timeout_s"])
@@ -365,9 +386,14 @@ class SimNode(Node):
         deadline = time.monotonic() + float(self.p["lockstep_timeout_s"])
         while rclpy.ok(context=self.context):
             waiting = [r for r in self.ids if not self.answered[r] and r not in self.absent]
-            if not waiting:
+            instructor = self.instructor_due and not self.instructor_answered and not self.instructor_absent
+            if not waiting and not instructor:
                 break
             if time.monotonic() > deadline:
+                if instructor:
+                    self.instructor_absent = True  # not waited for again until it answers
+                    self._reject(None, "instructor_lockstep_timeouts", "no answer on /instructor/tick to the last "
+                                 "ground truth; going on without it")
                 for r in waiting:
                     self.absent.add(r)
                     stale = self.stale_since_answer[r]
@@ -413,6 +439,7 @@ class SimNode(Node):
         for r in self.ids:
             self.answered[r] = False
         if periodic:
+            self.instructor_due = self.instructor_answered = False
             self.publish_deliveries(tick)
             for r, bundle in tick.sensors.items():  # the handshake's repeats keep the first tick's manifest
                 bundle["deliveries"] = delivery_manifest(tick, r)
@@ -485,8 +512,10 @@ class SimNode(Node):
         if t + 1e-9 >= self._next_truth_t:
             self._next_truth_t += 1.0 / float(self.p["ground_truth_rate_hz"])
             truths = {r: w.ground_truth(r) for r in self.ids}
-            for r in self.ids:
-                self.pub[r, "truth"].publish(conv.truth_to_odom(truths[r], t, r))
+            self._last_truths = [(r, conv.truth_to_odom(truths[r], t, r)) for r in self.ids]
+            for r, msg in self._last_truths:
+                self.pub[r, "truth"].publish(msg)
+            self.instructor_due = self.instructor_lockstep
             if self.tf_pub is not None and self.listened("tf", self.tf_pub):
                 self.tf_pub.publish(conv.tf_message(truths, t))
         if t + 1e-9 >= self._next_world_t:
@@ -502,22 +531,28 @@ class SimNode(Node):
             self.diag_pub.publish(self.diagnostics_msg())
 
     def handshake(self, executor) -> None:
-        """Lockstep start: repeat the first tick's sensors until every robot has answered once.
+        """Lockstep start: repeat the first tick's sensors until every robot has answered once, and its ground
+        truth until the lockstep instructor has (when there is one).
 
         A subscription can be discovered before its data path is matched, so the first
         bundles may be lost; without this they would count as lockstep timeouts.
         """
         deadline = time.monotonic() + float(self.p["startup_timeout_s"])
+        instructor = lambda: self.instructor_due and not self.instructor_answered  # noqa: E731
         while rclpy.ok(context=self.context) and time.monotonic() < deadline:
             waiting = [r for r in self.ids if not self.answered[r]]
-            if not waiting:
+            if not waiting and not instructor():
                 return
-            self.publish_tick(self._last_tick, periodic=False)
-            for r in self.ids:
-                if r not in waiting:
-                    self.answered[r] = True
+            if waiting:
+                self.publish_tick(self._last_tick, periodic=False)
+                for r in self.ids:
+                    if r not in waiting:
+                        self.answered[r] = True
+            if instructor():
+                for r, msg in self._last_truths:
+                    self.pub[r, "truth"].publish(msg)
             end = time.monotonic() + 0.1
-            while time.monotonic() < end and not all(self.answered.values()):
+            while time.monotonic() < end and (not all(self.answered.values()) or instructor()):
                 executor.spin_once(timeout_sec=0.02)
 
     def real_time_factor(self) -> float:

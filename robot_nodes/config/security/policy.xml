@@ -214,6 +214,7 @@
           <topic>/robot_15/radio/tx</topic>
           <topic>/instructor/ir</topic>
           <topic>/instructor/reinforcement</topic>
+          <topic>/instructor/tick</topic>
           <topic>/parameter_events</topic>
         </topics>
         <services reply="ALLOW">
@@ -1549,6 +1550,7 @@
           <topic>/instructor/ir</topic>
           <topic>/instructor/reinforcement</topic>
           <topic>/instructor/events</topic>
+          <topic>/instructor/tick</topic>
           <topic>/rosout</topic>
           <topic>/parameter_events</topic>
         </topics>

@@ -19,7 +19,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     i.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
     i.add_argument("--max-iterations", type=int, default=200, help="stop after this many iterations (default 200)")
     i.add_argument("--summary", default="", help="write the run's JSON summary (dialect, iterations) here")
-    from robot_nodes.instructor_node import add_bootstrap_arguments
+    from robot_nodes.instructor_node import add_bootstrap_arguments, add_lockstep_argument
+    add_lockstep_argument(i)
     add_bootstrap_arguments(i)
     i.set_defaults(func=lambda a: _instructor(a))
 

@@ -47,7 +47,8 @@ def policy_xml(max_robots: int = MAX_SENDER) -> str:
     per = [T.robot_topic(r, n) for r in ids for n in SIM_PER_ROBOT_OUT]
     per_in = [T.robot_topic(r, n) for r in ids for n in SIM_PER_ROBOT_IN]
     ctxs = [_context("/socbots/sim", [_profile(
-        "/", "sim", SIM_GLOBAL_OUT + per, per_in + [T.INSTRUCTOR_IR, T.INSTRUCTOR_REINFORCEMENT], ["/sim/*"])])]
+        "/", "sim", SIM_GLOBAL_OUT + per, per_in + [T.INSTRUCTOR_IR, T.INSTRUCTOR_REINFORCEMENT, T.INSTRUCTOR_TICK],
+        ["/sim/*"])])]
     for r in ids:
         ns = T.robot_ns(r)
         own_out = [T.robot_topic(r, n) for n in (T.CMD_VEL, T.GRIPPER_COMMAND, T.RADIO_TX, T.BEHAVIOUR_EVENTS,
@@ -60,7 +61,7 @@ def policy_xml(max_robots: int = MAX_SENDER) -> str:
             _profile(ns, node, own_out, inputs, [f"{ns}/*"]) for node in ("behaviour", "learner", "pattern")]))
     ins_in = [T.CLOCK] + [T.robot_topic(r, n) for r in ids for n in (T.GROUND_TRUTH, T.RADIO_TX)]
     ctxs.append(_context("/socbots/instructor", [_profile(
-        "/", "instructor", [T.INSTRUCTOR_IR, T.INSTRUCTOR_REINFORCEMENT, T.INSTRUCTOR_EVENTS], ins_in,
+        "/", "instructor", [T.INSTRUCTOR_IR, T.INSTRUCTOR_REINFORCEMENT, T.INSTRUCTOR_EVENTS, T.INSTRUCTOR_TICK], ins_in,
         ["/instructor/*"])]))
     ctxs.append(_context("/socbots/monitor", [_profile("/", node, [], ["*"], [f"/{node}/*"])
                                                for node in ("socbots_monitor", "socbots_echo", "socbots_topics",

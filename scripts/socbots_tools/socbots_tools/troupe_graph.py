@@ -79,8 +79,15 @@ def run_troupe(cfg: TrialConfig, quiet: bool = False) -> dict | None:
     out = Path(g.output or f"runs/troupe-{time.strftime('%Y%m%d-%H%M%S')}")
     out.mkdir(parents=True, exist_ok=True)
     graph = Graph(out / "logs", ros_args=list(g.ros_args))
+    # in lockstep the instructor answers every tick too, so the whole troupe is tick-exact; the first tick waits for
+    # its ground-truth subscriptions
+    from msgs_json import topics
+    truths = [topics.robot_topic(r, topics.GROUND_TRUTH) for r in range(1, cfg.n_robots + 1)] if g.lockstep else []
+    params = startup_subscribers(*g.wait_for_subscriber, *truths)
+    if g.lockstep:
+        params["lockstep_instructor"] = "true"
     graph.add("sim", sim_argv(cfg.n_robots, cfg.seed, g.rtf, g.lockstep, 0.0, out / "sim_summary.json",
-                              config=troupe_config(), extra_params=startup_subscribers(*g.wait_for_subscriber)))
+                              config=troupe_config(), extra_params=params))
     for rid in range(1, cfg.n_robots + 1):
         role = "leader" if rid == 1 else "follower"
         waits = ["--join-on-announcement"] if boot and rid > tr.pairs_first else []
@@ -90,7 +97,8 @@ def run_troupe(cfg: TrialConfig, quiet: bool = False) -> dict | None:
     instructor = graph.add("instructor", socbots_argv("instructor", "--size", str(tr.size), "--members",
                                                       str(cfg.n_robots), "--seed", str(cfg.seed),
                                                       "--max-iterations", str(tr.max_iterations),
-                                                      "--summary", str(result_file), *boot, *comp))
+                                                      "--summary", str(result_file), *boot, *comp,
+                                                      *(["--lockstep"] if g.lockstep else [])))
     if g.record:
         graph.add("record", socbots_argv("record", "--all", "--output", g.record))
     if not quiet:

@@ -9,6 +9,7 @@
     seed: 0
     rtf: 1.0                  # 0 = as fast as possible; live: ros2 param set /sim rtf 5
     lockstep: false
+    lockstep_instructor: false  # in lockstep, also wait for the instructor's /instructor/tick (socbots troupe sets it)
     lockstep_timeout_s: 1.0
     startup_timeout_s: 30.0
     watchdog_timeout_s: 0.5
