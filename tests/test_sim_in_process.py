@@ -293,3 +293,29 @@ def test_a_troupe_leader_answers_a_tick_only_after_its_learner_handled_the_ir_it
         ex.shutdown()
         for n in (test, behaviour, learner):
             n.destroy_node()
+
+
+def test_a_troupe_bundle_naming_deliveries_that_never_come_costs_one_hold_not_every_later_one(context):
+    """A schema-valid bundle whose manifest names a million IR codes (a foreign publisher, a broken simulator) is
+    answered after the hold's timeout; the next bundle, naming none, is answered at once."""
+    from robot_nodes.troupe_node import HOLD_TIMEOUT_S, make_troupe_nodes
+    from sim_bridge.world import World
+    args = type("A", (), {"id": 1, "role": "leader", "seed": 0, "size": 2})()
+    behaviour, learner = make_troupe_nodes(args, context=context)
+    sent = []
+    behaviour.answer.publisher = type("P", (), {"publish": staticmethod(sent.append)})()
+    tick = World(n_robots=1, seed=2).step()
+    poisoned = dict(tick.sensors[1], deliveries={"position": 0, "radio": 0, "ir": 10**6, "reinforcement": 0})
+    nxt = dict(tick.sensors[1], seq=tick.sensors[1]["seq"] + 1, stamp=tick.sensors[1]["stamp"] + 0.1,
+               deliveries={"position": 0, "radio": 0, "ir": 0, "reinforcement": 0})
+    try:
+        behaviour.on_sensors(String(data=codec.encode("sensors", poisoned)))
+        assert not sent and behaviour.held is not None, "a bundle naming IR codes that have not come was answered"
+        behaviour.held = (behaviour.held[0], behaviour.held[1] - HOLD_TIMEOUT_S - 0.01)  # its hold has timed out
+        behaviour._check_held()
+        assert len(sent) == 1 and behaviour.deliveries_missing == 1
+        behaviour.on_sensors(String(data=codec.encode("sensors", nxt)))
+        assert len(sent) == 2 and behaviour.held is None, "the next bundle waited for the poisoned one's codes"
+    finally:
+        for n in (behaviour, learner):
+            n.destroy_node()

@@ -93,7 +93,12 @@ class TroupeBehaviourNode(Node):
             self._release(f"its learner's handling and action not here after {HOLD_TIMEOUT_S:g} s")
 
     def _release(self, why: str) -> None:
+        """Answer the held bundle without what it waited for, and count only what is still to come from here on:
+        a manifest that named more than ever came (a foreign or broken bundle) costs one hold, not every later one."""
         bundle, self.held = self.held[0], None
+        ln = self.learner
+        self.expected = {k: min(n, ln.handled[k]) for k, n in self.expected.items()}
+        self.actions_got = max(self.actions_got, ln.actions_sent)
         self.deliveries_missing += 1
         self.get_logger().warn(f"sensor bundle seq {bundle['seq']} answered without {why}", throttle_duration_sec=1.0)
         self._step(bundle)
