@@ -144,14 +144,28 @@ class RosHarness:
             raise AssertionError(f"{exc}; got {len(self.got(topic))}; topics seen: {known}\n{details}") from None
         return self.got(topic)
 
-    def call(self, srv_type, name: str, request, timeout: float = 20.0):
-        """Call a service of another process (as `ros2 param` / `ros2 service call` do); fail naming it."""
+    def call(self, srv_type, name: str, request, timeout: float = 20.0, attempt_s: float = 5.0):
+        """Call a service of another process (as `ros2 param` / `ros2 service call` do); fail naming it.
+
+        The request is sent again every ``attempt_s`` without an answer (the calls here are idempotent): a server
+        that has not yet matched the client's response reader drops its first response ("failed to send response
+        (timeout)", Fast DDS), and the client would wait for it forever."""
+        import time
         client = self.node.create_client(srv_type, name)
         try:
             wait_until(client.service_is_ready, timeout, f"service {name}")
-            fut = client.call_async(request)
-            wait_until(fut.done, timeout, f"an answer from {name}")
-            return fut.result()
+            deadline, attempts = time.monotonic() + timeout, 0
+            while True:
+                attempts += 1
+                fut = client.call_async(request)
+                left = deadline - time.monotonic()
+                try:
+                    wait_until(fut.done, max(0.05, min(attempt_s, left)), f"an answer from {name}")
+                    return fut.result()
+                except AssertionError:
+                    client.remove_pending_request(fut)
+                    if time.monotonic() >= deadline:
+                        raise AssertionError(f"no answer from {name} to {attempts} requests in {timeout:g} s") from None
         finally:
             self.node.destroy_client(client)
 
