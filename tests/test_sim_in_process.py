@@ -276,8 +276,6 @@ def test_a_troupe_leader_answers_a_tick_only_after_its_learner_handled_the_ir_it
                     and behaviour.events.get_subscription_count() >= 1)
         sensors.publish(String(data=codec.encode("sensors", bundle)))
         _spin_until(ex, "the leader holding the bundle that names an IR code", lambda: behaviour.held is not None)
-        for _ in range(20):
-            ex.spin_once(timeout_sec=0.005)
         assert not answers, "the leader answered the tick before its IR code had come"
         ir.publish(UInt8(data=1))
         _spin_until(ex, "the answer to the held bundle", lambda: answers)
@@ -316,6 +314,42 @@ def test_a_troupe_bundle_naming_deliveries_that_never_come_costs_one_hold_not_ev
         assert len(sent) == 1 and behaviour.deliveries_missing == 1
         behaviour.on_sensors(String(data=codec.encode("sensors", nxt)))
         assert len(sent) == 2 and behaviour.held is None, "the next bundle waited for the poisoned one's codes"
+    finally:
+        for n in (behaviour, learner):
+            n.destroy_node()
+
+
+def test_after_a_hold_runs_out_a_late_delivery_does_not_free_the_tick_after_next(context):
+    """A bundle naming an IR code that is late beyond the hold's timeout is answered without it; the code then
+    comes, in the next tick's window (which names none). The tick after that, naming its own code, waits for it."""
+    from std_msgs.msg import UInt8
+    from robot_nodes.troupe_node import HOLD_TIMEOUT_S, make_troupe_nodes
+    from sim_bridge.world import World
+    args = type("A", (), {"id": 1, "role": "leader", "seed": 0, "size": 2})()
+    behaviour, learner = make_troupe_nodes(args, context=context)
+    sent = []
+    behaviour.answer.publisher = type("P", (), {"publish": staticmethod(sent.append)})()
+    learner.radio_pub = type("P", (), {"publish": staticmethod(lambda m: None),
+                                       "wait_for_all_acked": staticmethod(lambda d: True), "topic_name": "tx"})()
+    learner.action_pub = type("P", (), {"publish": staticmethod(behaviour.on_action)})()
+    b0 = World(n_robots=1, seed=2).step().sensors[1]
+
+    def bundle(k, ir):
+        return String(data=codec.encode("sensors", dict(b0, seq=b0["seq"] + k, stamp=b0["stamp"] + 0.1 * k,
+                                                        deliveries={"position": 0, "radio": 0, "ir": ir,
+                                                                    "reinforcement": 0})))
+    try:
+        behaviour.on_sensors(bundle(0, 1))
+        behaviour.held = (behaviour.held[0], behaviour.held[1] - HOLD_TIMEOUT_S - 0.01)  # its hold has timed out
+        behaviour._check_held()
+        assert len(sent) == 1 and behaviour.deliveries_missing == 1
+        learner.on_input(UInt8(data=0))  # the late code, and the action the leader chose for it
+        behaviour.on_sensors(bundle(1, 0))
+        assert len(sent) == 2, "the tick that names no delivery waited"
+        behaviour.on_sensors(bundle(2, 1))
+        assert len(sent) == 2 and behaviour.held is not None, "the late code freed a later tick that names its own"
+        learner.on_input(UInt8(data=1))
+        assert len(sent) == 3 and behaviour.held is None, "its own code came, and the tick was still not answered"
     finally:
         for n in (behaviour, learner):
             n.destroy_node()

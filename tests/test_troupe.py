@@ -12,14 +12,26 @@ from msgs_json.rosenv import child_env
 from robot_nodes.troupe import MOTIONS, InstructorSchedule, MotionPlan, judge
 
 
+def action_delay(rid: int) -> float:
+    """When, in lockstep, robot ``rid``'s action starts after the instructor's IR signal: the IR is delivered with
+    the next tick and the leader acts in that tick; its signal packet, sent in that tick, reaches a follower at
+    the first tick after the radio's latency (``latency`` + up to ``latency_jitter``, from the troupe arena)."""
+    import math
+    from msgs_json.arena import load_config
+    from socbots_tools.troupe_graph import troupe_config
+    cfg = load_config(troupe_config())
+    dt, radio = cfg["physics"]["control_dt"], cfg["radio"]
+    hop = dt * max(1, math.ceil((radio["latency"] + radio["latency_jitter"]) / dt - 1e-9))
+    return round(dt + (hop if rid != 1 else 0.0), 6)
+
+
 def judged_as_performed(ros, rid, j, history):
     """Robot ``rid`` (column j of the judgements) judged as what it performed, in every iteration of ``history``
-    from the first action event the test heard from it, and its action starting the same number of ticks after
-    the IR signal in every one of them. Returns (its action events, the iterations checked).
+    from the first action event the test heard from it, its action starting :func:`action_delay` after the IR
+    signal in every one of them. Returns (its action events, the iterations checked; at least 2).
 
     In lockstep the IR -> leader -> radio -> follower -> behaviour chain is tick-exact (the simulator waits for the
-    instructor, and a robot answers a tick only once its learner has handled what the tick delivered), so a
-    member's action starts at a fixed delay after the IR: one tick for the leader, one more per radio hop. The
+    instructor, and a robot answers a tick only once its learner has handled what the tick delivered). The
     test's subscription may match a robot's publisher a little after the first iterations (the events are
     volatile), hence "from the first event heard".
     """
@@ -39,7 +51,9 @@ def judged_as_performed(ros, rid, j, history):
              f"motion): {near}")
         delays.add(round(started[0]["stamp"] - rec["t_ir"], 6))
         checked += 1
-    assert len(delays) <= 1, f"robot_{rid}'s actions started {sorted(delays)} s after the IR: not a fixed tick"
+    assert checked >= 2, f"only {checked} of robot_{rid}'s iterations could be checked"
+    assert delays == {action_delay(rid)}, \
+        f"robot_{rid}'s actions started {sorted(delays)} s after the IR, not at {action_delay(rid)} s every time"
     return acted, checked
 
 
@@ -96,10 +110,21 @@ def _run_troupe(out_dir):
 
 
 def test_two_member_troupe_converges_in_the_graph_tick_exact_and_the_same_seed_repeats_it(spawns, ros, tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from msgs_json import qos
     for rid in (1, 2):
         ros.subscribe(f"/robot_{rid}/behaviour/events", String)
+    ros.subscribe("/diagnostics", DiagnosticArray, qos.EVENT)
     res, history = _run_troupe(tmp_path / "a")
     assert res["converged"] and res["iterations"] <= 80, res
+    # nothing was answered or sent without waiting for what it needed
+    sim = json.loads((tmp_path / "a" / "sim_summary.json").read_text())
+    assert res["unacknowledged"] == 0 and not sim["instructor_counts"], (res["unacknowledged"], sim["instructor_counts"])
+    last = {s.name: {kv.key: kv.value for kv in s.values} for m in ros.got("/diagnostics") for s in m.status}
+    for rid in (1, 2):
+        vals = last.get(f"robot_{rid}: behaviour")
+        assert vals is not None, f"no /diagnostics from robot_{rid}'s behaviour node: {sorted(last)}"
+        assert vals["deliveries_missing"] == "0" and vals["radio_unacknowledged"] == "0", vals
     dialect = res["dialect"]
     assert sorted(dialect) == ["0", "1"] and sorted(dialect.values()) == [0, 1], f"not a one-to-one dialect: {dialect}"
     # the instructor judged, from the robots' motion alone, exactly the actions they performed, each starting a

@@ -141,9 +141,11 @@ class TroupeLearnerNode(Node):
         """The packet reaches the simulator before the tick is answered (DDS orders no messages across topics)."""
         from rclpy.duration import Duration
         self.radio_pub.publish(pkt)
-        if not self.radio_pub.wait_for_all_acked(Duration(seconds=0.5)):
+        # at most a quarter second: this blocks the process's executor, and its behaviour node's hold (0.5 s) and
+        # the simulator's lockstep timeout (1 s) must still be able to run out after it
+        if not self.radio_pub.wait_for_all_acked(Duration(seconds=0.25)):
             self.unacked += 1
-            self.get_logger().warn(f"{self.radio_pub.topic_name}: not acknowledged within 0.5 s",
+            self.get_logger().warn(f"{self.radio_pub.topic_name}: not acknowledged within 0.25 s",
                                    throttle_duration_sec=1.0)
 
     def on_input(self, msg: UInt8):

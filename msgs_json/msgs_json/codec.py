@@ -5,12 +5,15 @@ One schema file per payload kind: ``schemas/<kind>.schema.json``.
 :class:`PayloadError`, whose message names the topic, the field and the problem.
 No ROS in this module.
 
-Where the compiled ``jsonschema-rs`` validator is installed it checks every payload first, and a payload it
-accepts is accepted (200 times faster: 1 us instead of 214 us for a sensor bundle, the most frequent payload);
-a payload it refuses goes to ``jsonschema``, which decides and names the field. So the fast path can only
-accept what both validators accept (a test checks that they agree on thousands of mutated payloads), and the
-error messages are ``jsonschema``'s. Without ``jsonschema-rs`` (a ROS install that lacks it), or with
-``SOCBOTS_VALIDATOR=jsonschema`` in the environment, ``jsonschema`` alone validates.
+Where the compiled ``jsonschema-rs`` validator is installed, :func:`decode` lets it check every payload first,
+and a payload it accepts is accepted (200 times faster: 1-2 us instead of about 210 us for a sensor bundle, the
+most frequent payload); a payload it refuses goes to ``jsonschema``, which decides and names the field. The
+error messages are therefore ``jsonschema``'s, and the fast path accepts only what ``jsonschema`` accepts as
+well: a test checks that the two agree on thousands of mutated payloads of every kind. Only :func:`decode` takes
+the fast path, because there the payload is parsed JSON: on other Python objects the two differ (jsonschema-rs
+takes a tuple for an array), so :func:`validate` and :func:`encode` use ``jsonschema`` alone. Without
+``jsonschema-rs`` (a ROS install that lacks it), or with ``SOCBOTS_VALIDATOR=jsonschema`` in the environment,
+``jsonschema`` alone validates.
 
 :func:`decode` is the one decode path for every JSON payload a node receives. It never raises
 anything but PayloadError, whatever the input (wrong type, invalid UTF-8, NaN, nesting deep enough
@@ -105,8 +108,6 @@ def _field(path) -> str:
 
 def validate(kind: str, obj: Any, topic: str | None = None) -> Any:
     """Raise PayloadError unless ``obj`` matches the schema of ``kind``."""
-    if _fast_accepts(kind, obj):
-        return obj
     try:
         err = best_match(_validator(kind).iter_errors(obj))
     except RecursionError:
@@ -183,6 +184,8 @@ def decode(kind: str, text: str | bytes, topic: str | None = None, max_bytes: in
         obj = json.loads(raw.decode("utf-8"), parse_constant=_reject_constant, parse_float=_finite_float)
     except (ValueError, TypeError, RecursionError) as exc:  # UnicodeDecodeError is a ValueError
         raise PayloadError(kind, "(root)", f"not valid JSON: {exc}", topic) from None
+    if _fast_accepts(kind, obj):  # parsed JSON: what jsonschema-rs accepts, jsonschema accepts (tests/test_validators)
+        return obj
     return validate(kind, obj, topic)
 
 

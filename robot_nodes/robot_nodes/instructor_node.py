@@ -65,6 +65,7 @@ class InstructorNode(Node):
         self.create_subscription(UInt8MultiArray, topics.robot_topic(1, topics.RADIO_TX), self.on_leader_radio,
                                  qos.COMMAND)
         self.signal: int | None = None
+        self.tick = None  # the stamp of the ground truth being handled
         self.next_ir = 1.0  # sim s: let every member settle first
         self.reinforced = False
         self.done = False
@@ -80,6 +81,7 @@ class InstructorNode(Node):
             self.signal = [int(f["direction"]), int(f["speed"])]
 
     def on_truth(self, member: int, msg: Odometry):
+        self.tick = msg.header.stamp
         self._decide(member, msg)
         if self.lockstep and not self.done:
             st = msg.header.stamp
@@ -87,18 +89,20 @@ class InstructorNode(Node):
             if all(self.latest.get(m) == self.latest[member] for m in self.member_ids):
                 self._answer(msg.header.stamp)
 
-    def _answer(self, stamp) -> None:
+    def _answer(self, stamp, frame_id: str = "instructor") -> None:
         """This tick is handled: what went out in it first reaches the simulator (DDS orders no messages across
-        topics), then the answer. A repeat of the tick (the lockstep start-up handshake) is answered again."""
+        topics), then the answer. A repeat of the tick (the lockstep start-up handshake) is answered again.
+        ``instructor/done``: the run is over, do not wait for me again."""
         if self.sent_unacked:
             self.sent_unacked = False
             from rclpy.duration import Duration
-            for pub in (self.ir_pub, self.reinf_pub):
+            pubs = [self.ir_pub, self.reinf_pub] + ([self.members_pub] if self.plan is not None else [])
+            for pub in pubs:
                 if not pub.wait_for_all_acked(Duration(seconds=0.5)):
                     self.unacked += 1
                     self.get_logger().warn(f"{pub.topic_name}: not acknowledged within 0.5 s",
                                            throttle_duration_sec=1.0)
-        self.tick_pub.publish(Header(stamp=stamp, frame_id="instructor"))
+        self.tick_pub.publish(Header(stamp=stamp, frame_id=frame_id))
 
     def _decide(self, member: int, msg: Odometry):
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
@@ -136,7 +140,7 @@ class InstructorNode(Node):
     def result(self) -> dict:
         c = self.core
         res = {"size": self.k, "members": len(self.member_ids), "converged": c.tracker.converged,
-               "iterations": c.tracker.iterations, "executed": c.iteration,
+               "iterations": c.tracker.iterations, "executed": c.iteration, "unacknowledged": self.unacked,
                "dialect": {str(i): c.dialect.get(i) for i in range(self.k)}, "history": c.history}
         if self.compose is not None:
             res["compose"] = list(self.compose)
@@ -155,6 +159,7 @@ class InstructorNode(Node):
         c.tracker = ConvergenceTracker(self.k, c.tracker.criterion, c.tracker.rounds, c.tracker.count_verification)
         self.phase_start = c.iteration
         self.members_pub.publish(UInt8MultiArray(data=list(present)))
+        self.sent_unacked = True
         self.get_logger().info(f"troupe now {present}")
 
     def _bootstrap_join(self, t: float):
@@ -175,6 +180,8 @@ class InstructorNode(Node):
 
     def finish_run(self, t: float):
         self.done = True
+        if self.lockstep and self.tick is not None:  # the last reinforcement reaches the simulator, which stops waiting
+            self._answer(self.tick, "instructor/done")
         res = self.result()
         if self.summary_path:
             with open(self.summary_path, "w") as f:

@@ -9,8 +9,10 @@ With its learner node beside it (``learner``), a bundle is answered only once th
 the bundle's ``deliveries`` manifest says came with its tick (the leader's IR code, a follower's radio packets,
 the reinforcement) and the action it chose has come: the action then starts at that tick, the leader's signal
 (acknowledged by the simulator first) goes out in it, and in lockstep the whole IR -> leader -> radio -> follower
-chain is tick-exact. A hold lasts at most ``HOLD_TIMEOUT_S`` of wall time (then the bundle is answered without,
-counted as ``deliveries_missing``).
+chain is tick-exact. The deliveries of a tick are the ones handled since the robot answered the last tick (the
+simulator publishes them only after every answer to the last tick has come), so nothing carries over from one tick
+to the next. A hold gives up after ``HOLD_TIMEOUT_S`` of wall time and answers without them (counted as
+``deliveries_missing`` on ``/diagnostics``, with the learner's unacknowledged radio packets).
 """
 from __future__ import annotations
 
@@ -19,12 +21,14 @@ import time
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Twist, TwistStamped
 from std_msgs.msg import String, UInt8
 
 from learner_nodes.troupe_learner_node import TroupeLearnerNode, parse_compose
 from msgs_json import codec, qos, topics
 from msgs_json.clock_guard import ClockGuard
+from msgs_json.conversions import diagnostics
 from msgs_json.epoch import JumpDetector
 from msgs_json.codec import PayloadError
 from msgs_json.params import Param, declare_params
@@ -65,40 +69,61 @@ class TroupeBehaviourNode(Node):
         self.create_subscription(String, topics.SENSORS, self.on_sensors, qos.SENSOR)
         self.create_subscription(UInt8, topics.TROUPE_ACTION, self.on_action, qos.COMMAND)
         self.learner = None  # the learner node of this process (make_troupe_nodes): bundles wait for its handling
-        self.expected = {"ir": 0, "radio": 0, "reinforcement": 0}  # deliveries named by the bundles, cumulative
+        # the learner's counts (deliveries handled, actions sent) and the actions come, when the last tick was
+        # answered: what a bundle waits for is counted from there
+        self.base: dict[str, int] = {}
+        self.sent_base = self.got_base = 0
         self.actions_got = 0
         self.pending: int | None = None  # an action that came: it starts at the next bundle answered
         self.held: tuple[dict, float] | None = None  # (bundle, wall time) waiting for the learner
         self.deliveries_missing = 0  # bundles answered before the learner had handled their deliveries
         self.create_timer(HOLD_TIMEOUT_S / 4, self._check_held, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.EVENT)
+        self.create_timer(1.0, self.publish_diagnostics)  # simulated seconds
+
+    def publish_diagnostics(self) -> None:
+        vals = {"rejected": self.rejected, "deliveries_missing": self.deliveries_missing,
+                "unstampable_stamps": self.answer.unstampable, **self.clock_guard.counts}
+        if self.learner is not None:
+            vals["radio_unacknowledged"] = self.learner.unacked
+        bad = self.deliveries_missing or vals.get("radio_unacknowledged", 0)
+        self.diag_pub.publish(diagnostics(self.t, [(
+            f"robot_{self.robot_id}: behaviour", DiagnosticStatus.WARN if bad else DiagnosticStatus.OK,
+            "answered ticks before their deliveries were handled" if bad else "ok", vals, f"robot_{self.robot_id}")]))
 
     def attach_learner(self, learner) -> None:
         self.learner = learner
         learner.on_handled = self._check_held
+        self._rebase()
 
-    def _waiting(self) -> bool:
+    def _rebase(self) -> None:
+        ln = self.learner
+        if ln is not None:
+            self.base, self.sent_base, self.got_base = dict(ln.handled), ln.actions_sent, self.actions_got
+
+    def _waiting(self, bundle: dict) -> bool:
+        """Whether the learner has not yet handled what ``bundle``'s manifest names, or its action has not come."""
         ln = self.learner
         if ln is None:
             return False
-        kinds = LEARNER_DELIVERIES.get(ln.role, ())
-        return any(ln.handled[k] < self.expected[k] for k in kinds) or self.actions_got < ln.actions_sent
+        named = bundle.get("deliveries") or {}
+        if any(ln.handled[k] - self.base[k] < int(named.get(k, 0)) for k in LEARNER_DELIVERIES.get(ln.role, ())):
+            return True
+        return ln.actions_sent - self.sent_base > self.actions_got - self.got_base
 
     def _check_held(self) -> None:
         if self.held is None:
             return
-        if not self._waiting():
+        if not self._waiting(self.held[0]):
             bundle, self.held = self.held[0], None
             self._step(bundle)
         elif time.monotonic() - self.held[1] > HOLD_TIMEOUT_S:
             self._release(f"its learner's handling and action not here after {HOLD_TIMEOUT_S:g} s")
 
     def _release(self, why: str) -> None:
-        """Answer the held bundle without what it waited for, and count only what is still to come from here on:
-        a manifest that named more than ever came (a foreign or broken bundle) costs one hold, not every later one."""
+        """Answer the held bundle without what it waited for (the next tick counts from this answer, so a manifest
+        that named what never comes, from a foreign or broken bundle, costs one hold)."""
         bundle, self.held = self.held[0], None
-        ln = self.learner
-        self.expected = {k: min(n, ln.handled[k]) for k, n in self.expected.items()}
-        self.actions_got = max(self.actions_got, ln.actions_sent)
         self.deliveries_missing += 1
         self.get_logger().warn(f"sensor bundle seq {bundle['seq']} answered without {why}", throttle_duration_sec=1.0)
         self._step(bundle)
@@ -117,10 +142,7 @@ class TroupeBehaviourNode(Node):
             return
         if self.held is not None:
             self._release(f"the handling it waited for (bundle seq {bundle['seq']} came first)")
-        for k, n in (bundle.get("deliveries") or {}).items():
-            if k in self.expected:
-                self.expected[k] += int(n)
-        if self._waiting():
+        if self._waiting(bundle):
             self.held = (bundle, time.monotonic())
             return
         self._step(bundle)
@@ -142,6 +164,8 @@ class TroupeBehaviourNode(Node):
         tw = Twist()
         tw.linear.x, tw.angular.z = v, w
         self.answer.send(tw, tick)
+        if tick is not None:
+            self._rebase()  # what the learner handles from now on belongs to the next tick
 
     def on_action(self, msg: UInt8):
         a = int(msg.data)

@@ -310,6 +310,10 @@ class SimNode(Node):
         acknowledged, whatever it decided there). An answer to another tick is counted; it brings an instructor that
         was given up on back."""
         self.handled += 1
+        if msg.frame_id == "instructor/done":  # its run is over: not waited for again
+            self.instructor_lockstep = self.instructor_due = False
+            self.get_logger().info("the instructor is done: no longer waited for")
+            return
         self.instructor_absent = False
         st = msg.stamp
         if (st.sec, st.nanosec) != self.tick_stamp or not self.instructor_due:
@@ -537,12 +541,18 @@ class SimNode(Node):
         A subscription can be discovered before its data path is matched, so the first
         bundles may be lost; without this they would count as lockstep timeouts.
         """
-        deadline = time.monotonic() + float(self.p["startup_timeout_s"])
+        t0 = time.monotonic()
+        deadline = t0 + float(self.p["startup_timeout_s"])
         instructor = lambda: self.instructor_due and not self.instructor_answered  # noqa: E731
+        warned = False
         while rclpy.ok(context=self.context) and time.monotonic() < deadline:
             waiting = [r for r in self.ids if not self.answered[r]]
             if not waiting and not instructor():
                 return
+            if not waiting and not warned and time.monotonic() - t0 > 5.0:
+                warned = True
+                self.get_logger().warn("lockstep_instructor: no answer on /instructor/tick yet (is the instructor "
+                                       "running with --lockstep?); waiting up to startup_timeout_s")
             if waiting:
                 self.publish_tick(self._last_tick, periodic=False)
                 for r in self.ids:

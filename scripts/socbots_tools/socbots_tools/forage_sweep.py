@@ -17,7 +17,7 @@ progress estimator's period and threshold, the weights within the paper's constr
 mechanisms of the basis behaviours, more pucks and a smaller workspace (:data:`MECHANISM_VARIANTS`).
 ``--grid combinations`` draws 40 combinations of 2-4 of those one-at-a-time variants (:func:`combination_grid`).
 ``--grid hardware`` lists the R2's imperfections one at a time: IR dropout and noise, radio loss and latency,
-position-fix noise, wheel slip, slippery bodies, the crowded home at dusk, and all the noise at once
+position-fix noise, wheel slip, slippery bodies, the crowded home at dusk, and the sensing, radio and wheel noise together
 (:data:`HARDWARE_VARIANTS`).
 
 Every trial is kept as one JSON file under ``--cache``; a rerun of the same command computes only the
