@@ -70,8 +70,9 @@ def test_two_robots_exchange_radio_packets_through_the_simulator(ros, procs):
 
 
 def test_killed_robot_is_stopped_by_the_watchdog_and_lockstep_goes_on(ros, procs):
-    sim = procs.start(sim_cmd(2, "--rtf", "max", "--lockstep",
-                              "--ros-args", "-p", "lockstep_timeout_s:=0.5"), name="sim")
+    # the default lockstep timeout (1 s wall): with 0.5 s, a fresh-clone CI run once saw robot_2 too answer later
+    # than the timeout at the kill, marked absent, and stopped by the watchdog while the world raced on at rtf max
+    sim = procs.start(sim_cmd(2, "--rtf", "max", "--lockstep"), name="sim")
     ros.subscribe("/clock", Clock, qos.CLOCK)
     ros.subscribe("/robot_1/ground_truth", Odometry, qos.SENSOR)
     ros.subscribe("/diagnostics", DiagnosticArray)
@@ -100,7 +101,9 @@ def test_killed_robot_is_stopped_by_the_watchdog_and_lockstep_goes_on(ros, procs
         return vals if vals and int(vals["watchdog_stops"]) >= 1 and int(vals["lockstep_timeouts"]) >= 1 else None
     wait_until(counted, 30, "/diagnostics counting robot_1's watchdog stop and lockstep timeout")
     assert other.alive() and sim.alive()
-    assert int(diag_values(ros.got("/diagnostics"), "sim: robot_2")["watchdog_stops"]) == 0
+    survivor = diag_values(ros.got("/diagnostics"), "sim: robot_2")
+    assert int(survivor["watchdog_stops"]) == 0, \
+        f"the surviving robot_2 was stopped too: {survivor}\n{other.describe()}\n{sim.describe()}"
 
 
 def test_bad_input_is_rejected_counted_and_never_stalls_the_world(ros, procs):
