@@ -206,7 +206,7 @@ def test_a_robot_holds_a_bundle_until_the_fix_it_names_has_come_then_answers(con
                     and position.get_subscription_count() >= 1 and test.count_publishers("/robot_1/cmd_vel") >= 1)
         bundle = dict(tick.sensors[1], deliveries={"position": 1, "radio": 0, "ir": 0, "reinforcement": 0})
         sensors.publish(String(data=codec.encode("sensors", bundle)))
-        _spin_until(ex, "held bundle", lambda: robot.held is not None)
+        _spin_until(ex, "held bundle", lambda: robot.hold.held is not None)
         for _ in range(20):
             ex.spin_once(timeout_sec=0.005)
         assert not stepped and not answers, "the robot stepped and answered before its fix came"
@@ -214,11 +214,39 @@ def test_a_robot_holds_a_bundle_until_the_fix_it_names_has_come_then_answers(con
         position.publish(fix_to_pose(fix, tick.time))
         _spin_until(ex, "cmd_vel answer after the fix", lambda: answers)
         assert len(stepped) == 1 and stepped[0] is not None and stepped[0]["x"] == pytest.approx(1.0), stepped
-        assert robot.deliveries_missing == 0
+        assert robot.hold.released == 0
     finally:
         ex.shutdown()
         for n in (test, robot):
             n.destroy_node()
+
+
+def _sink(receive):
+    """A stand-in publisher: what is published goes to ``receive``; every subscriber acknowledges at once."""
+    return type("Sink", (), {"publish": staticmethod(receive), "wait_for_all_acked": staticmethod(lambda d: True),
+                             "topic_name": "sink"})()
+
+
+def _troupe_leader(context):
+    """A troupe leader's behaviour and learner nodes, as its robot process builds them."""
+    from robot_nodes.troupe_node import make_troupe_nodes
+    args = type("A", (), {"id": 1, "role": "leader", "seed": 0, "size": 2})()
+    return make_troupe_nodes(args, context=context)
+
+
+def _bundle(k: int, ir: int) -> dict:
+    """Robot 1's sensor bundle of the k-th tick after a fixed one, its manifest naming ``ir`` IR codes."""
+    from sim_bridge.world import World
+    b0 = World(n_robots=1, seed=2).step().sensors[1]
+    return dict(b0, seq=b0["seq"] + k, stamp=b0["stamp"] + 0.1 * k,
+                deliveries={"position": 0, "radio": 0, "ir": ir, "reinforcement": 0})
+
+
+def _time_out(hold) -> None:
+    """Make the held bundle's hold run out, and let the hold see it."""
+    from robot_nodes.bundle_hold import HOLD_TIMEOUT_S
+    hold.held = (hold.held[0], hold.held[1] - HOLD_TIMEOUT_S - 0.01)
+    hold.poll()
 
 
 def test_a_stamp_a_header_cannot_hold_is_answered_with_the_last_stamp_counted_and_reported(context):
@@ -228,8 +256,8 @@ def test_a_stamp_a_header_cannot_hold_is_answered_with_the_last_stamp_counted_an
     from robot_nodes.forage_node import ForageBehaviourNode
     robot = ForageBehaviourNode(1, policy=None, context=context)
     sent, diags = [], []
-    robot.answer.publisher = type("P", (), {"publish": staticmethod(sent.append)})()
-    robot.diag_pub = type("P", (), {"publish": staticmethod(diags.append)})()
+    robot.answer.publisher = _sink(sent.append)
+    robot.diag_pub = _sink(diags.append)
     try:
         robot.answer.send(Twist(), 2.5)
         robot.answer.send(Twist(), 1e308)
@@ -250,12 +278,8 @@ def test_a_troupe_leader_answers_a_tick_only_after_its_learner_handled_the_ir_it
     has come: the answer to that tick already drives the action, which starts at the tick's stamp, and the packet
     arrives before the answer."""
     from std_msgs.msg import UInt8, UInt8MultiArray
-    from robot_nodes.troupe_node import make_troupe_nodes
-    from sim_bridge.world import World
-    args = type("A", (), {"id": 1, "role": "leader", "seed": 0, "size": 2})()
-    behaviour, learner = make_troupe_nodes(args, context=context)
-    tick = World(n_robots=1, seed=2).step()
-    bundle = dict(tick.sensors[1], deliveries={"position": 0, "radio": 0, "ir": 1, "reinforcement": 0})
+    behaviour, learner = _troupe_leader(context)
+    bundle = _bundle(0, ir=1)
     test = Node("troupe_hold_test", context=context)
     sensors = test.create_publisher(String, "/robot_1/" + topics.SENSORS, qos.SENSOR_PUBLISH)
     ir = test.create_publisher(UInt8, "/robot_1/" + topics.IR_RX, qos.EVENT)
@@ -275,7 +299,7 @@ def test_a_troupe_leader_answers_a_tick_only_after_its_learner_handled_the_ir_it
                     and behaviour.cmd.get_subscription_count() >= 1 and learner.radio_pub.get_subscription_count() >= 1
                     and behaviour.events.get_subscription_count() >= 1)
         sensors.publish(String(data=codec.encode("sensors", bundle)))
-        _spin_until(ex, "the leader holding the bundle that names an IR code", lambda: behaviour.held is not None)
+        _spin_until(ex, "the leader holding the bundle that names an IR code", lambda: behaviour.hold.held is not None)
         assert not answers, "the leader answered the tick before its IR code had come"
         ir.publish(UInt8(data=1))
         _spin_until(ex, "the answer to the held bundle", lambda: answers)
@@ -286,7 +310,7 @@ def test_a_troupe_leader_answers_a_tick_only_after_its_learner_handled_the_ir_it
         assert actions[0]["stamp"] == bundle["stamp"], f"the action started at {actions[0]['stamp']}, not the tick"
         assert answers[0].twist.linear.x != 0 or answers[0].twist.angular.z != 0, \
             f"the answer to the tick does not drive the chosen action: {answers[0].twist}"
-        assert behaviour.deliveries_missing == 0
+        assert behaviour.hold.released == 0
     finally:
         ex.shutdown()
         for n in (test, behaviour, learner):
@@ -296,24 +320,16 @@ def test_a_troupe_leader_answers_a_tick_only_after_its_learner_handled_the_ir_it
 def test_a_troupe_bundle_naming_deliveries_that_never_come_costs_one_hold_not_every_later_one(context):
     """A schema-valid bundle whose manifest names a million IR codes (a foreign publisher, a broken simulator) is
     answered after the hold's timeout; the next bundle, naming none, is answered at once."""
-    from robot_nodes.troupe_node import HOLD_TIMEOUT_S, make_troupe_nodes
-    from sim_bridge.world import World
-    args = type("A", (), {"id": 1, "role": "leader", "seed": 0, "size": 2})()
-    behaviour, learner = make_troupe_nodes(args, context=context)
+    behaviour, learner = _troupe_leader(context)
     sent = []
-    behaviour.answer.publisher = type("P", (), {"publish": staticmethod(sent.append)})()
-    tick = World(n_robots=1, seed=2).step()
-    poisoned = dict(tick.sensors[1], deliveries={"position": 0, "radio": 0, "ir": 10**6, "reinforcement": 0})
-    nxt = dict(tick.sensors[1], seq=tick.sensors[1]["seq"] + 1, stamp=tick.sensors[1]["stamp"] + 0.1,
-               deliveries={"position": 0, "radio": 0, "ir": 0, "reinforcement": 0})
+    behaviour.answer.publisher = _sink(sent.append)
     try:
-        behaviour.on_sensors(String(data=codec.encode("sensors", poisoned)))
-        assert not sent and behaviour.held is not None, "a bundle naming IR codes that have not come was answered"
-        behaviour.held = (behaviour.held[0], behaviour.held[1] - HOLD_TIMEOUT_S - 0.01)  # its hold has timed out
-        behaviour._check_held()
-        assert len(sent) == 1 and behaviour.deliveries_missing == 1
-        behaviour.on_sensors(String(data=codec.encode("sensors", nxt)))
-        assert len(sent) == 2 and behaviour.held is None, "the next bundle waited for the poisoned one's codes"
+        behaviour.on_sensors(String(data=codec.encode("sensors", _bundle(0, ir=10**6))))
+        assert not sent and behaviour.hold.held is not None, "a bundle naming IR codes that have not come was answered"
+        _time_out(behaviour.hold)
+        assert len(sent) == 1 and behaviour.hold.released == 1
+        behaviour.on_sensors(String(data=codec.encode("sensors", _bundle(1, ir=0))))
+        assert len(sent) == 2 and behaviour.hold.held is None, "the next bundle waited for the poisoned one's codes"
     finally:
         for n in (behaviour, learner):
             n.destroy_node()
@@ -323,33 +339,25 @@ def test_after_a_hold_runs_out_a_late_delivery_does_not_free_the_tick_after_next
     """A bundle naming an IR code that is late beyond the hold's timeout is answered without it; the code then
     comes, in the next tick's window (which names none). The tick after that, naming its own code, waits for it."""
     from std_msgs.msg import UInt8
-    from robot_nodes.troupe_node import HOLD_TIMEOUT_S, make_troupe_nodes
-    from sim_bridge.world import World
-    args = type("A", (), {"id": 1, "role": "leader", "seed": 0, "size": 2})()
-    behaviour, learner = make_troupe_nodes(args, context=context)
+    behaviour, learner = _troupe_leader(context)
     sent = []
-    behaviour.answer.publisher = type("P", (), {"publish": staticmethod(sent.append)})()
-    learner.radio_pub = type("P", (), {"publish": staticmethod(lambda m: None),
-                                       "wait_for_all_acked": staticmethod(lambda d: True), "topic_name": "tx"})()
-    learner.action_pub = type("P", (), {"publish": staticmethod(behaviour.on_action)})()
-    b0 = World(n_robots=1, seed=2).step().sensors[1]
+    behaviour.answer.publisher = _sink(sent.append)
+    learner.radio_pub = _sink(lambda m: None)
+    learner.action_pub = _sink(behaviour.on_action)
 
     def bundle(k, ir):
-        return String(data=codec.encode("sensors", dict(b0, seq=b0["seq"] + k, stamp=b0["stamp"] + 0.1 * k,
-                                                        deliveries={"position": 0, "radio": 0, "ir": ir,
-                                                                    "reinforcement": 0})))
+        return String(data=codec.encode("sensors", _bundle(k, ir)))
     try:
         behaviour.on_sensors(bundle(0, 1))
-        behaviour.held = (behaviour.held[0], behaviour.held[1] - HOLD_TIMEOUT_S - 0.01)  # its hold has timed out
-        behaviour._check_held()
-        assert len(sent) == 1 and behaviour.deliveries_missing == 1
+        _time_out(behaviour.hold)
+        assert len(sent) == 1 and behaviour.hold.released == 1
         learner.on_input(UInt8(data=0))  # the late code, and the action the leader chose for it
         behaviour.on_sensors(bundle(1, 0))
         assert len(sent) == 2, "the tick that names no delivery waited"
         behaviour.on_sensors(bundle(2, 1))
-        assert len(sent) == 2 and behaviour.held is not None, "the late code freed a later tick that names its own"
+        assert len(sent) == 2 and behaviour.hold.held is not None, "the late code freed a later tick that names its own"
         learner.on_input(UInt8(data=1))
-        assert len(sent) == 3 and behaviour.held is None, "its own code came, and the tick was still not answered"
+        assert len(sent) == 3 and behaviour.hold.held is None, "its own code came, and the tick was still not answered"
     finally:
         for n in (behaviour, learner):
             n.destroy_node()

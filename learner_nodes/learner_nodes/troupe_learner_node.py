@@ -12,6 +12,7 @@ objects the headless experiments use. This node only converts messages:
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 from rclpy.node import Node
@@ -24,6 +25,7 @@ from msgs_json import codec, qos, radio, topics
 from msgs_json.clock_guard import ClockGuard
 from msgs_json.params import Param, declare_params
 from msgs_json.radio import RadioPacketError
+from msgs_json.rosutil import acknowledged
 
 
 _DEFAULTS = Config()
@@ -54,6 +56,19 @@ def parse_compose(text: str) -> tuple[int, ...]:
     except ValueError:
         raise ValueError(f"compose must be 'D,S' (two integers), got {text!r}") from None
     return d, s
+
+
+def _counts_as(kind: str):
+    """A delivery handler that counts, however it ends, as one ``kind`` delivery handled (``_handled``)."""
+    def wrap(handler):
+        @functools.wraps(handler)
+        def counted(self, msg):
+            try:
+                return handler(self, msg)
+            finally:
+                self._handled(kind)
+        return counted
+    return wrap
 
 
 def member_rng(seed: int, robot_id: int) -> np.random.Generator:
@@ -138,23 +153,15 @@ class TroupeLearnerNode(Node):
         self.action_pub.publish(UInt8(data=action))
 
     def _send_radio(self, pkt: UInt8MultiArray) -> None:
-        """The packet reaches the simulator before the tick is answered (DDS orders no messages across topics)."""
-        from rclpy.duration import Duration
+        """The packet reaches the simulator before the tick is answered. At most a quarter second: this blocks the
+        process's executor, and its behaviour node's hold (0.5 s) and the simulator's lockstep timeout (1 s) must
+        still be able to run out after it."""
         self.radio_pub.publish(pkt)
-        # at most a quarter second: this blocks the process's executor, and its behaviour node's hold (0.5 s) and
-        # the simulator's lockstep timeout (1 s) must still be able to run out after it
-        if not self.radio_pub.wait_for_all_acked(Duration(seconds=0.25)):
+        if not acknowledged(self.radio_pub, 0.25, self.get_logger()):
             self.unacked += 1
-            self.get_logger().warn(f"{self.radio_pub.topic_name}: not acknowledged within 0.25 s",
-                                   throttle_duration_sec=1.0)
 
+    @_counts_as("ir")
     def on_input(self, msg: UInt8):
-        try:
-            self._on_input(msg)
-        finally:
-            self._handled("ir")
-
-    def _on_input(self, msg: UInt8):
         inp = int(msg.data)
         if not 0 <= inp < self.k:
             return self._bad(f"IR input {inp} outside 0..{self.k - 1}; ignored")
@@ -176,13 +183,8 @@ class TroupeLearnerNode(Node):
             self.event("membership", {"present": present})
         self.present = present
 
+    @_counts_as("radio")
     def on_radio(self, msg: UInt8MultiArray):
-        try:
-            self._on_radio(msg)
-        finally:
-            self._handled("radio")
-
-    def _on_radio(self, msg: UInt8MultiArray):
         if not self.present:
             return
         try:
@@ -201,13 +203,8 @@ class TroupeLearnerNode(Node):
         self._send_action(action)
         self.event("choice", {"signal": signal, "action": action, "from": sender})
 
+    @_counts_as("reinforcement")
     def on_reinforcement(self, msg: Int8):
-        try:
-            self._on_reinforcement(msg)
-        finally:
-            self._handled("reinforcement")
-
-    def _on_reinforcement(self, msg: Int8):
         if self.last is None:
             return  # nothing chosen since the last reinforcement (e.g. the signal was lost)
         reward = 1 if int(msg.data) > 0 else 0

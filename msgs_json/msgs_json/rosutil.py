@@ -131,6 +131,17 @@ class SignalHold:
             signal.raise_signal(self.noted[0])
 
 
+def acknowledged(pub, timeout_s: float, logger) -> bool:
+    """Whether every reliable subscriber of ``pub`` (the simulator) has acknowledged what it published, within
+    ``timeout_s`` of wall time; warns, throttled, if not. DDS orders no messages across topics: what goes out
+    with a lockstep answer must have arrived before the answer does."""
+    from rclpy.duration import Duration
+    if pub.wait_for_all_acked(Duration(seconds=timeout_s)):
+        return True
+    logger.warn(f"{pub.topic_name}: not acknowledged within {timeout_s:g} s", throttle_duration_sec=1.0)
+    return False
+
+
 def stopped_by_signal(context=None) -> bool:
     """Whether a RuntimeError out of an executor means only that a signal stopped the process: rclpy's
     deferred signal handler shuts the context down from another thread, and an executor that is making its

@@ -18,11 +18,9 @@ the very objects the headless experiments step.
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 from rclpy.clock import Clock, ClockType
-from rclpy.duration import Duration
 from rclpy.node import Node
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseWithCovarianceStamped, Twist, TwistStamped
@@ -35,7 +33,9 @@ from msgs_json.codec import PayloadError
 from msgs_json.drops import GapCounter
 from msgs_json.epoch import JumpDetector
 from msgs_json.params import declare_dataclass
+from msgs_json.rosutil import acknowledged
 from robot_nodes.foraging import ForagingController, ForagingParams
+from robot_nodes.bundle_hold import HOLD_TIMEOUT_S, BundleHold
 from robot_nodes.lockstep_answer import LockstepAnswer
 from msgs_json.seeding import robot_seed_sequences
 from msgs_json.conversions import diagnostics, pose_to_fix
@@ -47,8 +47,6 @@ def robot_streams(seed: int, robot_id: int) -> tuple[np.random.Generator, np.ran
     return np.random.default_rng(c), np.random.default_rng(lr)
 
 
-# wall seconds a bundle waits for its deliveries, and a gripper command or radio packet for its acknowledgements
-HOLD_TIMEOUT_S = 0.5
 
 
 def missing_deliveries(bundle: dict, have_fix: bool, n_packets: int) -> list[str]:
@@ -111,11 +109,11 @@ class ForageBehaviourNode(Node):
         self.last_seq: int | None = None
         self.last_stamp: float | None = None
         self.answer = LockstepAnswer(self.cmd, robot_id)  # each cmd_vel stamped with the tick it answers
-        # a bundle whose deliveries (its manifest) have not all come yet, and when it came (wall)
-        self.held: tuple[dict, float] | None = None
-        self.deliveries_missing = 0  # bundles stepped without all their deliveries
-        self.unacked = 0  # side commands not acknowledged in time
-        self.create_timer(HOLD_TIMEOUT_S / 4, self._check_held, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        # a bundle whose deliveries (its manifest) have not all come yet; hold.released: stepped without them
+        self.hold = BundleHold(lambda b: missing_deliveries(b, self.fix is not None, len(self.rx)), self._step,
+                               self.get_logger())
+        self.unacked = 0  # side commands not acknowledged in time (HOLD_TIMEOUT_S each)
+        self.create_timer(HOLD_TIMEOUT_S / 4, self.hold.poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._watch_epochs()
         self._watch_drops()
 
@@ -128,14 +126,14 @@ class ForageBehaviourNode(Node):
         if not all(math.isfinite(v) for v in (fix["x"], fix["y"], fix["theta"], *fix["cov"])):
             return self._bad(f"position fix with non-finite values {fix} ignored")
         self.fix = fix
-        self._deliveries_came()
+        self.hold.poll()
 
     def on_radio(self, msg):
         data = bytes(msg.data)
         if len(data) != 6:
             return self._bad(f"radio packet of {len(data)} bytes ignored")
         self.rx.append((data[0] & 0x0F, data))
-        self._deliveries_came()
+        self.hold.poll()
 
     # ---- drops: what the inputs' queues lost, counted and published in /diagnostics ---------------------
     def _watch_drops(self) -> None:
@@ -153,7 +151,7 @@ class ForageBehaviourNode(Node):
         self.create_timer(1.0, self.publish_diagnostics)  # simulated seconds
 
     def publish_diagnostics(self) -> None:
-        vals = {"rejected": self.rejected, "epochs": self.epochs, "deliveries_missing": self.deliveries_missing,
+        vals = {"rejected": self.rejected, "epochs": self.epochs, "deliveries_missing": self.hold.released,
                 "side_commands_unacknowledged": self.unacked, "unstampable_stamps": self.answer.unstampable,
                 **self.clock_guard.counts,
                 **{f"{s}_dropped": self.gaps.dropped[s] for s in ("sensors", "position", "radio_rx")}}
@@ -195,42 +193,16 @@ class ForageBehaviourNode(Node):
         if bundle["seq"] == self.last_seq and bundle["stamp"] == self.last_stamp and not self.epoch_pending:
             self.answer.repeat()  # the same tick again (lockstep start-up): don't step twice
             return
-        held = self.held
-        if held is not None:
-            if bundle["seq"] == held[0]["seq"]:
-                return  # the same tick again (lockstep start-up) while its deliveries are on their way
-            self._release(f"bundle seq {bundle['seq']} came first")
-        if missing_deliveries(bundle, self.fix is not None, len(self.rx)):
-            self.held = (bundle, time.monotonic())
-            return
-        self._step(bundle)
-
-    def _deliveries_came(self) -> None:
-        if self.held is not None and not missing_deliveries(self.held[0], self.fix is not None, len(self.rx)):
-            bundle, self.held = self.held[0], None
-            self._step(bundle)
-
-    def _release(self, why: str) -> None:
-        """Step the held bundle without the deliveries still missing (counted and logged)."""
-        bundle, self.held = self.held[0], None
-        miss = missing_deliveries(bundle, self.fix is not None, len(self.rx))
-        self.deliveries_missing += 1
-        self.get_logger().warn(f"sensor bundle seq {bundle['seq']} stepped without {', '.join(miss)} ({why})",
-                               throttle_duration_sec=1.0)
-        self._step(bundle)
-
-    def _check_held(self) -> None:
-        if self.held is not None and time.monotonic() - self.held[1] > HOLD_TIMEOUT_S:
-            self._release(f"not here after {HOLD_TIMEOUT_S:g} s")
+        if self.hold.holds(bundle["seq"]):
+            return  # the same tick again (lockstep start-up) while its deliveries are on their way
+        self.hold.offer(bundle)
 
     def _publish_side(self, pub, msg) -> None:
-        """A command beside cmd_vel, acknowledged by every reliable subscriber (the simulator) before cmd_vel goes
-        out: DDS orders no messages across topics, and a lockstep simulator steps on cmd_vel."""
+        """A command beside cmd_vel, acknowledged by the simulator before cmd_vel goes out: a lockstep simulator
+        steps on cmd_vel."""
         pub.publish(msg)
-        if not pub.wait_for_all_acked(Duration(seconds=HOLD_TIMEOUT_S)):
+        if not acknowledged(pub, HOLD_TIMEOUT_S, self.get_logger()):
             self.unacked += 1
-            self.get_logger().warn(f"{pub.topic_name}: not acknowledged within {HOLD_TIMEOUT_S:g} s",
-                                   throttle_duration_sec=1.0)
 
     def _step(self, bundle: dict) -> None:
         self.gaps.see("sensors", bundle["seq"])

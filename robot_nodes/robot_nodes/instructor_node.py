@@ -19,6 +19,7 @@ from std_msgs.msg import Header, Int8, String, UInt8, UInt8MultiArray
 
 from learner_nodes.language import Config, ConvergenceTracker, InputSource, Task
 from msgs_json import codec, qos, radio, topics
+from msgs_json.rosutil import acknowledged
 from robot_nodes.troupe import MOTIONS, InstructorCore, InstructorSchedule
 from msgs_json.conversions import yaw_of
 
@@ -95,13 +96,8 @@ class InstructorNode(Node):
         ``instructor/done``: the run is over, do not wait for me again."""
         if self.sent_unacked:
             self.sent_unacked = False
-            from rclpy.duration import Duration
             pubs = [self.ir_pub, self.reinf_pub] + ([self.members_pub] if self.plan is not None else [])
-            for pub in pubs:
-                if not pub.wait_for_all_acked(Duration(seconds=0.5)):
-                    self.unacked += 1
-                    self.get_logger().warn(f"{pub.topic_name}: not acknowledged within 0.5 s",
-                                           throttle_duration_sec=1.0)
+            self.unacked += sum(not acknowledged(pub, 0.5, self.get_logger()) for pub in pubs)
         self.tick_pub.publish(Header(stamp=stamp, frame_id=frame_id))
 
     def _decide(self, member: int, msg: Odometry):

@@ -11,13 +11,13 @@ the reinforcement) and the action it chose has come: the action then starts at t
 (acknowledged by the simulator first) goes out in it, and in lockstep the whole IR -> leader -> radio -> follower
 chain is tick-exact. The deliveries of a tick are the ones handled since the robot answered the last tick (the
 simulator publishes them only after every answer to the last tick has come), so nothing carries over from one tick
-to the next. A hold gives up after ``HOLD_TIMEOUT_S`` of wall time and answers without them (counted as
-``deliveries_missing`` on ``/diagnostics``, with the learner's unacknowledged radio packets).
+to the next. The hold is :class:`robot_nodes.bundle_hold.BundleHold`, as the foraging robot's: after
+``HOLD_TIMEOUT_S`` of wall time it answers without them (counted as ``deliveries_missing`` on ``/diagnostics``,
+with the learner's unacknowledged radio packets).
 """
 from __future__ import annotations
 
 import dataclasses
-import time
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -32,6 +32,7 @@ from msgs_json.conversions import diagnostics
 from msgs_json.epoch import JumpDetector
 from msgs_json.codec import PayloadError
 from msgs_json.params import Param, declare_params
+from robot_nodes.bundle_hold import HOLD_TIMEOUT_S, BundleHold
 from robot_nodes.lockstep_answer import LockstepAnswer
 from robot_nodes.troupe import MotionPlan
 
@@ -42,7 +43,6 @@ PARAMETERS = {
 }
 
 
-HOLD_TIMEOUT_S = 0.5  # wall seconds a bundle waits for its learner's handling and action
 # the deliveries each role's learner handles (TroupeLearnerNode subscribes to these)
 LEARNER_DELIVERIES = {"leader": ("ir", "reinforcement"), "follower": ("radio", "reinforcement")}
 
@@ -75,25 +75,25 @@ class TroupeBehaviourNode(Node):
         self.sent_base = self.got_base = 0
         self.actions_got = 0
         self.pending: int | None = None  # an action that came: it starts at the next bundle answered
-        self.held: tuple[dict, float] | None = None  # (bundle, wall time) waiting for the learner
-        self.deliveries_missing = 0  # bundles answered before the learner had handled their deliveries
-        self.create_timer(HOLD_TIMEOUT_S / 4, self._check_held, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        # a bundle waiting for its learner; hold.released: answered before the learner had handled its deliveries
+        self.hold = BundleHold(self._missing, self._step, self.get_logger())
+        self.create_timer(HOLD_TIMEOUT_S / 4, self.hold.poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.EVENT)
         self.create_timer(1.0, self.publish_diagnostics)  # simulated seconds
 
     def publish_diagnostics(self) -> None:
-        vals = {"rejected": self.rejected, "deliveries_missing": self.deliveries_missing,
+        vals = {"rejected": self.rejected, "deliveries_missing": self.hold.released,
                 "unstampable_stamps": self.answer.unstampable, **self.clock_guard.counts}
         if self.learner is not None:
             vals["radio_unacknowledged"] = self.learner.unacked
-        bad = self.deliveries_missing or vals.get("radio_unacknowledged", 0)
+        bad = self.hold.released or vals.get("radio_unacknowledged", 0)
         self.diag_pub.publish(diagnostics(self.t, [(
             f"robot_{self.robot_id}: behaviour", DiagnosticStatus.WARN if bad else DiagnosticStatus.OK,
             "answered ticks before their deliveries were handled" if bad else "ok", vals, f"robot_{self.robot_id}")]))
 
     def attach_learner(self, learner) -> None:
         self.learner = learner
-        learner.on_handled = self._check_held
+        learner.on_handled = self.hold.poll
         self._rebase()
 
     def _rebase(self) -> None:
@@ -101,32 +101,19 @@ class TroupeBehaviourNode(Node):
         if ln is not None:
             self.base, self.sent_base, self.got_base = dict(ln.handled), ln.actions_sent, self.actions_got
 
-    def _waiting(self, bundle: dict) -> bool:
-        """Whether the learner has not yet handled what ``bundle``'s manifest names, or its action has not come."""
+    def _missing(self, bundle: dict) -> list[str]:
+        """What the learner has not yet handled of what ``bundle``'s manifest names, and whether its action has not
+        come (counted from the answer to the last tick: a manifest that named what never comes, from a foreign or
+        broken bundle, costs one hold)."""
         ln = self.learner
         if ln is None:
-            return False
+            return []
         named = bundle.get("deliveries") or {}
-        if any(ln.handled[k] - self.base[k] < int(named.get(k, 0)) for k in LEARNER_DELIVERIES.get(ln.role, ())):
-            return True
-        return ln.actions_sent - self.sent_base > self.actions_got - self.got_base
-
-    def _check_held(self) -> None:
-        if self.held is None:
-            return
-        if not self._waiting(self.held[0]):
-            bundle, self.held = self.held[0], None
-            self._step(bundle)
-        elif time.monotonic() - self.held[1] > HOLD_TIMEOUT_S:
-            self._release(f"its learner's handling and action not here after {HOLD_TIMEOUT_S:g} s")
-
-    def _release(self, why: str) -> None:
-        """Answer the held bundle without what it waited for (the next tick counts from this answer, so a manifest
-        that named what never comes, from a foreign or broken bundle, costs one hold)."""
-        bundle, self.held = self.held[0], None
-        self.deliveries_missing += 1
-        self.get_logger().warn(f"sensor bundle seq {bundle['seq']} answered without {why}", throttle_duration_sec=1.0)
-        self._step(bundle)
+        miss = [f"its learner's handling of {n} {k} deliveries" for k in LEARNER_DELIVERIES.get(ln.role, ())
+                if (n := int(named.get(k, 0)) - (ln.handled[k] - self.base[k])) > 0]
+        if ln.actions_sent - self.sent_base > self.actions_got - self.got_base:
+            miss.append("its learner's action")
+        return miss
 
     def on_sensors(self, msg: String):
         try:
@@ -137,15 +124,10 @@ class TroupeBehaviourNode(Node):
             self._answer(None)
             return
         if self.answer.is_repeat(bundle["seq"], bundle["stamp"]):  # the same tick again (lockstep start-up)
-            if self.held is None:
+            if self.hold.held is None:
                 self.answer.repeat()
             return
-        if self.held is not None:
-            self._release(f"the handling it waited for (bundle seq {bundle['seq']} came first)")
-        if self._waiting(bundle):
-            self.held = (bundle, time.monotonic())
-            return
-        self._step(bundle)
+        self.hold.offer(bundle)
 
     def _step(self, bundle: dict) -> None:
         self.t = float(bundle["stamp"])
@@ -175,7 +157,7 @@ class TroupeBehaviourNode(Node):
             self.get_logger().warn(f"action {a} unknown; ignored", throttle_duration_sec=1.0)
         else:
             self.pending = a
-        self._check_held()
+        self.hold.poll()
 
     def _begin(self, a: int) -> None:
         self.plan.begin(a, self.t)

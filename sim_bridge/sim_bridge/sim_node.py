@@ -321,6 +321,10 @@ class SimNode(Node):
             return
         self.instructor_answered = True
 
+    def instructor_pending(self) -> bool:
+        """Whether the lockstep instructor owes an answer to this tick (it may have been given up on: absent)."""
+        return self.instructor_due and not self.instructor_answered
+
     # ---- the loop ------------------------------------------------------------------------------------
     def wait_for_robots(self, executor) -> None:
         deadline = time.monotonic() + float(self.p["startup_timeout_s"])
@@ -390,7 +394,7 @@ class SimNode(Node):
         deadline = time.monotonic() + float(self.p["lockstep_timeout_s"])
         while rclpy.ok(context=self.context):
             waiting = [r for r in self.ids if not self.answered[r] and r not in self.absent]
-            instructor = self.instructor_due and not self.instructor_answered and not self.instructor_absent
+            instructor = self.instructor_pending() and not self.instructor_absent
             if not waiting and not instructor:
                 break
             if time.monotonic() > deadline:
@@ -543,11 +547,10 @@ class SimNode(Node):
         """
         t0 = time.monotonic()
         deadline = t0 + float(self.p["startup_timeout_s"])
-        instructor = lambda: self.instructor_due and not self.instructor_answered  # noqa: E731
         warned = False
         while rclpy.ok(context=self.context) and time.monotonic() < deadline:
             waiting = [r for r in self.ids if not self.answered[r]]
-            if not waiting and not instructor():
+            if not waiting and not self.instructor_pending():
                 return
             if not waiting and not warned and time.monotonic() - t0 > 5.0:
                 warned = True
@@ -558,11 +561,11 @@ class SimNode(Node):
                 for r in self.ids:
                     if r not in waiting:
                         self.answered[r] = True
-            if instructor():
+            if self.instructor_pending():
                 for r, msg in self._last_truths:
                     self.pub[r, "truth"].publish(msg)
             end = time.monotonic() + 0.1
-            while time.monotonic() < end and (not all(self.answered.values()) or instructor()):
+            while time.monotonic() < end and (not all(self.answered.values()) or self.instructor_pending()):
                 executor.spin_once(timeout_sec=0.02)
 
     def real_time_factor(self) -> float:
