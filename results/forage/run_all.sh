@@ -8,6 +8,9 @@ mkdir -p $R/variant_preset_stop7 $R/sweep $R/sweep_premise_region $R/sweep_premi
 nice -n 10 socbots forage ablate --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-ablate --out $R --json > $R/ablate_stdout.json
 # the learning premise: mean reinforcement per social choice when every behaviour is chosen at random
 nice -n 10 socbots forage signals --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-signals --out $R --json > $R/signals_stdout.json
+# the physical premise: what each choice does to the two robots that meet (random choices, the same trials' seeds)
+nice -n 10 socbots forage encounters --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-encounters --out $R --json > $R/encounters_stdout.json
+nice -n 10 socbots forage encounters --preset stop7 --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-encounters --out $R/variant_preset_stop7 --json > $R/variant_preset_stop7/encounters_stdout.json
 # Fig. 4: A_d, A_do and A_dov, 10 trials of 30 simulated minutes each
 nice -n 10 socbots forage learn --reinforcement all --trials 10 --minutes 30 --seed 0 --workers 2 --out $R --json > $R/learn_stdout.json
 # the control experiment on the paper's measure (first deliveries, censored), 10 paired seeds
@@ -20,6 +23,7 @@ nice -n 10 socbots forage control --preset stop7 --seeds 10 --minutes 30 --seed 
 mkdir -p $R/variant_preset_interference
 nice -n 10 socbots forage ablate --preset interference --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-ablate --out $R/variant_preset_interference --json > $R/variant_preset_interference/ablate_stdout.json
 nice -n 10 socbots forage signals --preset interference --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-signals --out $R/variant_preset_interference --json > $R/variant_preset_interference/signals_stdout.json
+nice -n 10 socbots forage encounters --preset interference --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-encounters --out $R/variant_preset_interference --json > $R/variant_preset_interference/encounters_stdout.json
 nice -n 10 socbots forage learn --preset interference --reinforcement all --trials 10 --minutes 30 --seed 0 --workers 2 --out $R/variant_preset_interference --json > $R/variant_preset_interference/learn_stdout.json
 # the sensitivity study: each open magnitude at half and double its default (A_dov, 2 trials each)
 nice -n 10 socbots forage sweep --grid region --functions A_dov --trials 2 --minutes 30 --seed 0 --workers 2 --cache runs/cache/forage-sweep --out $R/sweep --json > $R/sweep/sweep_stdout.json

@@ -102,6 +102,16 @@ def register(subparsers) -> None:
                     help="reinforcement function whose signals are summed (default A_dov)")
     sg.set_defaults(func=_signals)
 
+    en = _cached_parser(sub, "encounters", "the physical premise: what each social choice does to the two robots "
+                        "that meet", "socbots_tools.forage_encounters")
+    en.add_argument("--trials", type=int, default=6, help="trials (default 6)")
+    en.add_argument("--minutes", type=float, default=20.0, help="simulated minutes per trial (default 20)")
+    en.add_argument("--window", type=float, default=10.0, help="seconds after an onset over which both robots' "
+                    "progress is counted (default 10: the credit window)")
+    en.add_argument("--joint", default="too_near_moving", help="condition whose joint-choice table is printed "
+                    "(default too_near_moving)")
+    en.set_defaults(func=_encounters)
+
     sw = _cached_parser(sub, "sweep", "the sensitivity study: every variant of a grid for A_d, A_do and A_dov",
                         "socbots_tools.forage_sweep")
     sw.add_argument("--grid", required=True, help="grid JSON file, 'region' (each open magnitude at half and "
@@ -285,24 +295,47 @@ def _ablate(args) -> int:
     return 0
 
 
-def _signals(args) -> int:
-    from socbots_tools.forage_signals import format_table, run_signals
+def _random_choice_run(args, what: str, run, **kw) -> dict | None:
+    """Run a random-choice premise measure (``forage signals``, ``forage encounters``) with the common options, write
+    ``<what>.json``; with ``--json`` print it and return None, else return it for the caller to print."""
     forage, learner, cfg = _overrides(args)
-    out_dir, cache = _out_and_cache(args, "signals")
+    out_dir, cache = _out_and_cache(args, what)
     from socbots_tools.executor import executor_from_args
     with executor_from_args(args, args.workers) as ex:
-        res = run_signals(args.trials, seed0=args.seed, minutes=args.minutes, function=args.reinforcement,
-                          workers=args.workers, progress=_progress(args), cache_dir=cache, forage=forage,
-                          learner=learner, config_overrides=cfg, executor=ex)
-    res.update(experiment="signals", command=" ".join(["socbots"] + sys.argv[1:]),
+        res = run(args.trials, seed0=args.seed, minutes=args.minutes, workers=args.workers, progress=_progress(args),
+                  cache_dir=cache, forage=forage, learner=learner, config_overrides=cfg, executor=ex, **kw)
+    res.update(experiment=what, command=" ".join(["socbots"] + sys.argv[1:]),
                params={"forage": forage, "learner": learner, "config": cfg})
-    _write(out_dir, "signals.json", res)
+    _write(out_dir, f"{what}.json", res)
     if args.json:
         print(json.dumps(res))
-    else:
+        return None
+    return res
+
+
+def _signals(args) -> int:
+    from socbots_tools.forage_signals import format_table, run_signals
+    res = _random_choice_run(args, "signals", run_signals, function=args.reinforcement)
+    if res is not None:
         print(format_table(res))
         print(f"desired behaviour earns the most in {res['desired_best_in']}/6 conditions; every alternative "
               f"earns less than nothing in {res['alternatives_negative_in']}/6")
+    return 0
+
+
+def _encounters(args) -> int:
+    from socbots_tools.forage_encounters import PEER_CONDITIONS, format_joint, format_table, run_encounters
+    if args.window <= 0:
+        raise SystemExit(f"--window must be > 0 s, got {args.window}")
+    if args.joint not in PEER_CONDITIONS:
+        raise SystemExit(f"--joint must be one of {list(PEER_CONDITIONS)}, got {args.joint!r}")
+    res = _random_choice_run(args, "encounters", run_encounters, window_s=args.window)
+    if res is not None:
+        print(format_table(res))
+        print()
+        print(format_joint(res, args.joint))
+        print(f"the desired behaviour gives the pair the most progress in {res['desired_best_for_pair_in']}/4 "
+              f"conditions with a peer, the robot itself in {res['desired_best_for_me_in']}/4")
     return 0
 
 

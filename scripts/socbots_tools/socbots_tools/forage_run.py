@@ -134,12 +134,18 @@ class TrialRecorder:
         self.episode_stats: dict[str, list] = {}  # "c:b" -> [n, sum, sum of squares] of the direct sum per episode
         self.by_source: dict[str, dict] = {}      # source -> "c:b" -> summed matrix contribution (all robots)
         self.ctrl_s = 0.0                         # wall time in the controllers and learners
+        self.encounters = None                    # the judge's encounter record (spec.encounters_s > 0)
+        if spec.encounters_s > 0:
+            from socbots_tools.encounter_log import EncounterLog
+            self.encounters = EncounterLog(world, ctrls, spec.encounters_s, 2.0 * world.config["robot"]["radius"])
 
     def controller_events(self, rid: int, events: list[dict]) -> None:
         for ev in events:
             self.event_counts[ev["event"]] = self.event_counts.get(ev["event"], 0) + 1
             if ev["event"] == "social_condition" and len(self.decisions.get(rid, ())) < self.spec.first_decisions:
                 self.decisions.setdefault(rid, []).append(decision(ev))
+            if ev["event"] == "social_condition" and self.encounters is not None:
+                self.encounters.onset(ev["stamp"], rid, ev)
             if ev["event"] == "social_episode_end":
                 _acc(self.episode_stats, f"{ev['condition']}:{ev['behaviour']}", ev["reinforcement"])
 
@@ -153,6 +159,8 @@ class TrialRecorder:
     def after_tick(self, t: float) -> bool:
         """Record this tick; True when the trial is over."""
         spec, world = self.spec, self.world
+        if self.encounters is not None:
+            self.encounters.tick(t)
         home = world.pucks_at_home()
         if self.t80 is None and home >= 0.8 * self.n_pucks:
             self.t80 = t
@@ -201,6 +209,8 @@ class TrialRecorder:
             res.update(self._learning(t, res["robots"]))
         if self.snapshot is not None:
             res["snapshot"] = self.snapshot
+        if self.encounters is not None:
+            res["encounters"] = self.encounters.result()
         if spec.first_decisions:
             res["first_decisions"] = {str(rid): self.decisions.get(rid, []) for rid in world.robot_ids}
         return res

@@ -73,6 +73,7 @@ class TrialConfig:
     checkpoint_dir: str | None = None           # write learner checkpoints at the end
     policy: dict | None = None                  # mode "fixed": condition -> behaviour (missing: greedy base)
     first_decisions: int = 0                    # keep each robot's first N social decisions (time, condition, choice)
+    encounters_s: float = 0.0                   # > 0: the judge records each peer encounter over this window, s
     graph: GraphOptions | None = None           # None: headless
     troupe: TroupeOptions | None = None         # the embodied troupe
 
@@ -98,10 +99,11 @@ class TrialConfig:
     def key(self) -> str:
         """A stable name for a headless trial: the hash of everything that defines it (resumable sweeps).
 
-        Fields at their empty defaults that came after the trial caches (graph, troupe, first_decisions) are left
-        out, so a headless trial's key is what it was before they existed and existing caches stay valid."""
+        Fields at their empty defaults that came after the trial caches (graph, troupe, first_decisions,
+        encounters_s) are left out, so a headless trial's key is what it was before they existed and existing caches
+        stay valid."""
         d = self.to_dict()
-        for k in ("graph", "troupe", "first_decisions"):
+        for k in ("graph", "troupe", "first_decisions", "encounters_s"):
             if not d.get(k):
                 d.pop(k)
         return f"{self.mode}_seed{self.seed}_{stable_hash(d)}"

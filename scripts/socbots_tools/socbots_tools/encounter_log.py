@@ -1,0 +1,92 @@
+"""The judge's record of the peer encounters of one headless trial (``forage encounters``). No ROS.
+
+Fed by :class:`~socbots_tools.forage_run.TrialRecorder` when a trial's ``encounters_s`` is above zero; reads ground
+truth and the controllers' counters, which the robots never see. :mod:`socbots_tools.forage_encounters` pools and
+reports it.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from learner_nodes.social import CONDITIONS
+
+#: the peer's own choice about me counts as its answer to this onset if its episode began this close to it, s
+PAIR_S = 1.0
+#: "on a collision course": the centres would come within two robot radii within this long, s
+COURSE_S = 5.0
+PEER_CONDITIONS = tuple(c for c in CONDITIONS if c.startswith(("near_", "too_near_")))
+#: per key, the running sums kept (n and the sums of the values and of their squares)
+FIELDS = ("n", "me", "me2", "peer", "peer2", "pair", "pair2", "collisions", "interference_me", "interference_peer")
+
+
+def _net(ctrl) -> int:
+    return ctrl.stats["direct_plus"] - ctrl.stats["direct_minus"]
+
+
+def _interference(ctrl) -> float:
+    return float(sum(ctrl.stats["interference_s"].values()))
+
+
+def collision_course(a: dict, b: dict, within_m: float, horizon_s: float = COURSE_S) -> bool:
+    """Whether two bodies (ground truth dicts with x, y, theta, v) closing at their present velocities come within
+    ``within_m`` (centre distance) in the next ``horizon_s``."""
+    va = np.array([a["v"] * math.cos(a["theta"]), a["v"] * math.sin(a["theta"])])
+    vb = np.array([b["v"] * math.cos(b["theta"]), b["v"] * math.sin(b["theta"])])
+    dp = np.array([b["x"] - a["x"], b["y"] - a["y"]])
+    dv = vb - va
+    vv = float(dv @ dv)
+    if vv < 1e-12 or float(dp @ dv) >= 0.0:  # not closing
+        return False
+    tc = min(horizon_s, -float(dp @ dv) / vv)
+    return bool(np.linalg.norm(dp + dv * tc) < within_m)
+
+
+class EncounterLog:
+    """The judge's record of the encounters of one headless trial (:class:`~socbots_tools.forage_run.TrialRecorder`
+    feeds it). Ground truth and the controllers' counters only; the robots never see it."""
+
+    def __init__(self, world, ctrls: dict, window_s: float, within_m: float):
+        self.world, self.ctrls, self.window_s, self.within_m = world, ctrls, float(window_s), float(within_m)
+        self.open: list[dict] = []
+        self.sums: dict[str, list[float]] = {}
+
+    def onset(self, t: float, rid: int, ev: dict) -> None:
+        """A ``social_condition`` event of robot ``rid``."""
+        peer = (ev.get("detail") or {}).get("peer")
+        if ev["condition"] not in PEER_CONDITIONS or peer is None or ev["behaviour"] is None:
+            return
+        w, me, other = self.world, self.ctrls[rid], self.ctrls[peer]
+        self.open.append({"t": t, "me": rid, "peer": peer, "c": ev["condition"], "b": ev["behaviour"], "pb": None,
+                          "course": collision_course(w.ground_truth(rid), w.ground_truth(peer), self.within_m),
+                          "net_me": _net(me), "net_peer": _net(other), "int_me": _interference(me),
+                          "int_peer": _interference(other), "coll": w.stats[rid]["robot_collisions"]})
+
+    def tick(self, t: float) -> None:
+        keep = []
+        for e in self.open:
+            if e["pb"] is None and t - e["t"] >= PAIR_S:
+                e["pb"] = next((b for c, b, p, t0 in reversed(self.ctrls[e["peer"]].recent_eps)
+                                if p == e["me"] and abs(t0 - e["t"]) <= PAIR_S), "none")
+            if t - e["t"] >= self.window_s - 1e-9:
+                self._close(e)
+            else:
+                keep.append(e)
+        self.open = keep
+
+    def _close(self, e: dict) -> None:
+        me, other = self.ctrls[e["me"]], self.ctrls[e["peer"]]
+        dm, dp = _net(me) - e["net_me"], _net(other) - e["net_peer"]
+        vals = (1, dm, dm * dm, dp, dp * dp, dm + dp, (dm + dp) ** 2,
+                self.world.stats[e["me"]]["robot_collisions"] - e["coll"],
+                _interference(me) - e["int_me"], _interference(other) - e["int_peer"])
+        key = f"{e['c']}|{e['b']}|{e['pb'] or 'none'}|{int(e['course'])}"
+        acc = self.sums.setdefault(key, [0.0] * len(FIELDS))
+        for i, v in enumerate(vals):
+            acc[i] += v
+
+    def result(self) -> dict:
+        """Onsets whose window had not ended when the trial did are left out."""
+        return {"window_s": self.window_s, "within_m": self.within_m, "fields": list(FIELDS),
+                "sums": {k: [round(v, 6) for v in s] for k, s in sorted(self.sums.items())}}

@@ -1,0 +1,139 @@
+"""``socbots forage encounters``: the judge's record of what a social choice does to the two robots that meet."""
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+
+import pytest
+
+from socbots_tools.encounter_log import FIELDS, PAIR_S, EncounterLog, collision_course
+from socbots_tools.forage_encounters import format_joint, format_table, summarize
+from socbots_tools.trial import TrialConfig
+
+
+def _body(x, y, theta, v):
+    return {"x": x, "y": y, "theta": theta, "v": v, "w": 0.0}
+
+
+def test_collision_course_needs_closing_centres_that_come_within_the_distance_in_time():
+    assert collision_course(_body(0, 0, 0.0, 0.2), _body(2, 0, math.pi, 0.2), 0.3), "head-on"
+    assert not collision_course(_body(0, 0, math.pi, 0.2), _body(2, 0, 0.0, 0.2), 0.3), "moving apart"
+    assert not collision_course(_body(0, 0, 0.0, 0.2), _body(0, 1, 0.0, 0.2), 0.3), "side by side, parallel"
+    assert not collision_course(_body(0, 0, 0.0, 0.2), _body(2, 0.5, math.pi, 0.2), 0.3), "passing 0.5 m apart"
+    assert not collision_course(_body(0, 0, 0.0, 0.05), _body(4, 0, math.pi, 0.05), 0.3), "meet after 5 s"
+    assert collision_course(_body(0, 0, 0.0, 0.2), _body(1.0, 0, 0.0, 0.0), 0.3), "driving into a stopped robot"
+
+
+class _Ctrl:
+    def __init__(self):
+        self.stats = {"direct_plus": 0, "direct_minus": 0, "interference_s": {"avoid": 0.0, "yield": 0.0}}
+        self.recent_eps: list[tuple] = []
+
+
+class _World:
+    def __init__(self, poses):
+        self.poses = poses
+        self.stats = {rid: {"robot_collisions": 0} for rid in poses}
+
+    def ground_truth(self, rid):
+        return self.poses[rid]
+
+
+def _onset(log, t, rid, peer, b, condition="too_near_moving"):
+    log.onset(t, rid, {"event": "social_condition", "condition": condition, "behaviour": b,
+                       "detail": {"peer": peer}})
+
+
+def test_an_encounter_pairs_the_peers_choice_and_sums_both_robots_progress_over_the_window():
+    world = _World({1: _body(0, 0, 0.0, 0.2), 2: _body(0.5, 0, math.pi, 0.2)})
+    ctrls = {1: _Ctrl(), 2: _Ctrl()}
+    log = EncounterLog(world, ctrls, window_s=10.0, within_m=0.3)
+    _onset(log, 5.0, 1, 2, "yield")
+    _onset(log, 5.0, 1, None, "yield")                              # no peer: not an encounter
+    _onset(log, 5.0, 1, 2, "store", condition="finding_food")       # not a condition with a peer
+    ctrls[2].recent_eps.append(("too_near_moving", "proceed", 1, 5.3))  # the peer's own choice about robot 1
+    ctrls[2].recent_eps.append(("near_moving", "store", 3, 5.3))        # ... and one about another robot
+    ctrls[1].stats["direct_minus"] += 1                             # the yielder: one regress
+    ctrls[2].stats["direct_plus"] += 4                              # the peer passes: four progress events
+    ctrls[1].stats["interference_s"]["yield"] += 2.0
+    world.stats[1]["robot_collisions"] += 1
+    log.tick(5.0 + PAIR_S)
+    log.tick(14.9)
+    assert log.sums == {}, "closed before its window ended"
+    log.tick(15.0)
+    ctrls[2].stats["direct_plus"] += 100                            # after the window: not counted
+    log.tick(16.0)
+    assert list(log.sums) == ["too_near_moving|yield|proceed|1"], log.sums
+    s = dict(zip(FIELDS, log.sums["too_near_moving|yield|proceed|1"]))
+    assert s == {"n": 1, "me": -1, "me2": 1, "peer": 4, "peer2": 16, "pair": 3, "pair2": 9, "collisions": 1,
+                 "interference_me": 2.0, "interference_peer": 0.0}
+
+
+def test_a_peer_that_chose_nothing_about_me_near_the_onset_counts_as_none():
+    world = _World({1: _body(0, 0, 0.0, 0.2), 2: _body(0, 0.5, 0.0, 0.2)})
+    ctrls = {1: _Ctrl(), 2: _Ctrl()}
+    log = EncounterLog(world, ctrls, window_s=2.0, within_m=0.3)
+    _onset(log, 10.0, 1, 2, "proceed")
+    ctrls[2].recent_eps.append(("too_near_moving", "yield", 1, 10.0 - PAIR_S - 0.5))  # too early to answer it
+    log.tick(10.0 + PAIR_S)
+    log.tick(12.0)
+    assert list(log.sums) == ["too_near_moving|proceed|none|0"], "parallel robots are not on a collision course"
+
+
+def _trial(rows: dict[str, tuple]) -> dict:
+    """A trial result whose encounter sums hold, per key, n onsets with the same (me, peer) each."""
+    sums = {}
+    for key, (n, me, peer) in rows.items():
+        sums[key] = [n, n * me, n * me * me, n * peer, n * peer * peer, n * (me + peer), n * (me + peer) ** 2, 0, 0, 0]
+    return {"seed": 0, "encounters": {"window_s": 10.0, "within_m": 0.3, "fields": list(FIELDS), "sums": sums}}
+
+
+def test_summary_pools_trials_by_my_choice_and_judges_the_desired_behaviour_for_the_pair_and_for_me():
+    t = _trial({"too_near_moving|yield|proceed|1": (10, 0.0, 3.0),      # my yield lets the peer through
+                "too_near_moving|proceed|proceed|1": (10, 1.0, 0.0),    # both going on: the peer is held up
+                "too_near_moving|store|none|0": (4, 1.5, 0.0),
+                "too_near_moving|broadcast|yield|0": (4, 0.5, 0.5),
+                "near_moving|yield|none|0": (5, 0.0, 0.0)})
+    res = summarize([t, t])
+    r = res["conditions"]["too_near_moving"]
+    assert r["by_choice"]["yield"]["n"] == 20 and r["by_choice"]["yield"]["pair"] == pytest.approx(3.0)
+    assert r["by_choice"]["yield"]["pair_se"] == pytest.approx(0.0)
+    assert r["desired_best_for_pair"] and not r["desired_best_for_me"], "yield costs me, pays the pair"
+    assert r["margin_for_me"]["best_alternative"] == "store"
+    assert r["margin_for_pair"] == {"best_alternative": "store", "diff": pytest.approx(1.5), "se": pytest.approx(0.0)}
+    assert r["peer_goes_on"]["yield"]["pair"] == pytest.approx(3.0) and r["peer_goes_on"]["go_on"]["n"] == 20
+    assert r["collision_course"]["store"] is None and r["collision_course"]["proceed"]["n"] == 20
+    assert res["conditions"]["near_moving"]["by_choice"]["proceed"] is None
+    assert res["desired_best_for_pair_in"] == 1
+    assert "| too_near_moving | yield (desired) | 20 |" in format_table(res)
+    assert "+3.00 ±0.00 (20)" in format_joint(res, "too_near_moving")
+
+
+def test_summary_refuses_a_trial_without_an_encounter_record():
+    with pytest.raises(ValueError, match="no encounter record"):
+        summarize([{"seed": 3, "robots": {}}])
+
+
+def test_encounter_window_changes_the_trial_key_and_its_default_keeps_the_old_keys():
+    base = TrialConfig(mode="A_dov", seed=1)
+    assert TrialConfig(mode="A_dov", seed=1, encounters_s=0.0).key() == base.key()
+    assert TrialConfig(mode="A_dov", seed=1, encounters_s=10.0).key() != base.key()
+
+
+def test_forage_encounters_cli_measures_every_condition_with_a_peer(spawns, tmp_path):
+    from graph import SOCBOTS
+    from msgs_json.rosenv import child_env
+    out = subprocess.run([SOCBOTS, "forage", "encounters", "--trials", "1", "--minutes", "2", "--window", "5",
+                          "--out", str(tmp_path / "en"), "--json", "--quiet", "--workers", "1"],
+                         capture_output=True, text=True, timeout=300, env=child_env())
+    assert out.returncode == 0, out.stderr[-2000:]
+    res = json.loads(out.stdout)
+    assert sorted(res["conditions"]) == ["near_moving", "near_stopped", "too_near_moving", "too_near_stopped"]
+    assert res["window_s"] == [5.0]
+    onsets = sum(x["n"] for r in res["conditions"].values() for x in r["by_choice"].values() if x)
+    assert onsets > 0, "two minutes of four robots choosing at random met no peer"
+    assert (tmp_path / "en" / "encounters.json").exists() and len(list((tmp_path / "en" / "trials").iterdir())) == 1
+    bad = subprocess.run([SOCBOTS, "forage", "encounters", "--window", "0", "--out", ""], capture_output=True,
+                         text=True, timeout=60, env=child_env())
+    assert bad.returncode != 0 and "--window must be > 0" in bad.stderr, bad.stderr[-500:]
