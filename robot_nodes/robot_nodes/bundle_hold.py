@@ -25,10 +25,6 @@ class BundleHold:
         self.held: tuple[dict, float] | None = None  # (bundle, wall time it came)
         self.released = 0  # bundles stepped without all they waited for
 
-    def holds(self, seq: int) -> bool:
-        """Whether the bundle with ``seq`` is the one held (a handshake repeat of it is not a new tick)."""
-        return self.held is not None and self.held[0]["seq"] == seq
-
     def offer(self, bundle: dict) -> None:
         """A new bundle: the one held before it is stepped without what it still misses, then this one is held
         if it misses something, else stepped."""

@@ -106,8 +106,6 @@ class ForageBehaviourNode(Node):
         self.create_subscription(PoseWithCovarianceStamped, topics.POSITION, self.on_position, qos.SENSOR)
         self.create_subscription(UInt8MultiArray, topics.RADIO_RX, self.on_radio, qos.EVENT)
         self.create_subscription(String, topics.SENSORS, self.on_sensors, qos.SENSOR)
-        self.last_seq: int | None = None
-        self.last_stamp: float | None = None
         self.answer = LockstepAnswer(self.cmd, robot_id)  # each cmd_vel stamped with the tick it answers
         # a bundle whose deliveries (its manifest) have not all come yet; hold.released: stepped without them
         self.hold = BundleHold(lambda b: missing_deliveries(b, self.fix is not None, len(self.rx)), self._step,
@@ -172,13 +170,13 @@ class ForageBehaviourNode(Node):
         e = int(msg.data)
         if self.sim_epoch is not None and e != self.sim_epoch:
             self.epoch_pending = f"simulator epoch {self.sim_epoch} -> {e}"
+            self.answer.forget()  # the new simulator's first bundle is new, even if it looks like the old one's last
         self.sim_epoch = e
 
     def new_epoch(self, t: float, cause: str) -> None:
         """Restart the controller's timers, rate limits and windows on the new clock; the learning is kept."""
         self.epochs += 1
         restart_controller(self.controller, t)
-        self.last_seq = None  # the fix and packets that came with this bundle are the new simulator's: kept
         self.get_logger().warn(f"new epoch at t={t:.2f} s ({cause}): timers and rate limits restart, learning kept")
         ev = {"stamp": max(0.0, t), "robot": self.robot_id, "event": "new_epoch", "detail": {"cause": cause}}
         self.events.publish(String(data=codec.encode("experiment_event", ev)))
@@ -190,11 +188,10 @@ class ForageBehaviourNode(Node):
             self._bad(f"{exc}; stopping (answered with the last stamp: the simulator drops it)")
             self.answer.send(Twist())
             return
-        if bundle["seq"] == self.last_seq and bundle["stamp"] == self.last_stamp and not self.epoch_pending:
-            self.answer.repeat()  # the same tick again (lockstep start-up): don't step twice
-            return
-        if self.hold.holds(bundle["seq"]):
-            return  # the same tick again (lockstep start-up) while its deliveries are on their way
+        if self.answer.is_repeat(bundle["seq"], bundle["stamp"]) and not self.epoch_pending:
+            if self.hold.held is None:  # the same tick again (lockstep start-up): answered again, not stepped twice
+                self.answer.repeat()
+            return  # (while it is held, its answer is still to come)
         self.hold.offer(bundle)
 
     def _publish_side(self, pub, msg) -> None:
@@ -210,10 +207,6 @@ class ForageBehaviourNode(Node):
         if jump or self.epoch_pending:
             self.new_epoch(bundle["stamp"], self.epoch_pending or f"sensor time jumped {jump}")
             self.epoch_pending = None
-        if bundle["seq"] == self.last_seq:  # the same tick again (lockstep start-up): don't step twice
-            self.answer.repeat()
-            return
-        self.last_seq, self.last_stamp = bundle["seq"], bundle["stamp"]
         fix, rx = self.fix, self.rx
         self.fix, self.rx = None, []
         try:
