@@ -190,6 +190,7 @@ def test_a_robot_holds_a_bundle_until_the_fix_it_names_has_come_then_answers(con
     from sim_bridge.world import World
     tick = World(n_robots=1, seed=2).step()
     robot = ForageBehaviourNode(1, policy=None, context=context)
+    robot.hold.timeout_s = 60.0  # a slow machine must not run the hold out while the test watches it
     stepped = []
     robot.controller.step = lambda t, bundle, fix, rx, inner=robot.controller.step: (
         stepped.append(fix), inner(t, bundle, fix, rx))[1]
@@ -207,9 +208,10 @@ def test_a_robot_holds_a_bundle_until_the_fix_it_names_has_come_then_answers(con
         bundle = dict(tick.sensors[1], deliveries={"position": 1, "radio": 0, "ir": 0, "reinforcement": 0})
         sensors.publish(String(data=codec.encode("sensors", bundle)))
         _spin_until(ex, "held bundle", lambda: robot.hold.held is not None)
-        for _ in range(20):
-            ex.spin_once(timeout_sec=0.005)
+        checks = robot.hold.checks
+        _spin_until(ex, "two of the hold's timer checks", lambda: robot.hold.checks >= checks + 2)
         assert not stepped and not answers, "the robot stepped and answered before its fix came"
+        assert robot.hold.held is not None and robot.hold.released == 0, "the hold let the bundle go without its fix"
         fix = {"x": 1.0, "y": 1.0, "theta": 0.0, "cov": [0.01, 0.01, 0.01]}
         position.publish(fix_to_pose(fix, tick.time))
         _spin_until(ex, "cmd_vel answer after the fix", lambda: answers)

@@ -24,6 +24,7 @@ class BundleHold:
         self.timeout_s = timeout_s
         self.held: tuple[dict, float] | None = None  # (bundle, wall time it came)
         self.released = 0  # bundles stepped without all they waited for
+        self.checks = 0  # polls that found a bundle held (what a test waits on to see a hold last)
 
     def offer(self, bundle: dict) -> None:
         """A new bundle: the one held before it is stepped without what it still misses, then this one is held
@@ -39,6 +40,7 @@ class BundleHold:
         """Step the held bundle if nothing it waits for is missing any more, or without it after the timeout."""
         if self.held is None:
             return
+        self.checks += 1
         if not self.missing(self.held[0]):
             bundle, self.held = self.held[0], None
             self.step(bundle)
