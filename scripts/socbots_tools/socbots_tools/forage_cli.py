@@ -188,7 +188,27 @@ def _overrides(args) -> tuple[dict, dict, dict]:
         raise SystemExit(f"unknown parameter(s): {bad}")
     if args.pucks is not None:
         cfg.setdefault("pucks", {})["count"] = int(args.pucks)
+    fn = getattr(args, "reinforcement", "A_dov")
+    _check_params(getattr(args, "config", None), forage, learner, cfg,
+                  ("A_d", "A_do", "A_dov") if fn == "all" else (fn,))
     return forage, learner, cfg
+
+
+def _check_params(config, forage: dict, learner: dict, cfg: dict, functions=("A_dov",)) -> None:
+    """Refuse, in one line before any trial starts, an arena config or a value the parameters do not take for any
+    of the reinforcement ``functions`` the command runs (a worker would otherwise fail on it with a traceback)."""
+    from learner_nodes.social import SocialLearnerParams
+    from msgs_json.arena import load_config
+    from robot_nodes.foraging import ForagingParams
+    from socbots_tools.forage_run import build_config
+    from socbots_tools.trial import TrialConfig
+    try:
+        arena = load_config(build_config(TrialConfig(mode="greedy", seed=0, config=config, config_overrides=cfg)))
+        ForagingParams.from_arena_config(arena, **forage)
+        for fn in functions:
+            SocialLearnerParams(**{**learner, "reinforcement": fn})
+    except (OSError, TypeError, ValueError) as exc:
+        raise SystemExit(f"socbots forage: {exc}") from None
 
 
 def _progress(args) -> bool:
@@ -303,7 +323,8 @@ def _random_choice_run(args, what: str, run, **kw) -> dict | None:
     from socbots_tools.executor import executor_from_args
     with executor_from_args(args, args.workers) as ex:
         res = run(args.trials, seed0=args.seed, minutes=args.minutes, workers=args.workers, progress=_progress(args),
-                  cache_dir=cache, forage=forage, learner=learner, config_overrides=cfg, executor=ex, **kw)
+                  cache_dir=cache, forage=forage, learner=learner, config=args.config, config_overrides=cfg,
+                  executor=ex, **kw)
     res.update(experiment=what, command=" ".join(["socbots"] + sys.argv[1:]),
                params={"forage": forage, "learner": learner, "config": cfg})
     _write(out_dir, f"{what}.json", res)

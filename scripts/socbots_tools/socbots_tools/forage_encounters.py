@@ -97,11 +97,12 @@ def summarize(trials: list[dict], desired: dict[str, str] = DESIRED_POLICY) -> d
 
 def run_encounters(trials: int, seed0: int = 0, minutes: float = 20.0, window_s: float = 10.0, workers: int = 2,
                    progress: bool = True, cache_dir: str | None = None, forage: dict | None = None,
-                   learner: dict | None = None, config_overrides: dict | None = None, executor=None) -> dict:
+                   learner: dict | None = None, config=None, config_overrides: dict | None = None,
+                   executor=None) -> dict:
     from socbots_tools.forage_run import run_many
     specs = [TrialConfig(mode="A_dov", seed=seed0 + i, minutes=minutes, forage=dict(forage or {}),
-                         learner={**(learner or {}), **UNIFORM}, config_overrides=dict(config_overrides or {}),
-                         encounters_s=float(window_s))
+                         learner={**(learner or {}), **UNIFORM}, config=config,
+                         config_overrides=dict(config_overrides or {}), encounters_s=float(window_s))
              for i in range(trials)]
     res = run_many(specs, workers=workers, progress=progress, desc="encounters", cache_dir=cache_dir,
                    executor=executor)

@@ -71,9 +71,11 @@ def summarize(trials: list[dict], desired: dict[str, str] = DESIRED_POLICY) -> d
 
 def run_signals(trials: int, seed0: int = 0, minutes: float = 20.0, function: str = "A_dov", workers: int = 2,
                 progress: bool = True, cache_dir: str | None = None, forage: dict | None = None,
-                learner: dict | None = None, config_overrides: dict | None = None, executor=None) -> dict:
+                learner: dict | None = None, config=None, config_overrides: dict | None = None,
+                executor=None) -> dict:
     specs = [TrialConfig(mode=function, seed=seed0 + i, minutes=minutes, forage=dict(forage or {}),
-                       learner={**(learner or {}), **UNIFORM}, config_overrides=dict(config_overrides or {}))
+                       learner={**(learner or {}), **UNIFORM}, config=config,
+                       config_overrides=dict(config_overrides or {}))
              for i in range(trials)]
     res = run_many(specs, workers=workers, progress=progress, desc="signals", cache_dir=cache_dir, executor=executor)
     out = summarize(res)
