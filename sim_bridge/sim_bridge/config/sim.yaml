@@ -12,6 +12,7 @@
     lockstep_instructor: false  # in lockstep, also wait for the instructor's /instructor/tick (socbots troupe sets it)
     lockstep_timeout_s: 1.0
     startup_timeout_s: 30.0
+    startup_subscribers: ""   # comma-separated topics that need a subscriber before the first tick
     watchdog_timeout_s: 0.5
     clock_rate_hz: 100.0
     world_rate_hz: 2.0
@@ -19,4 +20,6 @@
     mirror_rate_hz: 10.0      # ir/scan, battery, motor_current, gripper/force (each only while subscribed)
     answer_timeout_s: 5.0     # /diagnostics ERROR for a robot silent this long
     diagnostics_period_s: 1.0
+    max_callbacks_per_tick: 0  # 0 = 4 per robot + 8
     duration_s: 0.0
+    summary_file: ""          # write a JSON summary here on exit ("" = none)
