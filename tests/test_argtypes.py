@@ -1,0 +1,40 @@
+"""One-line refusals of bad command-line values (socbots_tools.argtypes)."""
+import argparse
+
+import pytest
+
+from socbots_tools.argtypes import COUNT, POSITIVE, SEED, integer, number
+
+
+def _parser():
+    p = argparse.ArgumentParser(prog="x")
+    p.add_argument("--seed", type=SEED, default=0)
+    p.add_argument("--trials", type=COUNT, default=1)
+    p.add_argument("--fps", type=POSITIVE, default=1.0)
+    p.add_argument("--p", type=number(0.0, 1.0), default=0.5)
+    p.add_argument("--port", type=integer(1, 65535), default=80)
+    return p
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["--seed", "-5"], "argument --seed: must be >= 0, got -5"),
+    (["--seed", "1.5"], "argument --seed: expected an integer, got '1.5'"),
+    (["--trials", "0"], "argument --trials: must be >= 1, got 0"),
+    (["--fps", "0"], "argument --fps: must be > 0, got 0"),
+    (["--fps", "inf"], "argument --fps: must be a finite number, got 'inf'"),
+    (["--fps", "nan"], "argument --fps: must be a finite number, got 'nan'"),
+    (["--p", "1.5"], "argument --p: must be in [0, 1], got 1.5"),
+    (["--port", "70000"], "argument --port: must be in [1, 65535], got 70000"),
+])
+def test_a_bad_value_is_refused_in_one_line_naming_the_option(argv, says, capsys):
+    with pytest.raises(SystemExit) as exc:
+        _parser().parse_args(argv)
+    assert exc.value.code == 2
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("x: error")]
+    assert err == [f"x: error: {says}"], err
+
+
+def test_good_values_pass_with_their_types():
+    a = _parser().parse_args(["--seed", "0", "--trials", "3", "--fps", "1e-3", "--p", "1", "--port", "1"])
+    assert (a.seed, a.trials, a.fps, a.p, a.port) == (0, 3, 1e-3, 1.0, 1)
+    assert type(a.seed) is int and type(a.p) is float
