@@ -59,3 +59,27 @@ def test_echo_prints_diagnostics_bytes_a_field_and_json_keys_from_its_help(procs
     help_keys = help_text.split("{", 1)[1].split("}", 1)[0]
     assert set(obj) == {k.split("(")[0].strip() for k in help_keys.split(",")}, (set(obj), help_keys)
     assert set(obj["message"]["clock"]) == {"sec", "nanosec"}
+
+
+def test_echo_json_applies_truncate_length_and_no_str(procs, tmp_path):
+    """--json shortens as the YAML does when asked (a String's JSON payload is cut after it is parsed), and is
+    whole otherwise; a replayed /sim/world snapshot is the publisher."""
+    from bag_helpers import moving_robots, snapshot, write_world_bag
+    bag = tmp_path / "world"
+    snap = snapshot(0.0, moving_robots(0))
+    write_world_bag(bag, [snap], with_clock=False)
+
+    def echoed(*flags):
+        rep = procs.start([SOCBOTS, "replay", str(bag), "--clock", "off", "--delay", "0", "--quiet",
+                           "--wait-for-subscriber", "/sim/world", "--wait-timeout", "60"], name="replay")
+        out = subprocess.run([SOCBOTS, "echo", "/sim/world", "--once", "--json", "--timeout", "60", *flags],
+                             capture_output=True, text=True, timeout=90, env=child_env())
+        assert out.returncode == 0, out.stderr + rep.describe()
+        return json.loads(out.stdout.splitlines()[0])["message"]
+
+    assert echoed() == {"data": snap}, "no flag: the whole payload"
+    cut = echoed("-l", "1")["data"]
+    assert cut["robots"] == [snap["robots"][0], "..."] and len(snap["robots"]) == 3
+    assert cut["arena"]["home"] == [0.0, "..."]
+    text = json.dumps(snap)
+    assert echoed("--no-str") == {"data": f"<string length: <{len(text)}>>"}

@@ -6,7 +6,9 @@ simulated time from ``/clock`` when the graph has one (``custom_data: socbots.ti
 metadata.yaml says which).
 
 Exit status: 0 on success (a recording stopped by Ctrl-C included); 1 with a one-line message on
-stderr for bad input (missing or unreadable bag, unknown topic, empty time window, existing output).
+stderr for bad input (missing or unreadable bag, unknown topic, empty time window, existing output); 2 with
+argparse's one-line error for an option value out of its range (every rate, time and duration must be a finite
+number: ``--rate`` > 0, ``render --fps`` in [0.01, 1000], ``--speedup`` in [0.001, 1e6], ...).
 """
 from __future__ import annotations
 
@@ -14,12 +16,22 @@ import argparse
 import json
 import sys
 
+from socbots_tools.argtypes import POSITIVE, number
+
 DEFAULT_RATE = 1.0
 DEFAULT_SPEEDUP = 10.0
 DEFAULT_WIDTH, DEFAULT_HEIGHT = 800, 660
 DEFAULT_REPLAY_DELAY_S = 1.0
 DEFAULT_WAIT_TIMEOUT_S = 20.0
 DEFAULT_MAX_FRAMES = 5000
+#: ``render --fps``: a GIF holds a frame at most 655.35 s (16 bits of centiseconds), so at least 0.01 frames/s
+FPS = number(0.01, 1000.0)
+#: ``render --speedup``: simulated seconds per second of video
+SPEEDUP = number(0.001, 1e6)
+#: a log or simulated time (s): any finite number
+TIME = number()
+#: a wait (s): finite, not negative
+WAIT = number(0.0)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -35,15 +47,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     which.add_argument("--topics", nargs="+", metavar="TOPIC", help="topics to record")
     which.add_argument("--all", action="store_true", help="record every topic that has a publisher")
     r.add_argument("--output", "-o", required=True, metavar="DIR", help="bag folder to create (must not exist)")
-    r.add_argument("--duration", type=float, default=None, metavar="S",
+    r.add_argument("--duration", type=POSITIVE, default=None, metavar="S",
                    help="stop after S seconds of the recording's clock (simulated seconds with /clock, else wall)")
     r.add_argument("--exclude", default=None, metavar="REGEX", help="with --all: leave out topics matching REGEX")
     r.add_argument("--clock", choices=["auto", "sim", "wall"], default="auto",
                    help="log-time source: auto (sim time once /clock is seen, wall time if there is no /clock "
                    "publisher after --clock-wait), sim (wait for /clock), wall (default auto)")
-    r.add_argument("--clock-wait", type=float, default=DEFAULT_CLOCK_WAIT_S, metavar="S",
+    r.add_argument("--clock-wait", type=WAIT, default=DEFAULT_CLOCK_WAIT_S, metavar="S",
                    help=f"auto: wall seconds to wait for a /clock publisher (default {DEFAULT_CLOCK_WAIT_S:g})")
-    r.add_argument("--poll", type=float, default=0.1, metavar="S",
+    r.add_argument("--poll", type=POSITIVE, default=0.1, metavar="S",
                    help="wall seconds between graph polls for new topics (default 0.1)")
     r.add_argument("--json", action="store_true", help="print a JSON summary (counts per topic) on stdout at the end")
     r.add_argument("--quiet", action="store_true", help="no progress output")
@@ -55,20 +67,21 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "/clock is replayed from the bag, or made from the log times when the bag's /clock is not "
                        "replayed (see --clock), so use_sim_time nodes follow.")
     p.add_argument("bag", help="bag folder (or .mcap file)")
-    p.add_argument("--rate", type=float, default=DEFAULT_RATE, help=f"speed factor (default {DEFAULT_RATE:g})")
+    p.add_argument("--rate", type=POSITIVE, default=DEFAULT_RATE,
+                   help=f"speed factor, a finite number > 0 (default {DEFAULT_RATE:g})")
     p.add_argument("--topics", nargs="+", metavar="TOPIC", help="replay only these topics (default all)")
-    p.add_argument("--from", dest="t_from", type=float, default=None, metavar="S",
+    p.add_argument("--from", dest="t_from", type=TIME, default=None, metavar="S",
                    help="start at log time S seconds (simulated seconds in a sim-time bag)")
-    p.add_argument("--to", dest="t_to", type=float, default=None, metavar="S", help="stop after log time S seconds")
+    p.add_argument("--to", dest="t_to", type=TIME, default=None, metavar="S", help="stop after log time S seconds")
     p.add_argument("--clock", choices=["auto", "on", "off"], default="auto",
                    help="publish /clock from log times: auto = when the bag has sim time but /clock is not "
                    "replayed (default auto)")
-    p.add_argument("--delay", type=float, default=DEFAULT_REPLAY_DELAY_S, metavar="S",
+    p.add_argument("--delay", type=WAIT, default=DEFAULT_REPLAY_DELAY_S, metavar="S",
                    help=f"wall seconds between creating the publishers and the first message, for discovery "
                    f"(default {DEFAULT_REPLAY_DELAY_S:g})")
     p.add_argument("--wait-for-subscriber", action="append", default=[], metavar="TOPIC",
                    help="before playing, wait until TOPIC has a subscriber (repeatable)")
-    p.add_argument("--wait-timeout", type=float, default=DEFAULT_WAIT_TIMEOUT_S, metavar="S",
+    p.add_argument("--wait-timeout", type=WAIT, default=DEFAULT_WAIT_TIMEOUT_S, metavar="S",
                    help=f"seconds to wait for those subscribers (default {DEFAULT_WAIT_TIMEOUT_S:g})")
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout at the end")
     p.add_argument("--quiet", action="store_true", help="no progress output")
@@ -82,18 +95,18 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "FILE.gif / FILE.mp4: an animation at --speedup (MP4 through the ffmpeg that imageio-ffmpeg bundles).")
     d.add_argument("bag", help="bag folder (or .mcap file)")
     d.add_argument("--output", "-o", required=True, metavar="FILE", help="FILE.png, FILE.gif or FILE.mp4")
-    d.add_argument("--from", dest="t_from", type=float, default=None, metavar="S",
+    d.add_argument("--from", dest="t_from", type=TIME, default=None, metavar="S",
                    help="window start, simulated seconds (default: the first snapshot)")
-    d.add_argument("--to", dest="t_to", type=float, default=None, metavar="S",
+    d.add_argument("--to", dest="t_to", type=TIME, default=None, metavar="S",
                    help="window end, simulated seconds (default: the last snapshot)")
-    d.add_argument("--at", type=float, default=None, metavar="S", help="PNG: draw the state at simulated time S")
-    d.add_argument("--speedup", type=float, default=DEFAULT_SPEEDUP, metavar="X",
-                   help=f"animation: simulated seconds per second of video (default {DEFAULT_SPEEDUP:g})")
-    d.add_argument("--fps", type=float, default=DEFAULT_FPS, help=f"animation frames per second (default "
+    d.add_argument("--at", type=TIME, default=None, metavar="S", help="PNG: draw the state at simulated time S")
+    d.add_argument("--speedup", type=SPEEDUP, default=DEFAULT_SPEEDUP, metavar="X",
+                   help=f"animation: simulated seconds per second of video, 0.001..1e6 (default {DEFAULT_SPEEDUP:g})")
+    d.add_argument("--fps", type=FPS, default=DEFAULT_FPS, help=f"animation frames per second, 0.01..1000 (default "
                    f"{DEFAULT_FPS:g})")
     d.add_argument("--width", type=int, default=DEFAULT_WIDTH, help=f"pixels (default {DEFAULT_WIDTH})")
     d.add_argument("--height", type=int, default=DEFAULT_HEIGHT, help=f"pixels (default {DEFAULT_HEIGHT})")
-    d.add_argument("--ring-life", type=float, default=DEFAULT_RING_LIFE_S, metavar="S",
+    d.add_argument("--ring-life", type=POSITIVE, default=DEFAULT_RING_LIFE_S, metavar="S",
                    help=f"simulated seconds a radio ring stays visible (default {DEFAULT_RING_LIFE_S:g})")
     d.add_argument("--max-frames", type=int, default=DEFAULT_MAX_FRAMES,
                    help=f"refuse animations longer than this many frames (default {DEFAULT_MAX_FRAMES})")
@@ -118,10 +131,6 @@ def _bar(total, quiet: bool, desc: str, unit: str):
 def cmd_record(args) -> int:
     from socbots_tools import bag as B
     stop = B.StopFlag().install()  # before the heavy imports: an early Ctrl-C still ends cleanly
-    if args.duration is not None and not args.duration > 0:
-        return _fail("record", f"--duration must be positive, not {args.duration:g}")
-    if args.poll <= 0 or args.clock_wait < 0:
-        return _fail("record", "--poll must be positive and --clock-wait not negative")
     topics = [t if t.startswith("/") else "/" + t for t in (args.topics or [])]
     if args.exclude:
         import re
@@ -171,8 +180,6 @@ def cmd_record(args) -> int:
 def cmd_replay(args) -> int:
     from socbots_tools import bag as B
     stop = B.StopFlag().install()
-    if not (args.rate > 0):
-        return _fail("replay", f"--rate must be positive, not {args.rate:g}")
     try:
         bag = B.Bag(args.bag)
     except B.BagError as exc:
@@ -235,8 +242,6 @@ def cmd_render(args) -> int:
         return _fail("render", f"--output must end in .png, .gif or .mp4, not {out!r}")
     if args.width < 16 or args.height < 16:
         return _fail("render", f"--width and --height must be at least 16 pixels, not {args.width} x {args.height}")
-    if not (args.speedup > 0 and args.fps > 0 and args.ring_life > 0):
-        return _fail("render", "--speedup, --fps and --ring-life must be positive")
     if args.at is not None and kind != "png":
         return _fail("render", "--at draws one frame: use it with a .png output (or --from/--to for animations)")
     if kind == "mp4" and R.ffmpeg_path() is None:
@@ -273,10 +278,11 @@ def cmd_render(args) -> int:
                    "snapshot_stamp": float(snap["stamp"]), "radio_source": track.radio_source}
     else:
         a = float(window[0]["stamp"]) if args.t_from is None else t0
-        times = R.frame_times(a, t1, args.speedup, args.fps)
-        if len(times) > args.max_frames:
-            return _fail("render", f"{len(times)} frames exceed --max-frames {args.max_frames}: raise --speedup, "
+        n_frames = R.frame_count(a, t1, args.speedup, args.fps)  # counted before they are listed: it may be huge
+        if n_frames > args.max_frames:
+            return _fail("render", f"{n_frames} frames exceed --max-frames {args.max_frames}: raise --speedup, "
                          f"narrow --from/--to, or raise --max-frames")
+        times = R.frame_times(a, t1, args.speedup, args.fps)
         decimals = R.time_decimals(args.speedup, args.fps)
         bar = _bar(len(times), args.quiet, "rendering", "frame")
 

@@ -29,6 +29,8 @@ import argparse
 import json
 import sys
 
+from socbots_tools.argtypes import COUNT, POSITIVE, SEED
+
 
 def _robot_list(text: str) -> list[int]:
     try:
@@ -43,8 +45,9 @@ def _robot_list(text: str) -> list[int]:
 def _common(s) -> None:
     s.add_argument("--robots", type=_robot_list, default=[4],
                    help="number of robots, or a comma-separated list of sizes run one after the other (default 4)")
-    s.add_argument("--seconds", type=float, default=60.0, help="simulated seconds to run (default 60)")
-    s.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
+    s.add_argument("--seconds", type=POSITIVE, default=60.0,
+                   help="simulated seconds to run, at least one control tick (default 60)")
+    s.add_argument("--seed", type=SEED, default=0, help="master seed (default 0)")
     s.add_argument("--config", default=None, help="arena config JSON (default: the built-in arena, scaled for many robots)")
     s.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -77,7 +80,7 @@ def register(subparsers) -> None:
                                    "gripper, radio or controller; one constant drive command per robot applied once "
                                    "per control tick. Reports its real-time factor.")
     _common(f)
-    f.add_argument("--pucks", type=int, default=None,
+    f.add_argument("--pucks", type=COUNT, default=None,
                    help="override the puck count (default: the world's, 24 in the default arena, scaled with the robots)")
     f.set_defaults(func=_run_floor)
     from socbots_tools.language_cli import register_bench  # `socbots bench language` = `socbots language bench`
@@ -131,9 +134,22 @@ class _Profile:
 
 
 def _check(args) -> bool:
-    if args.seconds <= 0:
-        print("bench: --seconds must be > 0", file=sys.stderr)
-        return False
+    """Refuse, in one line before anything runs, an arena config no run would take (``--config``, or the puck
+    count of ``bench floor --pucks``) and a ``--seconds`` shorter than one control tick (no tick: no rate)."""
+    from msgs_json.arena import ConfigError
+
+    cmd = f"bench {args.bench_target}"
+    for n in args.robots:
+        try:
+            cfg = _world_config(n, args.config, getattr(args, "pucks", None))
+        except ConfigError as exc:
+            print(f"{cmd}: --config: {exc}" if args.config else f"{cmd}: {exc}", file=sys.stderr)
+            return False
+        tick = cfg["physics"]["control_dt"]
+        if args.seconds < tick:
+            print(f"{cmd}: --seconds must be at least one control tick ({tick:g} s), got {args.seconds:g}",
+                  file=sys.stderr)
+            return False
     return True
 
 
@@ -280,11 +296,16 @@ def _plot(obj: dict, path: str) -> None:
     plt.close(fig)
 
 
-def _world_config(n_robots: int, config=None) -> dict:
+def _world_config(n_robots: int, config=None, pucks: int | None = None) -> dict:
+    """The validated arena config of a run (``pucks``: the puck count instead); ConfigError naming the problem."""
     from msgs_json.arena import load_config, scaled_config
 
     # scaled_config(n) is the default arena for n <= 4
-    return scaled_config(n_robots) if config is None else load_config(config, n_robots)
+    cfg = scaled_config(n_robots) if config is None else load_config(config, n_robots)
+    if pucks is not None:
+        cfg["pucks"]["count"] = pucks
+        cfg = load_config(cfg, n_robots)
+    return cfg
 
 
 def _run_floor(args: argparse.Namespace) -> int:
@@ -314,10 +335,7 @@ def run_floor(n_robots: int, seconds: float, seed: int = 0, config=None, pucks: 
 
     from sim_bridge.world import World
 
-    cfg = _world_config(n_robots, config)
-    if pucks is not None:
-        cfg["pucks"]["count"] = pucks
-    world = World(cfg, n_robots=n_robots, seed=seed)
+    world = World(_world_config(n_robots, config, pucks), n_robots=n_robots, seed=seed)
     rb = world.config["robot"]
     v, w = 0.8 * rb["max_speed"], 0.3 * rb["max_angular_speed"]
     space, dt, n_sub = world.space, world.physics_dt, world._n_sub

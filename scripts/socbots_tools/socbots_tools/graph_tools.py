@@ -3,8 +3,9 @@
 ``echo`` finds a topic's type from the graph, subscribes with a QoS that matches
 its publishers, and prints each message exactly as ``ros2 topic echo`` does
 (:mod:`msgs_json.rosyaml`, the rules of rosidl_runtime_py's convert module).
-``--json`` prints one JSON object per line instead, JSON payloads of std_msgs/String parsed. A topic that does not
-appear within ``--timeout`` ends with a message naming it and exit status 1.
+``--json`` prints one JSON object per line instead, JSON payloads of std_msgs/String parsed, in full unless
+``--truncate-length`` is given; ``--no-arr``, ``--no-str`` and ``--truncate-length`` shorten it as they shorten
+the YAML. A topic that does not appear within ``--timeout`` ends with a message naming it and exit status 1.
 """
 from __future__ import annotations
 
@@ -12,6 +13,8 @@ import argparse
 import json
 import sys
 import time
+
+from socbots_tools.argtypes import integer
 
 DEFAULT_TIMEOUT_S = 10.0
 DEFAULT_TRUNCATE_LENGTH = 128  # as ros2 topic echo (msgs_json.rosyaml)
@@ -33,14 +36,15 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "line instead.")
     e.add_argument("topic", help="topic name, e.g. /clock or /robot_1/sensors")
     e.add_argument("--once", action="store_true", help="print one message and exit")
-    e.add_argument("--count", type=int, default=0, help="exit after N messages (default: run until Ctrl-C)")
+    e.add_argument("--count", type=integer(0), default=0, help="exit after N messages (default: run until Ctrl-C)")
     e.add_argument("--field", default=None, metavar="A.B",
                    help="print only this field ('.' selects sub-fields), e.g. --field pose.pose.position")
     e.add_argument("--full-length", "-f", action="store_true", help="do not truncate strings, bytes and arrays")
-    e.add_argument("--truncate-length", "-l", type=int, default=DEFAULT_TRUNCATE_LENGTH,
-                   help=f"cut strings, bytes and arrays after this many elements (default {DEFAULT_TRUNCATE_LENGTH})")
-    e.add_argument("--no-arr", action="store_true", help="do not print array fields of messages")
-    e.add_argument("--no-str", action="store_true", help="do not print string fields of messages")
+    e.add_argument("--truncate-length", "-l", type=integer(0), default=None,
+                   help=f"cut strings, bytes and arrays after this many elements (default {DEFAULT_TRUNCATE_LENGTH}; "
+                        "with --json: not cut unless given, a JSON payload is cut after it is parsed)")
+    e.add_argument("--no-arr", action="store_true", help="do not print array fields of messages (also with --json)")
+    e.add_argument("--no-str", action="store_true", help="do not print string fields of messages (also with --json)")
     e.add_argument("--flow-style", action="store_true", help="YAML flow style")
     e.add_argument("--json", action="store_true",
                    help="one JSON object per line: {topic, type, received, message}, received being the wall-clock Unix "
@@ -63,6 +67,35 @@ def _json_payload(text: str):
         return None
 
 
+def json_message(value, type_name: str, cut: int | None = None, no_arr: bool = False, no_str: bool = False,
+                 field_type=None):
+    """``message`` of ``echo --json``: ``value`` as JSON values, a std_msgs/String's JSON payload parsed.
+
+    ``value`` is a message of type ``type_name``, or (``field_type``: its rosidl type, see :func:`field_type`)
+    the field ``--field`` selected. ``cut`` (``--truncate-length``), ``no_arr`` and ``no_str`` shorten strings,
+    bytes and arrays as the YAML output does (:mod:`msgs_json.rosyaml`; bytes then become characters, as there),
+    a parsed payload's strings and lists after parsing."""
+    from msgs_json.rosutil import message_to_dict
+    from msgs_json.rosyaml import convert_value, to_ordereddict
+    if field_type is None and type_name == "std_msgs/msg/String" and not no_str:
+        payload = _json_payload(value.data)
+        if payload is not None:
+            return {"data": payload if cut is None else convert_value(payload, None, cut)}
+    if cut is None and not no_arr and not no_str:
+        return message_to_dict(value)
+    if hasattr(value, "get_fields_and_field_types"):
+        return to_ordereddict(value, cut, no_arr, no_str)
+    return convert_value(value, field_type, cut, no_arr, no_str)
+
+
+def field_type(msg, path: str):
+    """The rosidl type of the field at ``path`` (``--field a.b``, valid for ``msg``: see rosyaml.select_field)."""
+    *parents, last = [p for p in path.split(".") if p]
+    for p in parents:
+        msg = getattr(msg, p)
+    return msg.SLOT_TYPES[list(msg.get_fields_and_field_types()).index(last)]
+
+
 def _wait_for_type(node, executor, topic: str, deadline: float):
     while time.monotonic() < deadline:
         for name, types in node.get_topic_names_and_types():
@@ -73,7 +106,7 @@ def _wait_for_type(node, executor, topic: str, deadline: float):
 
 
 def cmd_echo(args) -> int:
-    from msgs_json.rosutil import RosSession, message_class, message_to_dict, qos_for_subscribing
+    from msgs_json.rosutil import RosSession, message_class, qos_for_subscribing
     from msgs_json.rosyaml import echo_text, select_field
     import rclpy
 
@@ -95,13 +128,20 @@ def cmd_echo(args) -> int:
             print(f"socbots echo: {exc}", file=sys.stderr)
             return 1
 
-        cut = None if args.full_length else max(0, args.truncate_length)
+        if args.full_length:
+            cut = None
+        elif args.truncate_length is not None:
+            cut = args.truncate_length
+        else:  # ros2 topic echo's default for YAML; JSON is whole unless asked
+            cut = None if args.json else DEFAULT_TRUNCATE_LENGTH
+        selected_type = None
         if args.field is not None:
             try:
                 select_field(cls(), args.field)
             except ValueError as exc:
                 print(f"socbots echo: {exc} (type {type_name})", file=sys.stderr)
                 return 1
+            selected_type = field_type(cls(), args.field)
 
         def on_msg(msg):
             nonlocal received
@@ -110,11 +150,7 @@ def cmd_echo(args) -> int:
             received += 1
             value = msg if args.field is None else select_field(msg, args.field)
             if args.json:
-                data = message_to_dict(value)
-                if args.field is None and type_name == "std_msgs/msg/String":
-                    payload = _json_payload(msg.data)
-                    if payload is not None:
-                        data = {"data": payload}
+                data = json_message(value, type_name, cut, args.no_arr, args.no_str, selected_type)
                 print(json.dumps({"topic": topic, "type": type_name, "received": time.time(), "message": data}),
                       flush=True)
             else:

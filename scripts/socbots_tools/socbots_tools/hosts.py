@@ -32,6 +32,8 @@ import sys
 import time
 from dataclasses import asdict, dataclass, field
 
+from socbots_tools.argtypes import SEED, integer, number
+
 DEFAULT_PREFIX = "sbh"
 DEFAULT_SUBNET = "10.77.0.0/24"
 IFACE = "eth0"
@@ -466,16 +468,17 @@ def register(subparsers) -> None:
                               description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="hosts_action", metavar="ACTION")
     u = sub.add_parser("up", help="build N hosts (replacing those left with the prefix)")
-    u.add_argument("-n", "--hosts", type=int, default=5, help="number of hosts (default 5: simulator + 4 robots)")
+    u.add_argument("-n", "--hosts", type=integer(1, 250), default=5, help="number of hosts (default 5: simulator + 4 robots)")
     _link_args(u)
     u.add_argument("--subnet", default=DEFAULT_SUBNET, help=f"IPv4 subnet inside the namespaces ({DEFAULT_SUBNET})")
-    u.add_argument("--only", default="", help="impair only these hosts, comma-separated indices (default: all)")
+    u.add_argument("--only", type=_host_indices, default=None, metavar="I,J",
+                   help="impair only these hosts, comma-separated indices 0..N-1 (default: all)")
     u.add_argument("--no-multicast", action="store_true", help="drop all multicast in and out of every host, as on "
                    "networks without it (DDS then needs ROS_STATIC_PEERS)")
     d = sub.add_parser("down", help="remove every namespace with the prefix, ending the processes inside")
     s = sub.add_parser("status", help="what exists with the prefix")
     i = sub.add_parser("impair", help="change one host's link impairment")
-    i.add_argument("host", type=int, help="host index")
+    i.add_argument("host", type=integer(0), help="host index")
     _link_args(i)
     for q in (u, d, s, i):
         q.add_argument("--prefix", default=DEFAULT_PREFIX, help=f"name prefix (default {DEFAULT_PREFIX})")
@@ -485,18 +488,31 @@ def register(subparsers) -> None:
 
 
 def _link_args(p) -> None:
-    p.add_argument("--delay-ms", type=float, default=0.0, help="added delay per link end and direction, ms")
-    p.add_argument("--jitter-ms", type=float, default=0.0, help="jitter, +- ms")
-    p.add_argument("--loss", type=float, default=0.0, help="loss per link end and direction, percent")
+    p.add_argument("--delay-ms", type=number(0.0), default=0.0, help="added delay per link end and direction, ms")
+    p.add_argument("--jitter-ms", type=number(0.0), default=0.0, help="jitter, +- ms")
+    p.add_argument("--loss", type=number(0.0, 100.0), default=0.0, help="loss per link end and direction, percent")
     p.add_argument("--backend", default="auto", choices=["auto", "netem", "nfqueue"],
                    help="auto: tc netem if the kernel has it, else NFQUEUE + socbots_tools.netem")
-    p.add_argument("--seed", type=int, default=0, help="seed of the NFQUEUE impairer's draws")
+    p.add_argument("--seed", type=SEED, default=0, help="seed of the NFQUEUE impairer's draws")
+
+
+def _host_indices(text: str) -> list[int] | None:
+    """``--only``: comma-separated host indices (>= 0; ``up`` checks them against ``--hosts``); None if empty."""
+    try:
+        out = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated host indices, e.g. 1,2, got {text!r}") from None
+    if any(i < 0 for i in out):
+        raise argparse.ArgumentTypeError(f"host indices are >= 0, got {text!r}")
+    return out or None
 
 
 def _cli(args) -> int:
     try:
         if args.hosts_action == "up":
-            only = [int(x) for x in args.only.split(",") if x.strip()] or None
+            only = args.only
+            if only and max(only) >= args.hosts:  # said before anything is built
+                raise HostsError(f"--only {','.join(map(str, only))}: the {args.hosts} hosts are 0..{args.hosts - 1}")
             res = up(args.hosts, args.prefix, args.subnet, Link(args.delay_ms, args.jitter_ms, args.loss), only,
                      args.backend, args.seed, multicast=not args.no_multicast).to_dict()
         elif args.hosts_action == "down":

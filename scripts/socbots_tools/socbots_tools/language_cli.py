@@ -15,6 +15,11 @@ import argparse
 import json
 import sys
 
+from socbots_tools.argtypes import COUNT, SEED, integer
+
+#: a troupe (``--members``) and a language (``--size``) need at least two of each
+AT_LEAST_TWO = integer(2)
+
 # Named variants (see results/language/report.md for why "default" is the default).
 VARIANTS = {
     "default": {},
@@ -73,7 +78,7 @@ def config_from_args(args):
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
+    p.add_argument("--seed", type=SEED, default=0, help="master seed (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--out", help="also write the JSON object to this file")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -148,9 +153,11 @@ def register_bench(sub, name: str) -> None:
                                    "iterations per wall second and per CPU second, the speedups over the plain "
                                    "loop (per CPU second), and whether the shared runs gave identical results.")
     b.add_argument("--sizes", type=_sizes, default=[3, 5, 10], help="sizes to time (default 3,5,10)")
-    b.add_argument("--members", type=int, default=2, help="troupe size (default 2)")
-    b.add_argument("--runs", type=int, default=100, help="runs per size for the batched timing (default 100)")
-    b.add_argument("--plain-runs", type=int, default=30, help="runs per size for the plain timing (default 30)")
+    b.add_argument("--members", type=AT_LEAST_TWO, default=2, help="troupe size (default 2)")
+    b.add_argument("--runs", type=COUNT, default=100, help="runs per size for the batched timing (default 100)")
+    b.add_argument("--plain-runs", type=COUNT, default=30,
+                   help="runs per size for the plain timing (default 30); the first min(--plain-runs, --runs) "
+                        "runs are compared")
     _common(b)
     b.set_defaults(func=cmd_bench)
 
@@ -161,28 +168,28 @@ def register(subparsers) -> None:
     sub = p.add_subparsers(dest="language_cmd", metavar="SUBCOMMAND")
 
     t = sub.add_parser("trace", help="one run, iteration by iteration (as in the paper's Table 1)")
-    t.add_argument("--size", type=int, default=2, help="language size k (default 2)")
-    t.add_argument("--members", type=int, default=2, help="troupe size (default 2)")
-    t.add_argument("--run", type=int, default=0, help="which run of the seed's run streams (default 0)")
-    t.add_argument("--max-lines", type=int, default=60, dest="max_lines",
+    t.add_argument("--size", type=AT_LEAST_TWO, default=2, help="language size k (default 2)")
+    t.add_argument("--members", type=AT_LEAST_TWO, default=2, help="troupe size (default 2)")
+    t.add_argument("--run", type=integer(0), default=0, help="which run of the seed's run streams (default 0)")
+    t.add_argument("--max-lines", type=COUNT, default=60, dest="max_lines",
                    help="text output: show at most this many iterations (first and last half; default 60)")
     _common(t)
     t.set_defaults(func=cmd_trace)
 
     tb = sub.add_parser("table", help="iterations to convergence per language size (the paper's Table 2)")
-    tb.add_argument("--members", type=int, default=2, help="troupe size (default 2)")
+    tb.add_argument("--members", type=AT_LEAST_TWO, default=2, help="troupe size (default 2)")
     tb.add_argument("--sizes", type=_sizes, default=[2, 3, 4, 5, 10, 20], help="comma-separated (default 2,3,4,5,10,20)")
-    tb.add_argument("--runs", type=int, default=100, help="runs per size (default 100)")
+    tb.add_argument("--runs", type=COUNT, default=100, help="runs per size (default 100)")
     tb.add_argument("--impl", choices=IMPLS, default="auto", help=IMPL_HELP)
-    tb.add_argument("--jobs", type=int, default=1, help="worker processes over sizes (default 1)")
+    tb.add_argument("--jobs", type=COUNT, default=1, help="worker processes over sizes (default 1)")
     _common(tb)
     _executor_args(tb)
     tb.set_defaults(func=cmd_table)
 
     a = sub.add_parser("adapt", help="converge, change the task on one input, measure relearning")
-    a.add_argument("--size", type=int, default=2, help="language size k (default 2)")
-    a.add_argument("--members", type=int, default=2, help="troupe size (default 2)")
-    a.add_argument("--runs", type=int, default=100, help="runs (default 100)")
+    a.add_argument("--size", type=AT_LEAST_TWO, default=2, help="language size k (default 2)")
+    a.add_argument("--members", type=AT_LEAST_TWO, default=2, help="troupe size (default 2)")
+    a.add_argument("--runs", type=COUNT, default=100, help="runs (default 100)")
     a.add_argument("--change", choices=("leader", "follower", "all"), default="leader",
                    help="what changes on the last input (default leader: for k=2, leader spins, follower straight)")
     _impl_kernel_or_plain(a)
@@ -200,10 +207,10 @@ def register(subparsers) -> None:
                                     "applied first, so e.g. --cap applies to every row.")
     sw.add_argument("--list", choices=("named", "grid"), default="named", dest="which")
     sw.add_argument("--sizes", type=_sizes, default=[2, 3, 4, 5], help="comma-separated (default 2,3,4,5)")
-    sw.add_argument("--members", type=int, default=2, help="troupe size (default 2)")
-    sw.add_argument("--runs", type=int, default=100, help="runs per size (default 100)")
+    sw.add_argument("--members", type=AT_LEAST_TWO, default=2, help="troupe size (default 2)")
+    sw.add_argument("--runs", type=COUNT, default=100, help="runs per size (default 100)")
     sw.add_argument("--impl", choices=IMPLS, default="auto", help=IMPL_HELP)
-    sw.add_argument("--jobs", type=int, default=1, help="worker processes over cells (default 1)")
+    sw.add_argument("--jobs", type=COUNT, default=1, help="worker processes over cells (default 1)")
     _common(sw)
     _executor_args(sw)
     sw.set_defaults(func=cmd_sweep)
@@ -213,7 +220,7 @@ def register(subparsers) -> None:
     pl.add_argument("--trace", help="trace JSON file")
     pl.add_argument("--outdir", default=None, help="where the PNGs go (default: a new folder runs/language-plot-<time>; "
                     "the committed figures are refreshed only by an explicit --outdir results/language)")
-    pl.add_argument("--seed", type=int, default=0, help="unused (uniform CLI)")
+    pl.add_argument("--seed", type=SEED, default=0, help="unused (uniform CLI)")
     pl.add_argument("--json", action="store_true", help="print the written file names as JSON")
     pl.set_defaults(func=cmd_plot)
 
@@ -221,15 +228,19 @@ def register(subparsers) -> None:
 
 
 # ---------------------------------------------------------------- trace
+def _run_generator(seed: int, members: int, k: int, run: int):
+    """``language.run_generators(seed, members, k, run + 1)[run]`` without making the ``run`` generators before
+    it (a large ``--run`` would): ``SeedSequence.spawn`` gives its i-th child the parent's spawn key + (i,)."""
+    import numpy as np
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(members, k, run))))
+
+
 def cmd_trace(args) -> int:
-    from learner_nodes.language import (InputSource, Task, Troupe, UniformStream, run_generators,
-                                        run_to_convergence, uniforms_per_iteration)
+    from learner_nodes.language import (InputSource, Task, Troupe, UniformStream, run_to_convergence,
+                                        uniforms_per_iteration)
     cfg = config_from_args(args)
     k, m = args.size, args.members
-    if k < 2 or m < 2:
-        print("error: --size and --members must be >= 2", file=sys.stderr)
-        return 2
-    gen = run_generators(args.seed, m, k, args.run + 1)[args.run]
+    gen = _run_generator(args.seed, m, k, args.run)
     troupe = Troupe(k, m, cfg)
     res = run_to_convergence(troupe, Task.identity(k, m), InputSource(k, cfg.inputs, cfg.max_run),
                              UniformStream(gen, uniforms_per_iteration(m - 1)), cfg, trace=True)
@@ -300,9 +311,6 @@ def _cell(job):
 def cmd_table(args) -> int:
     import time
     cfg = config_from_args(args)
-    if args.members < 2 or args.runs < 1:
-        print("error: --members must be >= 2 and --runs >= 1", file=sys.stderr)
-        return 2
     impl = resolve_impl(args.impl)
     jobs = [(k, args.members, args.runs, args.seed, cfg, impl) for k in args.sizes]
     # largest first so the parallel pool finishes sooner
@@ -337,9 +345,6 @@ def cmd_adapt(args) -> int:
     if impl == "numba":
         from learner_nodes.language_kernel import adapt_kernel as adapt_runs
     k, m = args.size, args.members
-    if k < 2 or m < 2 or args.runs < 1:
-        print("error: --size, --members must be >= 2, --runs >= 1", file=sys.stderr)
-        return 2
     runs = adapt_runs(k, m, args.runs, args.seed, cfg, args.change)
     both = [r for r in runs if r["first"] is not None and r["relearn"] is not None]
     first = np.array([r["first"] for r in both], float)
@@ -398,16 +403,18 @@ def cmd_bench(args) -> int:
                      "iterations_per_s": it / wall, "iterations_per_cpu_s": it / cpu}
 
     rows = {}
+    shared = min(args.plain_runs, args.runs)  # the runs both timings did: the first ones of the same streams
     for k in args.sizes:
         rp, row = timed(run_plain, args.plain_runs, k)
         rows[str(k)] = r = {"plain": row}
-        first = [(x.iterations, x.dialect) for x in rp]
+        first = [(x.iterations, x.dialect) for x in rp[:shared]]
         for name, fn in impls:
             res, r[name] = timed(fn, args.runs, k)
             key = "" if name == "batched" else f"_{name}"
             r[f"speedup{key}"] = r[name]["iterations_per_cpu_s"] / row["iterations_per_cpu_s"]
-            r[f"first_runs_identical{key}"] = first == [(x.iterations, x.dialect) for x in res[:args.plain_runs]]
+            r[f"first_runs_identical{key}"] = first == [(x.iterations, x.dialect) for x in res[:shared]]
     obj = {"command": "bench", "seed": args.seed, "members": args.members, "config": cfg.as_dict(),
+           "runs": args.runs, "plain_runs": args.plain_runs, "compared_runs": shared,
            "impls": ["plain"] + [n for n, _ in impls], "sizes": rows}
     lines = [f"{'size':>4} {'impl':8} {'it/s':>11} {'it/CPU s':>11} {'speedup (CPU)':>13} identical"]
     for k, r in rows.items():
@@ -422,10 +429,13 @@ def cmd_bench(args) -> int:
 
 # ---------------------------------------------------------------- plot
 def cmd_plot(args) -> int:
-    from socbots_tools.language_plots import plot_all
+    from socbots_tools.language_plots import PlotInputError, plot_all
     import time
     outdir = args.outdir or f"runs/language-plot-{time.strftime('%Y%m%d-%H%M%S')}"
-    files = plot_all(args.tables, args.trace, outdir)
+    try:
+        files = plot_all(args.tables, args.trace, outdir)
+    except PlotInputError as exc:
+        raise SystemExit(f"socbots language plot: {exc}")
     if args.json:
         print(json.dumps({"command": "plot", "files": files}))
     else:
@@ -492,7 +502,7 @@ def register_bootstrap(sub) -> None:
                                     "resampling interval. See learner_nodes/language_bootstrap.py.")
     bs.add_argument("--members", type=int, default=3, help="troupe size M (default 3)")
     bs.add_argument("--sizes", type=_sizes, default=[2, 3, 4, 5], help="comma-separated language sizes (default 2,3,4,5)")
-    bs.add_argument("--runs", type=int, default=100, help="runs per size and schedule (default 100)")
+    bs.add_argument("--runs", type=COUNT, default=100, help="runs per size and schedule (default 100)")
     bs.add_argument("--pairs-first", type=int, default=2, dest="pairs_first",
                     help="members (leader included) that learn first (default 2)")
     bs.add_argument("--schedule", choices=("one-at-a-time", "all-at-once", "both"), default="both",
@@ -512,9 +522,6 @@ def cmd_bootstrap(args) -> int:
     from learner_nodes import language_bootstrap as lb
     cfg = config_from_args(args)
     m, p = args.members, args.pairs_first
-    if args.runs < 1:
-        print("error: --runs must be >= 1", file=sys.stderr)
-        return 2
     try:
         lb.check_args(2, m, p)
     except ValueError as exc:
@@ -582,7 +589,7 @@ def register_compose(sub) -> None:
     c.add_argument("--directions", type=int, default=4, help="direction vocabulary = directions D (default 4)")
     c.add_argument("--speeds", type=int, default=3, help="speed vocabulary = speed bands S (default 3)")
     c.add_argument("--members", type=int, default=2, help="troupe size (default 2)")
-    c.add_argument("--runs", type=int, default=100, help="runs per language (default 100)")
+    c.add_argument("--runs", type=COUNT, default=100, help="runs per language (default 100)")
     c.add_argument("--holdout", type=int, default=None,
                    help="combinations held out for the generalisation test, along the wrapped diagonal "
                         "(default D; 0 = no test)")
@@ -634,9 +641,6 @@ def cmd_compose(args) -> int:
         held = lc.diagonal_holdout((d, s), h) if h else None
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
-        return 2
-    if args.runs < 1:
-        print("error: --runs must be >= 1", file=sys.stderr)
         return 2
     if args.plot and not args.scale:
         print("error: --plot needs --scale", file=sys.stderr)

@@ -17,14 +17,37 @@ PAPER_TABLE2 = {2: (15.34, 10, 24), 3: (110.30, 33, 501), 4: (340.38, 53, 990), 
                 10: (15011.61, 2868, 51031), 20: (232267.82, 44196, 1241767)}
 
 
+class PlotInputError(ValueError):
+    """An input file that cannot be plotted; the message names the file and what is wrong with it."""
+
+
+def _read(path: str, command: str, option: str) -> dict:
+    """The JSON object that ``socbots language <command> --out`` wrote to ``path``."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            obj = json.load(fh)
+    except OSError as exc:
+        raise PlotInputError(f"{option} {path}: cannot read it ({exc.strerror or exc})") from None
+    except ValueError as exc:  # JSONDecodeError, or bytes that are not UTF-8
+        raise PlotInputError(f"{option} {path}: not valid JSON ({exc})") from None
+    got = obj.get("command") if isinstance(obj, dict) else None
+    if got != command:
+        what = f"the JSON of `language {got}`" if isinstance(got, str) else "not the JSON of a language command"
+        raise PlotInputError(f"{option} {path}: {what}, not of `language {command}` (its --out file)")
+    return obj
+
+
 def _load(spec: str):
     label, _, path = spec.rpartition("=")
-    with open(path) as fh:
-        obj = json.load(fh)
+    obj = _read(path, "table", "--tables")
     return (label or os.path.splitext(os.path.basename(path))[0]), obj
 
 
 def plot_all(tables: list[str], trace: str | None, outdir: str) -> list[str]:
+    """Write the pictures into ``outdir``; :class:`PlotInputError` (before anything is written) for an input
+    file that is missing, not JSON, or not the output of ``language table`` (``tables``) / ``trace``."""
+    loaded = [_load(t) for t in tables]
+    tr = _read(trace, "trace", "--trace") if trace else None
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -32,7 +55,6 @@ def plot_all(tables: list[str], trace: str | None, outdir: str) -> list[str]:
 
     os.makedirs(outdir, exist_ok=True)
     files = []
-    loaded = [_load(t) for t in tables]
 
     fig, ax = plt.subplots(figsize=(9, 5.5))
     n = len(loaded)
@@ -91,9 +113,7 @@ def plot_all(tables: list[str], trace: str | None, outdir: str) -> list[str]:
         plt.close(fig)
         files.append(f)
 
-    if trace:
-        with open(trace) as fh:
-            tr = json.load(fh)
+    if tr is not None:
         rows = tr["trace"]
         fig, ax = plt.subplots(figsize=(max(6, 0.35 * len(rows)), 3.2))
         it = [r["iteration"] for r in rows]

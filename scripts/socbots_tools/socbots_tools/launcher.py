@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from msgs_json.rosenv import child_env, clean_stale_fastdds_shm, supervised_child
+from socbots_tools.argtypes import SEED, number
 
 
 def socbots_argv(*args: str) -> list[str]:
@@ -106,12 +107,13 @@ class Graph:
 
 def add_graph_options(p, timeout_help: str, timeout_default: float) -> None:
     """The options every command that starts a whole graph shares."""
-    p.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
+    p.add_argument("--seed", type=SEED, default=0, help="master seed (default 0)")
     p.add_argument("--rtf", default="max", help="real-time factor, or 'max' (default max)")
     p.add_argument("--free-running", action="store_true", help="do not run in lockstep (default: lockstep)")
     p.add_argument("--output", default="", help="output folder (default runs/<command>-<time>)")
     p.add_argument("--record", default="", help="also record the run to this rosbag2 (MCAP) folder (must not exist)")
-    p.add_argument("--timeout", type=float, default=timeout_default, help=f"wall-clock limit, s ({timeout_help})")
+    p.add_argument("--timeout", type=number(0.0), default=timeout_default,
+                   help=f"wall-clock limit, s ({timeout_help}; 0: that default)")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
     p.add_argument("--wait-for-subscriber", action="append", default=[], metavar="TOPIC",
                    help="the simulator's first tick waits until TOPIC has a subscriber (e.g. your `socbots echo`); "

@@ -171,8 +171,14 @@ def frame_times(t_from: float, t_to: float, speedup: float, fps: float = DEFAULT
     if t_to < t_from:
         raise ValueError(f"empty time window: {t_from:g} s to {t_to:g} s")
     step = speedup / fps
-    n = int(math.floor((t_to - t_from) / step + 1e-9)) + 1
-    return [t_from + k * step for k in range(n)]
+    return [t_from + k * step for k in range(frame_count(t_from, t_to, speedup, fps))]
+
+
+def frame_count(t_from: float, t_to: float, speedup: float, fps: float = DEFAULT_FPS) -> int:
+    """How many frames :func:`frame_times` gives, without listing them (0 for an empty window)."""
+    if t_to < t_from:
+        return 0
+    return int(math.floor((t_to - t_from) / (speedup / fps) + 1e-9)) + 1
 
 
 def time_decimals(speedup: float, fps: float = DEFAULT_FPS) -> int:

@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 from robot_nodes.robot_process import LEARNERS
+from socbots_tools.argtypes import POSITIVE
 from socbots_tools.trial import GraphOptions, TrialConfig
 
 
@@ -19,7 +20,8 @@ def add_run_arguments(p, minutes: float) -> None:
     from socbots_tools.launcher import add_graph_options
     p.add_argument("--robots", type=int, default=4, help="number of robots (default 4)")
     p.add_argument("--learner", choices=LEARNERS, default="A_dov", help="reinforcement function or policy (default A_dov)")
-    p.add_argument("--minutes", type=float, default=minutes, help=f"simulated minutes (default {minutes:g})")
+    p.add_argument("--minutes", type=POSITIVE, default=minutes,
+                   help=f"simulated minutes, > 0 (default {minutes:g})")
     add_graph_options(p, "default: 20 x simulated time + 120", 0.0)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--view", nargs="?", const=8765, type=int, default=None, metavar="PORT",

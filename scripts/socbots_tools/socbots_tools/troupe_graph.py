@@ -14,13 +14,14 @@ import sys
 import time
 from pathlib import Path
 
+from socbots_tools.argtypes import COUNT
 from socbots_tools.trial import GraphOptions, TrialConfig, TroupeOptions
 
 
 def register_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--size", type=int, default=2, help="language size k, 2..6 (default 2)")
     p.add_argument("--members", type=int, default=2, help="troupe size, leader included (default 2)")
-    p.add_argument("--max-iterations", type=int, default=150, help="iteration cap (default 150)")
+    p.add_argument("--max-iterations", type=COUNT, default=150, help="iteration cap (default 150)")
     from robot_nodes.instructor_node import add_bootstrap_arguments
     add_bootstrap_arguments(p)  # --bootstrap, --pairs-first, --schedule: the others join once the first have converged
     from socbots_tools.launcher import add_graph_options
