@@ -38,3 +38,14 @@ def test_good_values_pass_with_their_types():
     a = _parser().parse_args(["--seed", "0", "--trials", "3", "--fps", "1e-3", "--p", "1", "--port", "1"])
     assert (a.seed, a.trials, a.fps, a.p, a.port) == (0, 3, 1e-3, 1.0, 1)
     assert type(a.seed) is int and type(a.p) is float
+
+
+@pytest.mark.parametrize("argv", [["sim", "--seed", "-2"], ["robot", "--id", "1", "--seed", "-1"],
+                                  ["instructor", "--seed", "-1"]])
+def test_every_process_refuses_a_negative_master_seed_at_its_argument_parser(argv, capsys):
+    """numpy's SeedSequence takes no negative seed; a process refuses one before it starts, in one line."""
+    from socbots_tools.cli import build_parser
+    with pytest.raises(SystemExit) as exc:
+        build_parser().parse_args(argv)
+    assert exc.value.code == 2
+    assert "argument --seed: must be >= 0" in capsys.readouterr().err

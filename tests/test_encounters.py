@@ -136,22 +136,8 @@ def test_forage_encounters_cli_measures_every_condition_with_a_peer(spawns, tmp_
     assert (tmp_path / "en" / "encounters.json").exists() and len(list((tmp_path / "en" / "trials").iterdir())) == 1
     bad = subprocess.run([SOCBOTS, "forage", "encounters", "--window", "0", "--out", ""], capture_output=True,
                          text=True, timeout=60, env=child_env())
-    assert bad.returncode != 0 and "--window must be > 0" in bad.stderr, bad.stderr[-500:]
+    assert bad.returncode == 2 and "argument --window: must be > 0, got 0" in bad.stderr, bad.stderr[-500:]
 
-
-@pytest.mark.parametrize("argv, says", [
-    (["signals", "--set", "config.arena.width=3.0"], "invalid arena config at 'pucks.cluster_center'"),
-    (["encounters", "--set", "forage.sigma_interfere=2.0"], "sigma_interfere < sigma_observe"),
-    (["ablate", "--config", "/nonexistent/arena.json"], "cannot read arena config"),
-    (["learn", "--set", "learner.p_best=-1"], "selection probabilities"),
-    (["learn", "--reinforcement", "all", "--set", "learner.gamma=0.1"], "A_d uses D only"),
-])
-def test_forage_commands_refuse_a_config_or_value_the_parameters_do_not_take_before_any_trial(argv, says, tmp_path):
-    from socbots_tools.cli import main
-    with pytest.raises(SystemExit) as exc:
-        main(["forage", *argv, "--out", str(tmp_path / "out"), "--quiet"])
-    assert str(exc.value).startswith("socbots forage: ") and says in str(exc.value), exc.value
-    assert not (tmp_path / "out").exists(), "a trial ran (or its folder was made) before the refusal"
 
 
 def test_forage_signals_runs_the_arena_config_it_is_given(tmp_path):

@@ -6,7 +6,20 @@ derive its own streams from the master seed and its id alone, without knowing th
 """
 from __future__ import annotations
 
+import argparse
+
 import numpy as np
+
+
+def master_seed(text: str) -> int:
+    """argparse type of a ``--seed``: SeedSequence takes non-negative integers only (one-line refusal otherwise)."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
+    return v
 
 
 def world_seed(seed: int) -> int:

@@ -22,6 +22,7 @@ from msgs_json import codec, qos, radio, topics
 from msgs_json.rosutil import acknowledged
 from robot_nodes.troupe import MOTIONS, InstructorCore, InstructorSchedule
 from msgs_json.conversions import yaw_of
+from msgs_json.seeding import master_seed
 
 
 
@@ -219,7 +220,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="instructor")
     p.add_argument("--size", type=int, default=2)
     p.add_argument("--members", type=int, default=2)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=master_seed, default=0)
     p.add_argument("--max-iterations", type=int, default=200)
     p.add_argument("--summary", default="")
     add_lockstep_argument(p)

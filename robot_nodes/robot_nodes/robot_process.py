@@ -12,6 +12,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from msgs_json.seeding import master_seed
+
 LEARNERS = ["A_d", "A_do", "A_dov", "greedy", "social"]
 DEFAULT_LEARNER = "A_dov"  # with no --learner, --role or --behaviour: a foraging robot learning with A_dov
 
@@ -29,7 +31,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"foraging robot with this reinforcement function or policy (the default: {DEFAULT_LEARNER})")
     g.add_argument("--role", choices=["leader", "follower"], help="troupe member (adaptive communication protocol)")
     g.add_argument("--behaviour", choices=["pattern"], help="test-pattern driver (answers sensors with a fixed cmd)")
-    p.add_argument("--seed", type=int, default=0, help="master seed; the robot's streams derive from it and its id")
+    p.add_argument("--seed", type=master_seed, default=0, help="master seed; the robot's streams derive from it and its id")
     p.add_argument("--size", type=int, default=2, help="troupe: language size k (default 2)")
     p.add_argument("--checkpoint", default="", help="learner checkpoint file (resumed from if it exists and is this "
                    "robot's; another robot's, algorithm's or shape's is refused and kept aside)")

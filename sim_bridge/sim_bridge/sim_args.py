@@ -3,12 +3,14 @@ from __future__ import annotations
 
 import argparse
 
+from msgs_json.seeding import master_seed
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The options; one left out leaves its parameter to the params file or the node's default."""
     p.add_argument("--robots", type=int, help="number of robots, ids 1..N (default 4)")
     p.add_argument("--config", help="arena config JSON (default: the built-in arena)")
-    p.add_argument("--seed", type=int, help="master seed (default 0)")
+    p.add_argument("--seed", type=master_seed, help="master seed (default 0)")
     p.add_argument("--rtf", help="real-time factor to pace at (with --lockstep: at most), or 'max' (default 1)")
     p.add_argument("--lockstep", action="store_true", default=None,
                    help="advance only when every robot answered its sensors")

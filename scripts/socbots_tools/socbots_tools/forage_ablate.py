@@ -15,7 +15,7 @@ behaviour (3 x 6 = 18 variants), on the same seeds, and compares them *paired by
 
 Differences are taken as *desired minus alternative*, so a rule that pays shows a positive
 ``paired_diff_deliveries_per_min`` and a negative ``paired_diff_interference_s``. ``paired_se`` is the
-standard error of the paired differences over seeds. No ROS; the trials are headless
+standard error of the paired differences over seeds (null with one seed: JSON has no NaN). No ROS; the trials are headless
 (:func:`socbots_tools.forage_run.run_trial`), in parallel, and kept in ``--cache`` so reruns are cheap.
 """
 from __future__ import annotations
@@ -64,10 +64,11 @@ def trial_metrics(tr: dict) -> dict:
     }
 
 
-def _paired(a: list[float], b: list[float]) -> tuple[float, float]:
+def _paired(a: list[float], b: list[float]) -> tuple[float, float | None]:
+    """Mean paired difference and its standard error (None from one pair: no spread to measure)."""
     d = np.asarray(a, float) - np.asarray(b, float)
     if len(d) < 2:
-        return float(d.mean()) if len(d) else math.nan, math.nan
+        return float(d.mean()), None
     return float(d.mean()), float(d.std(ddof=1) / math.sqrt(len(d)))
 
 
@@ -91,9 +92,9 @@ def summarize(results: dict[str, list[dict]], desired: dict[str, str] = DESIRED_
                 row[("paired_se" if m == "deliveries_per_min" else m + "_se")] = se
             row["mean_deliveries_per_min"] = float(np.mean([x["deliveries_per_min"] for x in alt]))
             se_d, se_i = row["paired_se"], row["interference_s_se"]
-            row["beats_on_deliveries"] = bool(se_d == se_d and row["paired_diff_deliveries_per_min"] >= 2 * se_d
+            row["beats_on_deliveries"] = bool(se_d is not None and row["paired_diff_deliveries_per_min"] >= 2 * se_d
                                               and row["paired_diff_deliveries_per_min"] > 0)
-            row["beats_on_interference"] = bool(se_i == se_i and -row["paired_diff_interference_s"] >= 2 * se_i
+            row["beats_on_interference"] = bool(se_i is not None and -row["paired_diff_interference_s"] >= 2 * se_i
                                                 and row["paired_diff_interference_s"] < 0)
             row["beats"] = row["beats_on_deliveries"] or row["beats_on_interference"]
             alts[b] = row
@@ -128,8 +129,10 @@ def format_table(summary: dict) -> str:
              "| collisions: desired - alt | holds |", "|---|---|---|---|---|---|---|"]
     for c, r in summary["rules"].items():
         for b, a in r["alternatives"].items():
+            se_d, se_i = (f"{x:.{n}f}" if x is not None else "-"
+                          for x, n in ((a["paired_se"], 3), (a["interference_s_se"], 1)))
             lines.append(f"| {c} | {r['desired']} | {b} | {a['paired_diff_deliveries_per_min']:+.3f} "
-                         f"({a['paired_se']:.3f}) | {a['paired_diff_interference_s']:+.1f} "
-                         f"({a['interference_s_se']:.1f}) | {a['paired_diff_collisions']:+.1f} | "
+                         f"({se_d}) | {a['paired_diff_interference_s']:+.1f} "
+                         f"({se_i}) | {a['paired_diff_collisions']:+.1f} | "
                          f"{'yes' if a['beats'] else 'no'} |")
     return "\n".join(lines)

@@ -18,6 +18,8 @@ import json
 import os
 import sys
 
+from socbots_tools.argtypes import COUNT, POSITIVE, SEED, integer, number
+
 DEFAULT_OUT = "results/forage"  # the committed reproduction: refreshed only by results/forage/run_all.sh (--out)
 
 
@@ -35,13 +37,13 @@ def _out_dir(args, what: str) -> str:
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--seed", type=int, default=0, help="master seed; trial i uses seed + i (default 0)")
+    p.add_argument("--seed", type=SEED, default=0, help="master seed; trial i uses seed + i (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    p.add_argument("--workers", type=int, default=2, help="parallel trial processes (default 2)")
+    p.add_argument("--workers", type=COUNT, default=2, help="parallel trial processes (default 2)")
     p.add_argument("--out", default=None, help="directory for JSON/Markdown/PNG results (default: a new folder "
                    f"runs/forage-<command>-<time>/; the committed reproduction is --out {DEFAULT_OUT}); '' writes nothing")
     p.add_argument("--config", default=None, help="arena config JSON file (default: the world's default)")
-    p.add_argument("--pucks", type=int, default=None, help="override the number of pucks")
+    p.add_argument("--pucks", type=integer(0), default=None, help="override the number of pucks")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a ForagingParams (forage.KEY), SocialLearnerParams (learner.KEY) or arena config "
                         "(config.SECTION.KEY) value, e.g. --set forage.sigma_interfere=0.5 "
@@ -62,9 +64,9 @@ def register(subparsers) -> None:
 
     c = sub.add_parser("control", help="greedy vs hand-written social policy: time to collect 80%% of the pucks")
     _common(c)
-    c.add_argument("--seeds", type=int, default=10, help="number of seeds (default 10)")
-    c.add_argument("--minutes", type=float, default=30.0, help="give up after this many simulated minutes (default 30)")
-    c.add_argument("--stop-fraction", type=float, default=0.8,
+    c.add_argument("--seeds", type=COUNT, default=10, help="number of seeds (default 10)")
+    c.add_argument("--minutes", type=POSITIVE, default=30.0, help="give up after this many simulated minutes (default 30)")
+    c.add_argument("--stop-fraction", type=number(0.0, 1.0), default=0.8,
                    help="stop a run once this fraction of the pucks is home (default 0.8); 0 runs the full --minutes "
                         "(t80 is still measured)")
     c.add_argument("--rule-effects", action="store_true",
@@ -76,9 +78,9 @@ def register(subparsers) -> None:
     _common(lr)
     lr.add_argument("--reinforcement", default="A_dov", choices=["A_d", "A_do", "A_dov", "all"],
                     help="reinforcement function (default A_dov); 'all' runs the three")
-    lr.add_argument("--trials", type=int, default=10, help="trials per reinforcement function (default 10)")
-    lr.add_argument("--minutes", type=float, default=30.0, help="simulated minutes per trial (default 30)")
-    lr.add_argument("--record-every", type=float, default=10.0, help="learning-curve sampling period, s (default 10)")
+    lr.add_argument("--trials", type=COUNT, default=10, help="trials per reinforcement function (default 10)")
+    lr.add_argument("--minutes", type=POSITIVE, default=30.0, help="simulated minutes per trial (default 30)")
+    lr.add_argument("--record-every", type=POSITIVE, default=10.0, help="learning-curve sampling period, s (default 10)")
     lr.add_argument("--checkpoints", default=None, help="write each learner's final learner_state JSON here")
     lr.add_argument("--ros", action="store_true", help="run over the ROS graph (socbots_tools.forage_graph) "
                     "instead of headless")
@@ -89,24 +91,24 @@ def register(subparsers) -> None:
 
     ab = _cached_parser(sub, "ablate", "the premise, rule by rule: the desired policy against each one-rule swap",
                         "socbots_tools.forage_ablate")
-    ab.add_argument("--seeds", type=int, default=10, help="number of paired seeds (default 10)")
-    ab.add_argument("--minutes", type=float, default=10.0, help="simulated minutes per run (default 10)")
+    ab.add_argument("--seeds", type=COUNT, default=10, help="number of paired seeds (default 10)")
+    ab.add_argument("--minutes", type=POSITIVE, default=10.0, help="simulated minutes per run (default 10)")
     ab.add_argument("--conditions", default=None, help="comma-separated conditions whose rule is swapped (default: all six)")
     ab.set_defaults(func=_ablate)
 
     sg = _cached_parser(sub, "signals", "the learning premise: mean reinforcement per social choice, by source",
                         "socbots_tools.forage_signals")
-    sg.add_argument("--trials", type=int, default=6, help="trials (default 6)")
-    sg.add_argument("--minutes", type=float, default=20.0, help="simulated minutes per trial (default 20)")
+    sg.add_argument("--trials", type=COUNT, default=6, help="trials (default 6)")
+    sg.add_argument("--minutes", type=POSITIVE, default=20.0, help="simulated minutes per trial (default 20)")
     sg.add_argument("--reinforcement", default="A_dov", choices=["A_d", "A_do", "A_dov"],
                     help="reinforcement function whose signals are summed (default A_dov)")
     sg.set_defaults(func=_signals)
 
     en = _cached_parser(sub, "encounters", "the physical premise: what each social choice does to the two robots "
                         "that meet", "socbots_tools.forage_encounters")
-    en.add_argument("--trials", type=int, default=6, help="trials (default 6)")
-    en.add_argument("--minutes", type=float, default=20.0, help="simulated minutes per trial (default 20)")
-    en.add_argument("--window", type=float, default=10.0, help="seconds after an onset over which both robots' "
+    en.add_argument("--trials", type=COUNT, default=6, help="trials (default 6)")
+    en.add_argument("--minutes", type=POSITIVE, default=20.0, help="simulated minutes per trial (default 20)")
+    en.add_argument("--window", type=POSITIVE, default=10.0, help="seconds after an onset over which both robots' "
                     "progress is counted (default 10: the credit window)")
     en.add_argument("--joint", default="too_near_moving", help="condition whose joint-choice table is printed "
                     "(default too_near_moving)")
@@ -118,8 +120,8 @@ def register(subparsers) -> None:
                     "double its default), 'mechanisms' (the other open choices, one at a time), 'combinations' (40 random "
                     "combinations of 2-4 of those) or 'hardware' (the R2's sensing, radio and drive imperfections, "
                     "one at a time)")
-    sw.add_argument("--trials", type=int, default=10, help="trials per variant and function (default 10)")
-    sw.add_argument("--minutes", type=float, default=None, help="simulated minutes per trial (default: the grid's, "
+    sw.add_argument("--trials", type=COUNT, default=10, help="trials per variant and function (default 10)")
+    sw.add_argument("--minutes", type=POSITIVE, default=None, help="simulated minutes per trial (default: the grid's, "
                     "else 30)")
     sw.add_argument("--functions", default=None, help="comma-separated reinforcement functions (default: the "
                     "grid's, else A_d,A_do,A_dov)")
@@ -132,7 +134,7 @@ def register(subparsers) -> None:
     r.add_argument("--out", default=DEFAULT_OUT, help=f"results directory (default {DEFAULT_OUT}); report only reads "
                    "the JSON there and rewrites report.md and the figures")
     r.add_argument("--json", action="store_true", help="print the summary JSON")
-    r.add_argument("--seed", type=int, default=0, help="unused (every command takes --seed)")
+    r.add_argument("--seed", type=SEED, default=0, help="unused (every command takes --seed)")
     r.set_defaults(func=_report)
     p.set_defaults(func=lambda a: (p.print_help(), 2)[1])
 
@@ -148,9 +150,27 @@ def _cached_parser(sub, name: str, help_text: str, module: str) -> argparse.Argu
 
 def _out_and_cache(args, what: str, default_cache: bool = True) -> tuple[str, str | None]:
     """The output folder, and the trial cache: ``--cache``, else ``<out>/trials`` for the commands whose trials
-    are kept by default (ablate, signals, sweep); learn and control keep their trials only when asked."""
+    are kept by default (ablate, signals, sweep); learn and control keep their trials only when asked. Either one
+    that cannot be a writable folder is refused before any trial runs."""
     out_dir = _out_dir(args, what)
-    return out_dir, args.cache or (os.path.join(out_dir, "trials") if out_dir and default_cache else None)
+    cache = args.cache or (os.path.join(out_dir, "trials") if out_dir and default_cache else None)
+    for opt, path in (("--out", out_dir), ("--cache", cache)):
+        if path and (why := folder_problem(path)):
+            raise SystemExit(f"socbots forage: {opt} {path}: {why}")
+    return out_dir, cache
+
+
+def folder_problem(path: str) -> str | None:
+    """Why ``path`` cannot be (made) a writable folder, or None: it, or the nearest part of it that exists, is a
+    file, or that part is not writable."""
+    p = os.path.abspath(path)
+    while not os.path.exists(p):
+        p = os.path.dirname(p)
+    if not os.path.isdir(p):
+        return "is a file, not a folder" if p == os.path.abspath(path) else f"{p} is a file, not a folder"
+    if not os.access(p, os.W_OK | os.X_OK):
+        return f"{p} is not writable"
+    return None
 
 
 def _overrides(args) -> tuple[dict, dict, dict]:
@@ -186,12 +206,57 @@ def _overrides(args) -> tuple[dict, dict, dict]:
     bad = [k for k in forage if k not in fk] + [k for k in learner if k not in lk]
     if bad:
         raise SystemExit(f"unknown parameter(s): {bad}")
+    _refuse_unused_learner(getattr(args, "forage_cmd", None), learner)
     if args.pucks is not None:
         cfg.setdefault("pucks", {})["count"] = int(args.pucks)
     fn = getattr(args, "reinforcement", "A_dov")
     _check_params(getattr(args, "config", None), forage, learner, cfg,
                   ("A_d", "A_do", "A_dov") if fn == "all" else (fn,))
     return forage, learner, cfg
+
+
+#: the learner values a command would not use: control and ablate run no learner, signals and encounters choose
+#: uniformly at random (forage_signals.UNIFORM), and every learner's function comes from --reinforcement
+_UNUSED_LEARNER = {"control": "*", "ablate": "*", "signals": ("p_observed", "p_untried", "p_best", "p_random"),
+                   "encounters": ("p_observed", "p_untried", "p_best", "p_random")}
+
+
+def _refuse_unused_learner(command: str | None, learner: dict) -> None:
+    """A learner value the command would silently ignore is refused (its JSON would name it as used)."""
+    if "reinforcement" in learner:
+        raise SystemExit("socbots forage: learner.reinforcement comes from --reinforcement (or the command), not --set")
+    unused = _UNUSED_LEARNER.get(command or "", ())
+    ignored = sorted(learner) if unused == "*" else sorted(k for k in learner if k in unused)
+    if ignored:
+        why = "runs no learner" if unused == "*" else "chooses every behaviour at random"
+        raise SystemExit(f"socbots forage {command}: {', '.join('learner.' + k for k in ignored)} would be ignored: "
+                         f"the command {why}")
+
+
+def _check_types(cls, values: dict, scope: str) -> None:
+    """Each value must have its field's type (a bool for a bool, a number for a number, an integer for an integer,
+    a string for a string, a list for a tuple); a duration or distance (``*_s``, ``*_m``) must not be negative."""
+    defaults = cls()
+    for k, v in values.items():
+        d = getattr(defaults, k)
+        if isinstance(d, bool):
+            ok = isinstance(v, bool)
+        elif isinstance(d, int):
+            ok = isinstance(v, int) and not isinstance(v, bool)
+        elif isinstance(d, float) or d is None:
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool)
+        elif isinstance(d, str):
+            ok = isinstance(v, str)
+        elif isinstance(d, tuple):
+            ok = isinstance(v, (list, tuple))
+        else:
+            ok = True
+        if not ok:
+            kind = type(d).__name__ if d is not None else "a number"
+            raise SystemExit(f"socbots forage: {scope}.{k}={json.dumps(v)}: expected {kind} like the default "
+                             f"{json.dumps(d)}")
+        if (k.endswith("_s") or k.endswith("_m")) and isinstance(v, (int, float)) and v < 0:
+            raise SystemExit(f"socbots forage: {scope}.{k}={v}: a duration or distance cannot be negative")
 
 
 def _check_params(config, forage: dict, learner: dict, cfg: dict, functions=("A_dov",)) -> None:
@@ -202,6 +267,8 @@ def _check_params(config, forage: dict, learner: dict, cfg: dict, functions=("A_
     from robot_nodes.foraging import ForagingParams
     from socbots_tools.forage_run import build_config
     from socbots_tools.trial import TrialConfig
+    _check_types(ForagingParams, forage, "forage")
+    _check_types(SocialLearnerParams, learner, "learner")
     try:
         arena = load_config(build_config(TrialConfig(mode="greedy", seed=0, config=config, config_overrides=cfg)))
         ForagingParams.from_arena_config(arena, **forage)
@@ -346,8 +413,6 @@ def _signals(args) -> int:
 
 def _encounters(args) -> int:
     from socbots_tools.forage_encounters import PEER_CONDITIONS, format_joint, format_table, run_encounters
-    if args.window <= 0:
-        raise SystemExit(f"--window must be > 0 s, got {args.window}")
     if args.joint not in PEER_CONDITIONS:
         raise SystemExit(f"--joint must be one of {list(PEER_CONDITIONS)}, got {args.joint!r}")
     res = _random_choice_run(args, "encounters", run_encounters, window_s=args.window)
@@ -370,6 +435,9 @@ def _sweep(args) -> int:
         raise SystemExit(f"forage sweep: {exc}") from None
     out_dir, cache = _out_and_cache(args, "sweep")
     fns = args.functions.split(",") if args.functions else None
+    from learner_nodes.social import REINFORCEMENT_FUNCTIONS
+    if fns is not None and (unknown := [f for f in fns if f not in REINFORCEMENT_FUNCTIONS]):
+        raise SystemExit(f"forage sweep: unknown function(s) {unknown}; known: {list(REINFORCEMENT_FUNCTIONS)}")
     try:
         from socbots_tools.executor import executor_from_args
         with executor_from_args(args, args.workers) as ex:
@@ -385,6 +453,8 @@ def _sweep(args) -> int:
         print(json.dumps(res))
     else:
         print(format_table(res))
+        for name, why in res.get("invalid", {}).items():
+            print(f"not run, the parameters refuse it: {name} ({why})")
         if out_dir:
             print(f"wrote {os.path.join(out_dir, 'sweep.json')}")
     return 0
@@ -395,6 +465,14 @@ def _learn(args) -> int:
     if args.ros and (args.executor != "local" or args.ray_address):
         raise SystemExit("forage learn --ros runs one node graph at a time on this host; --executor and "
                          "--ray-address apply to headless trials")
+    given = [o for o, v in (("--hosts", args.hosts), ("--delay-ms", args.delay_ms), ("--jitter-ms", args.jitter_ms),
+                            ("--loss", args.loss)) if v]
+    if given and not args.ros:
+        raise SystemExit(f"forage learn: {', '.join(given)} apply to the node graph (--ros), not to headless trials")
+    headless_only = [o for o, v in (("--preset", args.preset != "default"), ("--checkpoints", args.checkpoints),
+                                    ("--cache", args.cache)) if v]
+    if args.ros and headless_only:
+        raise SystemExit(f"forage learn --ros: {', '.join(headless_only)} apply to headless trials only")
     if args.ros:
         from socbots_tools import forage_graph
         return int(forage_graph.run(args) or 0)
@@ -435,7 +513,12 @@ def _report_quiet(out: str) -> None:
 
 def _report(args) -> int:
     from socbots_tools.forage_report import build_report
-    summary = build_report(args.out)
+    if not args.out or not os.path.isdir(args.out):
+        raise SystemExit(f"forage report: --out {args.out!r} is not a folder of forage results")
+    try:
+        summary = build_report(args.out)
+    except ValueError as exc:  # a results file that is not JSON (json.JSONDecodeError)
+        raise SystemExit(f"forage report: {exc}") from None
     if args.json:
         print(json.dumps(summary))
     else:

@@ -137,7 +137,7 @@ def ablation_bars(ab: dict, path: str) -> None:
         for b, a in r["alternatives"].items():
             labels.append(f"{c}\n{r['desired']} vs {b}")
             diffs.append(a["paired_diff_deliveries_per_min"])
-            ses.append(2 * (a["paired_se"] if a["paired_se"] == a["paired_se"] else 0.0))
+            ses.append(2 * (a["paired_se"] if a["paired_se"] is not None else 0.0))
             holds.append(a["beats"])
     fig, ax = plt.subplots(figsize=(7.5, 0.32 * len(labels) + 1.2))
     y = np.arange(len(labels))[::-1]

@@ -22,6 +22,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from socbots_tools.argtypes import integer, number
+
 
 def run(args) -> int:
     if getattr(args, "hosts", 0):  # robots on separate hosts (network namespaces)
@@ -117,11 +119,11 @@ def _cpu_seconds(pid: int) -> float | None:
 def add_arguments(p, hosts_help: str = "with --ros: spread the robots over N hosts (network namespaces; root), "
                   "the simulator on one more, and print the one-host figure beside it") -> None:
     """--hosts N, --delay-ms, --jitter-ms, --loss (see :mod:`socbots_tools.hosts`)."""
-    p.add_argument("--hosts", type=int, default=0, metavar="N", help=hosts_help)
-    p.add_argument("--delay-ms", type=float, default=0.0, help="with --hosts: added delay per link end and "
+    p.add_argument("--hosts", type=integer(0), default=0, metavar="N", help=hosts_help)
+    p.add_argument("--delay-ms", type=number(0.0), default=0.0, help="with --hosts: added delay per link end and "
                    "direction, ms (a host-to-host packet crosses two link ends)")
-    p.add_argument("--jitter-ms", type=float, default=0.0, help="with --hosts: jitter, +- ms")
-    p.add_argument("--loss", type=float, default=0.0, help="with --hosts: loss per link end and direction, percent")
+    p.add_argument("--jitter-ms", type=number(0.0), default=0.0, help="with --hosts: jitter, +- ms")
+    p.add_argument("--loss", type=number(0.0, 100.0), default=0.0, help="with --hosts: loss per link end and direction, percent")
 
 
 def run_on_hosts(hosts, robots: int, seconds: float, seed: int, lockstep: bool, config: str = "",

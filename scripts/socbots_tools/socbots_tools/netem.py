@@ -26,6 +26,8 @@ import sys
 import time
 from dataclasses import dataclass, field
 
+from msgs_json.seeding import master_seed
+
 NETLINK_NETFILTER = 12
 NFNL_SUBSYS_QUEUE = 3
 NFQNL_MSG_PACKET, NFQNL_MSG_VERDICT, NFQNL_MSG_CONFIG = 0, 1, 2
@@ -209,7 +211,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--delay-ms", type=float, default=0.0, help="added delay per packet, ms")
     p.add_argument("--jitter-ms", type=float, default=0.0, help="uniform jitter, +- ms")
     p.add_argument("--loss", type=float, default=0.0, help="loss, percent")
-    p.add_argument("--seed", type=int, default=0, help="seed of the loss and jitter draws")
+    p.add_argument("--seed", type=master_seed, default=0, help="seed of the loss and jitter draws")
     p.add_argument("--ready-file", default="", help="write the pid here once the queue is bound")
     a = p.parse_args(argv)
     try:

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import argparse
 
+from msgs_json.seeding import master_seed
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     from robot_nodes.robot_process import add_arguments
@@ -16,7 +18,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Run the instructor node of the adaptive communication protocol experiment.")
     i.add_argument("--size", type=int, default=2, help="language size k (default 2)")
     i.add_argument("--members", type=int, default=2, help="troupe size: leader robot_1 plus followers (default 2)")
-    i.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
+    i.add_argument("--seed", type=master_seed, default=0, help="master seed (default 0)")
     i.add_argument("--max-iterations", type=int, default=200, help="stop after this many iterations (default 200)")
     i.add_argument("--summary", default="", help="write the run's JSON summary (dialect, iterations) here")
     from robot_nodes.instructor_node import add_bootstrap_arguments, add_lockstep_argument
