@@ -413,3 +413,10 @@ def compose_cell(comps: Sequence[int], members: int, runs: int, seed: int, cfg: 
         if progress is not None:
             progress(1)
     return out
+
+
+def warm_up() -> None:
+    """Compile the compositional kernel (or load it from numba's cache) outside any timing, as
+    :func:`learner_nodes.language_kernel.warm_up` does for the flat one."""
+    if lk.numba is not None:
+        compose_cell((2, 2), 2, 1, 0, Config(cap=50), (), "numba")
