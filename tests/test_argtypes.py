@@ -49,3 +49,39 @@ def test_every_process_refuses_a_negative_master_seed_at_its_argument_parser(arg
         build_parser().parse_args(argv)
     assert exc.value.code == 2
     assert "argument --seed: must be >= 0" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["render", "x.mcap", "-o", "x.gif", "--width", "0"], "argument --width: must be in [16, 8192], got 0"),
+    (["render", "x.mcap", "-o", "x.gif", "--max-frames", "-1"], "argument --max-frames: must be >= 1, got -1"),
+    (["topics", "--window", "0"], "argument --window: must be > 0, got 0"),
+    (["echo", "/clock", "--timeout", "-1"], "argument --timeout: must be > 0, got -1"),
+])
+def test_range_checked_options_of_render_topics_and_echo(argv, says, capsys):
+    from socbots_tools.cli import build_parser
+    with pytest.raises(SystemExit) as exc:
+        build_parser().parse_args(argv)
+    assert exc.value.code == 2 and says in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["record", "--topics", "/clock", "--exclude", "rosout", "--output", "{tmp}/bag"],
+     "--exclude leaves topics out of --all"),
+    (["language", "table", "--sizes", "2", "--runs", "1", "--inputs", "bag", "--unbiased"],
+     "--unbiased is --inputs unbiased; it contradicts --inputs bag"),
+    (["bench", "sim", "--ros", "--robots", "4", "--no-floor", "--seconds", "1"], "--no-floor apply to the headless"),
+    (["bench", "sim", "--ros", "--robots", "4", "--plot", "{tmp}/x.png", "--seconds", "1"],
+     "--plot draws the real-time factor per robot count"),
+])
+def test_contradicting_or_ignored_options_are_refused_before_anything_runs(argv, says, tmp_path, capsys):
+    from socbots_tools.cli import main
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    try:
+        rc = main(argv)
+    except SystemExit as exc:
+        rc, msg = exc.code, exc.code if isinstance(exc.code, str) else capsys.readouterr().err
+    else:
+        msg = capsys.readouterr().err
+    assert rc not in (0, None), f"{argv} ran (exit {rc})"
+    assert says in msg, msg
+    assert not list(tmp_path.iterdir()), "something was written before the refusal"

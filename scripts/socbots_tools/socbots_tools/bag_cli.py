@@ -16,7 +16,7 @@ import argparse
 import json
 import sys
 
-from socbots_tools.argtypes import POSITIVE, number
+from socbots_tools.argtypes import POSITIVE, integer, number
 
 DEFAULT_RATE = 1.0
 DEFAULT_SPEEDUP = 10.0
@@ -104,11 +104,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"animation: simulated seconds per second of video, 0.001..1e6 (default {DEFAULT_SPEEDUP:g})")
     d.add_argument("--fps", type=FPS, default=DEFAULT_FPS, help=f"animation frames per second, 0.01..1000 (default "
                    f"{DEFAULT_FPS:g})")
-    d.add_argument("--width", type=int, default=DEFAULT_WIDTH, help=f"pixels (default {DEFAULT_WIDTH})")
-    d.add_argument("--height", type=int, default=DEFAULT_HEIGHT, help=f"pixels (default {DEFAULT_HEIGHT})")
+    d.add_argument("--width", type=integer(16, 8192), default=DEFAULT_WIDTH, help=f"pixels, 16..8192 (default {DEFAULT_WIDTH})")
+    d.add_argument("--height", type=integer(16, 8192), default=DEFAULT_HEIGHT,
+                   help=f"pixels, 16..8192 (default {DEFAULT_HEIGHT})")
     d.add_argument("--ring-life", type=POSITIVE, default=DEFAULT_RING_LIFE_S, metavar="S",
                    help=f"simulated seconds a radio ring stays visible (default {DEFAULT_RING_LIFE_S:g})")
-    d.add_argument("--max-frames", type=int, default=DEFAULT_MAX_FRAMES,
+    d.add_argument("--max-frames", type=integer(1), default=DEFAULT_MAX_FRAMES,
                    help=f"refuse animations longer than this many frames (default {DEFAULT_MAX_FRAMES})")
     d.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     d.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -132,6 +133,8 @@ def cmd_record(args) -> int:
     from socbots_tools import bag as B
     stop = B.StopFlag().install()  # before the heavy imports: an early Ctrl-C still ends cleanly
     topics = [t if t.startswith("/") else "/" + t for t in (args.topics or [])]
+    if args.exclude and not args.all:
+        return _fail("record", "--exclude leaves topics out of --all; with --topics, name only the ones you want")
     if args.exclude:
         import re
         try:

@@ -160,6 +160,15 @@ def _run(args: argparse.Namespace) -> int:
         print("bench sim: --hosts needs --ros and one robot count (it places one graph's processes on hosts)",
               file=sys.stderr)
         return 2
+    headless_only = [o for o, v in (("--no-controller", args.no_controller), ("--no-floor", args.no_floor),
+                                    ("--profile", args.profile is not None)) if v]
+    if args.ros and headless_only:
+        print(f"bench sim --ros: {', '.join(headless_only)} apply to the headless world only", file=sys.stderr)
+        return 2
+    if args.ros and args.plot and len(args.robots) == 1:
+        print("bench sim --ros: --plot draws the real-time factor per robot count; give several (--robots 4,8)",
+              file=sys.stderr)
+        return 2
     if args.ros:
         try:
             from socbots_tools import graph_bench  # the graph benchmark (sim node + robot nodes over DDS)

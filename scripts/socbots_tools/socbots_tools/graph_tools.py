@@ -14,7 +14,7 @@ import json
 import sys
 import time
 
-from socbots_tools.argtypes import integer
+from socbots_tools.argtypes import POSITIVE, integer, number
 
 DEFAULT_TIMEOUT_S = 10.0
 DEFAULT_TRUNCATE_LENGTH = 128  # as ros2 topic echo (msgs_json.rosyaml)
@@ -25,8 +25,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="List the graph's topics: name, type, publishers, subscribers; --hz also measures "
                        "each topic's rate over --window seconds.")
     p.add_argument("--hz", action="store_true", help="measure each topic's message rate (wall-clock Hz)")
-    p.add_argument("--window", type=float, default=3.0, help="seconds to measure rates over (default 3)")
-    p.add_argument("--wait", type=float, default=1.5, help="seconds to let discovery settle (default 1.5)")
+    p.add_argument("--window", type=POSITIVE, default=3.0, help="seconds to measure rates over (default 3)")
+    p.add_argument("--wait", type=number(0.0), default=1.5, help="seconds to let discovery settle (default 1.5)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.set_defaults(func=cmd_topics)
 
@@ -51,7 +51,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "time (s) it arrived; a "
                    "std_msgs/String holding JSON has its payload parsed in message.data; with --field, message is "
                    "that field's value")
-    e.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT_S,
+    e.add_argument("--timeout", type=POSITIVE, default=DEFAULT_TIMEOUT_S,
                    help=f"seconds to wait for the topic and its first message (default {DEFAULT_TIMEOUT_S:g})")
     e.add_argument("--type", dest="type_name", default=None,
                    help="message type (e.g. std_msgs/msg/String) if the topic has no publisher yet")

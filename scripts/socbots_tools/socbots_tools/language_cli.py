@@ -70,6 +70,9 @@ def config_from_args(args):
         if v is not None:
             kw[f] = v
     if getattr(args, "unbiased", False):
+        if getattr(args, "inputs", None) not in (None, "unbiased"):
+            raise SystemExit(f"socbots language: error: --unbiased is --inputs unbiased; it contradicts --inputs "
+                             f"{args.inputs}")
         kw["inputs"] = "unbiased"
     try:
         return Config(**kw)
