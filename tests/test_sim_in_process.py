@@ -223,6 +223,36 @@ def test_a_robot_holds_a_bundle_until_the_fix_it_names_has_come_then_answers(con
             n.destroy_node()
 
 
+def test_after_a_simulator_restart_a_repeated_held_bundle_is_stepped_once(context):
+    """A restarted simulator (a new /sim/epoch) repeats its first bundle in the start-up handshake and sends the
+    fix it names once: each repeat while the bundle is held waits with it, and the bundle is stepped once, with
+    the fix, as on a first start."""
+    from std_msgs.msg import UInt32
+    from robot_nodes.forage_node import ForageBehaviourNode
+    from sim_bridge.world import World
+    tick = World(n_robots=1, seed=2).step()
+    robot = ForageBehaviourNode(1, policy=None, context=context)
+    try:
+        robot.hold.timeout_s = 60.0  # the test watches the hold; it must not run out meanwhile
+        stepped = []
+        robot.controller.step = lambda t, bundle, fix, rx, inner=robot.controller.step: (
+            stepped.append(fix), inner(t, bundle, fix, rx))[1]
+        robot.on_sim_epoch(UInt32(data=1))
+        robot.on_sim_epoch(UInt32(data=2))  # the simulator restarted
+        bundle = dict(tick.sensors[1], deliveries={"position": 1, "radio": 0, "ir": 0, "reinforcement": 0})
+        msg = String(data=codec.encode("sensors", bundle))
+        for _ in range(3):  # the bundle, then two handshake repeats; its fix is not here yet
+            robot.on_sensors(msg)
+        assert robot.hold.held is not None and not stepped and robot.hold.released == 0, \
+            f"a repeat stepped the held tick: {len(stepped)} steps, {robot.hold.released} released"
+        robot.fix = {"x": 1.0, "y": 1.0, "theta": 0.0, "cov": [0.01, 0.01, 0.01]}
+        robot.hold.poll()
+        assert len(stepped) == 1 and stepped[0] is not None and robot.hold.released == 0, stepped
+        assert robot.epochs == 1, "the restart is a new epoch"
+    finally:
+        robot.destroy_node()
+
+
 def _sink(receive):
     """A stand-in publisher: what is published goes to ``receive``; every subscriber acknowledges at once."""
     return type("Sink", (), {"publish": staticmethod(receive), "wait_for_all_acked": staticmethod(lambda d: True),

@@ -188,7 +188,9 @@ class ForageBehaviourNode(Node):
             self._bad(f"{exc}; stopping (answered with the last stamp: the simulator drops it)")
             self.answer.send(Twist())
             return
-        if self.answer.is_repeat(bundle["seq"], bundle["stamp"]) and not self.epoch_pending:
+        # a new /sim/epoch made the answer forget the old simulator's last bundle (on_sim_epoch), so the new one's
+        # first bundle is never taken for a repeat, and its own repeats are
+        if self.answer.is_repeat(bundle["seq"], bundle["stamp"]):
             if self.hold.held is None:  # the same tick again (lockstep start-up): answered again, not stepped twice
                 self.answer.repeat()
             return  # (while it is held, its answer is still to come)
