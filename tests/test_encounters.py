@@ -7,7 +7,7 @@ import subprocess
 
 import pytest
 
-from socbots_tools.encounter_log import FIELDS, PAIR_S, EncounterLog, collision_course
+from socbots_tools.encounter_log import FIELDS, FORMAT, PAIR_S, EncounterLog, collision_course
 from socbots_tools.forage_encounters import format_joint, format_table, summarize
 from socbots_tools.trial import TrialConfig
 
@@ -60,14 +60,13 @@ def test_an_encounter_pairs_the_peers_choice_and_sums_both_robots_progress_over_
     world.stats[1]["robot_collisions"] += 1
     log.tick(5.0 + PAIR_S)
     log.tick(14.9)
-    assert log.sums == {}, "closed before its window ended"
+    assert log.records == [], "closed before its window ended"
     log.tick(15.0)
     ctrls[2].stats["direct_plus"] += 100                            # after the window: not counted
     log.tick(16.0)
-    assert list(log.sums) == ["too_near_moving|yield|proceed|1"], log.sums
-    s = dict(zip(FIELDS, log.sums["too_near_moving|yield|proceed|1"]))
-    assert s == {"n": 1, "me": -1, "me2": 1, "peer": 4, "peer2": 16, "pair": 3, "pair2": 9, "collisions": 1,
-                 "interference_me": 2.0, "interference_peer": 0.0}
+    assert [dict(zip(FIELDS, r)) for r in log.records] == [
+        {"key": "too_near_moving|yield|proceed|1", "cluster": 0, "me": -1, "peer": 4, "collisions": 1,
+         "interference_me": 2.0, "interference_peer": 0.0}]
 
 
 def test_a_peer_that_chose_nothing_about_me_near_the_onset_counts_as_none():
@@ -78,15 +77,40 @@ def test_a_peer_that_chose_nothing_about_me_near_the_onset_counts_as_none():
     ctrls[2].recent_eps.append(("too_near_moving", "yield", 1, 10.0 - PAIR_S - 0.5))  # too early to answer it
     log.tick(10.0 + PAIR_S)
     log.tick(12.0)
-    assert list(log.sums) == ["too_near_moving|proceed|none|0"], "parallel robots are not on a collision course"
+    assert [r[0] for r in log.records] == ["too_near_moving|proceed|none|0"], \
+        "parallel robots are not on a collision course"
+
+
+def test_both_robots_onsets_of_one_encounter_and_a_pairs_overlapping_onsets_share_a_cluster():
+    world = _World({1: _body(0, 0, 0.0, 0.2), 2: _body(0.5, 0, math.pi, 0.2), 3: _body(3, 3, 0.0, 0.2)})
+    ctrls = {1: _Ctrl(), 2: _Ctrl(), 3: _Ctrl()}
+    log = EncounterLog(world, ctrls, window_s=10.0, within_m=0.3)
+    _onset(log, 5.0, 1, 2, "yield")
+    _onset(log, 5.1, 2, 1, "proceed")                                 # the peer's record of the same encounter
+    _onset(log, 9.0, 1, 2, "store", condition="near_moving")          # the same two, 4 s later: overlapping windows
+    _onset(log, 9.5, 1, 3, "proceed")                                 # another pair
+    _onset(log, 19.5, 2, 1, "yield")                                  # the first pair again, 10.5 s after 9.0
+    log.tick(40.0)
+    assert {r[0].split("|")[0] + ":" + str(r[1]) for r in log.records} == {
+        "too_near_moving:0", "near_moving:0", "too_near_moving:1", "too_near_moving:2"}
+    assert sorted(r[1] for r in log.records) == [0, 0, 0, 1, 2]
+
+
+def test_an_encounter_window_shorter_than_the_peers_answer_time_is_refused():
+    with pytest.raises(ValueError, match="at least 1 s"):
+        EncounterLog(_World({}), {}, window_s=0.5, within_m=0.3)
 
 
 def _trial(rows: dict[str, tuple]) -> dict:
-    """A trial result whose encounter sums hold, per key, n onsets with the same (me, peer) each."""
-    sums = {}
+    """A trial result whose encounter records hold, per key, n onsets with the same (me, peer) each, every one
+    its own cluster."""
+    recs, c = [], 0
     for key, (n, me, peer) in rows.items():
-        sums[key] = [n, n * me, n * me * me, n * peer, n * peer * peer, n * (me + peer), n * (me + peer) ** 2, 0, 0, 0]
-    return {"seed": 0, "encounters": {"window_s": 10.0, "within_m": 0.3, "fields": list(FIELDS), "sums": sums}}
+        for _ in range(n):
+            recs.append([key, c, me, peer, 0, 0.0, 0.0])
+            c += 1
+    return {"seed": 0, "encounters": {"format": FORMAT, "window_s": 10.0, "within_m": 0.3, "fields": list(FIELDS),
+                                      "records": recs}}
 
 
 def test_summary_pools_trials_by_my_choice_and_judges_the_desired_behaviour_for_the_pair_and_for_me():
@@ -110,15 +134,32 @@ def test_summary_pools_trials_by_my_choice_and_judges_the_desired_behaviour_for_
     assert "+3.00 ±0.00 (20)" in format_joint(res, "too_near_moving")
 
 
-def test_summary_refuses_a_trial_without_an_encounter_record():
+def test_summary_refuses_a_trial_without_an_encounter_record_or_with_an_older_one():
     with pytest.raises(ValueError, match="no encounter record"):
         summarize([{"seed": 3, "robots": {}}])
+    with pytest.raises(ValueError, match="another format .*delete its cached trial"):
+        summarize([{"seed": 3, "encounters": {"window_s": 10.0, "sums": {}}}])
+
+
+def test_standard_errors_are_clustered_by_encounter():
+    """Two records of one encounter are one sample: pair values 0, 0 (one encounter) and 2, 2 (another) give the
+    standard error of two samples, 1.0, not the 0.58 of four independent ones; singletons give s / sqrt(n)."""
+    def trial(clusters):
+        recs = [["too_near_moving|yield|proceed|1", c, x, 0, 0, 0.0, 0.0] for c, x in zip(clusters, (0, 0, 2, 2))]
+        return {"seed": 0, "encounters": {"format": FORMAT, "window_s": 10.0, "records": recs}}
+    paired = summarize([trial([0, 0, 1, 1])])["conditions"]["too_near_moving"]["by_choice"]["yield"]
+    single = summarize([trial([0, 1, 2, 3])])["conditions"]["too_near_moving"]["by_choice"]["yield"]
+    assert paired["clusters"] == 2 and paired["pair"] == pytest.approx(1.0) and paired["pair_se"] == pytest.approx(1.0)
+    assert single["clusters"] == 4 and single["pair_se"] == pytest.approx(math.sqrt(4 / 3) / 2)
+    # the same cluster number in two trials is two clusters
+    two = summarize([trial([0, 0, 0, 0]), trial([0, 0, 0, 0])])["conditions"]["too_near_moving"]["by_choice"]["yield"]
+    assert two["clusters"] == 2
 
 
 def test_encounter_window_changes_the_trial_key_and_its_default_keeps_the_old_keys():
-    base = TrialConfig(mode="A_dov", seed=1)
-    assert TrialConfig(mode="A_dov", seed=1, encounters_s=0.0).key() == base.key()
-    assert TrialConfig(mode="A_dov", seed=1, encounters_s=10.0).key() != base.key()
+    """The key a trial had before encounters_s existed (commit fcc66cc) stays its key, so caches stay valid."""
+    assert TrialConfig(mode="A_dov", seed=1).key() == "A_dov_seed1_ad83c4303aa6010f"
+    assert TrialConfig(mode="A_dov", seed=1, encounters_s=10.0).key() != TrialConfig(mode="A_dov", seed=1).key()
 
 
 def test_forage_encounters_cli_measures_every_condition_with_a_peer(spawns, tmp_path):
@@ -134,13 +175,14 @@ def test_forage_encounters_cli_measures_every_condition_with_a_peer(spawns, tmp_
     onsets = sum(x["n"] for r in res["conditions"].values() for x in r["by_choice"].values() if x)
     assert onsets > 0, "two minutes of four robots choosing at random met no peer"
     assert (tmp_path / "en" / "encounters.json").exists() and len(list((tmp_path / "en" / "trials").iterdir())) == 1
-    bad = subprocess.run([SOCBOTS, "forage", "encounters", "--window", "0", "--out", ""], capture_output=True,
+    bad = subprocess.run([SOCBOTS, "forage", "encounters", "--window", "0.5", "--out", ""], capture_output=True,
                          text=True, timeout=60, env=child_env())
-    assert bad.returncode == 2 and "argument --window: must be > 0, got 0" in bad.stderr, bad.stderr[-500:]
+    assert bad.returncode == 2 and "argument --window: must be >= 1, got 0.5" in bad.stderr, bad.stderr[-500:]
 
 
 
-def test_forage_signals_runs_the_arena_config_it_is_given(tmp_path):
+@pytest.mark.parametrize("command", ["signals", "encounters"])
+def test_forage_signals_and_encounters_run_the_arena_config_they_are_given(command, tmp_path):
     """--config reaches the trials (signals and encounters once ran the default arena whatever it said)."""
     from msgs_json.arena import load_config
     cfg = load_config(None)
@@ -148,7 +190,7 @@ def test_forage_signals_runs_the_arena_config_it_is_given(tmp_path):
     path = tmp_path / "arena.json"
     path.write_text(json.dumps(cfg))
     from socbots_tools.cli import main
-    assert main(["forage", "signals", "--config", str(path), "--trials", "1", "--minutes", "0.05", "--workers", "1",
+    assert main(["forage", command, "--config", str(path), "--trials", "1", "--minutes", "0.05", "--workers", "1",
                  "--out", str(tmp_path / "sg"), "--quiet", "--json"]) == 0
     trial = json.loads(next((tmp_path / "sg" / "trials").iterdir()).read_text())
     assert trial["n_pucks"] == 3, f"the trial ran {trial['n_pucks']} pucks, not the config's 3"

@@ -36,6 +36,7 @@ def _refused(argv: list[str], tmp_path) -> str:
     (["signals", "--set", "learner.p_best=0.5", "--set", "learner.p_random=0.5"],
      "learner.p_best, learner.p_random would be ignored: the command chooses every behaviour at random"),
     (["control", "--set", "learner.m=7"], "learner.m would be ignored: the command runs no learner"),
+    (["encounters", "--set", "learner.m=3"], "learner.m would be ignored: the command chooses at random"),
     (["ablate", "--set", "learner.alpha=0.8"], "learner.alpha would be ignored: the command runs no learner"),
     (["learn", "--hosts", "3", "--loss", "10"], "--hosts, --loss apply to the node graph (--ros)"),
     (["learn", "--ros", "--preset", "stop7"], "--preset apply to headless trials only"),

@@ -17,8 +17,11 @@ PAIR_S = 1.0
 #: "on a collision course": the centres would come within two robot radii within this long, s
 COURSE_S = 5.0
 PEER_CONDITIONS = tuple(c for c in CONDITIONS if c.startswith(("near_", "too_near_")))
-#: per key, the running sums kept (n and the sums of the values and of their squares)
-FIELDS = ("n", "me", "me2", "peer", "peer2", "pair", "pair2", "collisions", "interference_me", "interference_peer")
+#: one record per onset: its key ("condition|my choice|the peer's|on a collision course"), its cluster, my and the
+#: peer's net progress events, my collisions and both robots' interference seconds in the window
+FIELDS = ("key", "cluster", "me", "peer", "collisions", "interference_me", "interference_peer")
+#: the trial result's record layout; a trial cached with another one is refused by the summary
+FORMAT = 2
 
 
 def _net(ctrl) -> int:
@@ -45,12 +48,22 @@ def collision_course(a: dict, b: dict, within_m: float, horizon_s: float = COURS
 
 class EncounterLog:
     """The judge's record of the encounters of one headless trial (:class:`~socbots_tools.forage_run.TrialRecorder`
-    feeds it). Ground truth and the controllers' counters only; the robots never see it."""
+    feeds it). Ground truth and the controllers' counters only; the robots never see it.
+
+    Onsets are not independent: both robots of an encounter record it (their pair progress is the same number), and
+    the same two robots' onsets less than a window apart share time. Every record therefore carries a cluster: the
+    onsets of one pair of robots, each within ``window_s`` of the one before, form one, and the summary's standard
+    errors are clustered by it."""
 
     def __init__(self, world, ctrls: dict, window_s: float, within_m: float):
+        if window_s < PAIR_S:
+            raise ValueError(f"an encounter window must be at least {PAIR_S:g} s (the peer's choice is taken within "
+                             f"{PAIR_S:g} s of the onset), got {window_s:g}")
         self.world, self.ctrls, self.window_s, self.within_m = world, ctrls, float(window_s), float(within_m)
         self.open: list[dict] = []
-        self.sums: dict[str, list[float]] = {}
+        self.records: list[list] = []
+        self.clusters = 0
+        self.last_onset: dict[tuple[int, int], tuple[float, int]] = {}  # robot pair -> (time, cluster) of its last onset
 
     def onset(self, t: float, rid: int, ev: dict) -> None:
         """A ``social_condition`` event of robot ``rid``."""
@@ -58,7 +71,15 @@ class EncounterLog:
         if ev["condition"] not in PEER_CONDITIONS or peer is None or ev["behaviour"] is None:
             return
         w, me, other = self.world, self.ctrls[rid], self.ctrls[peer]
+        pair = (min(rid, peer), max(rid, peer))
+        last = self.last_onset.get(pair)
+        if last is not None and t - last[0] < self.window_s:
+            cluster = last[1]
+        else:
+            cluster, self.clusters = self.clusters, self.clusters + 1
+        self.last_onset[pair] = (t, cluster)
         self.open.append({"t": t, "me": rid, "peer": peer, "c": ev["condition"], "b": ev["behaviour"], "pb": None,
+                          "cluster": cluster,
                           "course": collision_course(w.ground_truth(rid), w.ground_truth(peer), self.within_m),
                           "net_me": _net(me), "net_peer": _net(other), "int_me": _interference(me),
                           "int_peer": _interference(other), "coll": w.stats[rid]["robot_collisions"]})
@@ -77,16 +98,12 @@ class EncounterLog:
 
     def _close(self, e: dict) -> None:
         me, other = self.ctrls[e["me"]], self.ctrls[e["peer"]]
-        dm, dp = _net(me) - e["net_me"], _net(other) - e["net_peer"]
-        vals = (1, dm, dm * dm, dp, dp * dp, dm + dp, (dm + dp) ** 2,
-                self.world.stats[e["me"]]["robot_collisions"] - e["coll"],
-                _interference(me) - e["int_me"], _interference(other) - e["int_peer"])
         key = f"{e['c']}|{e['b']}|{e['pb'] or 'none'}|{int(e['course'])}"
-        acc = self.sums.setdefault(key, [0.0] * len(FIELDS))
-        for i, v in enumerate(vals):
-            acc[i] += v
+        self.records.append([key, e["cluster"], _net(me) - e["net_me"], _net(other) - e["net_peer"],
+                             self.world.stats[e["me"]]["robot_collisions"] - e["coll"],
+                             round(_interference(me) - e["int_me"], 6), round(_interference(other) - e["int_peer"], 6)])
 
     def result(self) -> dict:
         """Onsets whose window had not ended when the trial did are left out."""
-        return {"window_s": self.window_s, "within_m": self.within_m, "fields": list(FIELDS),
-                "sums": {k: [round(v, 6) for v in s] for k, s in sorted(self.sums.items())}}
+        return {"format": FORMAT, "window_s": self.window_s, "within_m": self.within_m, "fields": list(FIELDS),
+                "records": self.records}

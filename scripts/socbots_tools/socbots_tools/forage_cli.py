@@ -108,8 +108,9 @@ def register(subparsers) -> None:
                         "that meet", "socbots_tools.forage_encounters")
     en.add_argument("--trials", type=COUNT, default=6, help="trials (default 6)")
     en.add_argument("--minutes", type=POSITIVE, default=20.0, help="simulated minutes per trial (default 20)")
-    en.add_argument("--window", type=POSITIVE, default=10.0, help="seconds after an onset over which both robots' "
-                    "progress is counted (default 10: the credit window)")
+    en.add_argument("--window", type=number(1.0), default=10.0, help="seconds after an onset over which both robots' "
+                    "progress is counted, at least 1 (the peer's choice is taken within 1 s; default 10: the credit "
+                    "window)")
     en.add_argument("--joint", default="too_near_moving", help="condition whose joint-choice table is printed "
                     "(default too_near_moving)")
     en.set_defaults(func=_encounters)
@@ -215,10 +216,11 @@ def _overrides(args) -> tuple[dict, dict, dict]:
     return forage, learner, cfg
 
 
-#: the learner values a command would not use: control and ablate run no learner, signals and encounters choose
-#: uniformly at random (forage_signals.UNIFORM), and every learner's function comes from --reinforcement
+#: the learner values a command would not use: control and ablate run no learner; signals chooses uniformly at
+#: random (forage_signals.UNIFORM), and encounters as well, measuring only the robots' progress, which no learner
+#: value changes then; every learner's function comes from --reinforcement
 _UNUSED_LEARNER = {"control": "*", "ablate": "*", "signals": ("p_observed", "p_untried", "p_best", "p_random"),
-                   "encounters": ("p_observed", "p_untried", "p_best", "p_random")}
+                   "encounters": "*"}
 
 
 def _refuse_unused_learner(command: str | None, learner: dict) -> None:
@@ -228,7 +230,8 @@ def _refuse_unused_learner(command: str | None, learner: dict) -> None:
     unused = _UNUSED_LEARNER.get(command or "", ())
     ignored = sorted(learner) if unused == "*" else sorted(k for k in learner if k in unused)
     if ignored:
-        why = "runs no learner" if unused == "*" else "chooses every behaviour at random"
+        why = ("chooses at random and measures progress, which no learner value changes" if command == "encounters"
+               else "runs no learner" if unused == "*" else "chooses every behaviour at random")
         raise SystemExit(f"socbots forage {command}: {', '.join('learner.' + k for k in ignored)} would be ignored: "
                          f"the command {why}")
 

@@ -15,8 +15,11 @@ robot's net progress events (the progress estimator's + minus its - events: homi
 closer / further, a grasp, a drop at home, a lost puck, a bump; what D is made of), each robot's interference
 time, and the robot's collisions with other robots. (:mod:`socbots_tools.encounter_log` keeps the record.)
 
-Per condition it reports, by the robot's own choice, the means with standard errors over onsets of its own net
-progress, the peer's and their sum (the pair's), and the same by joint choice (mine x the peer's). The premise for
+Per condition it reports, by the robot's own choice, the means over onsets of its own net progress, the peer's
+and their sum (the pair's), and the same by joint choice (mine x the peer's). Onsets are not independent (both
+robots of an encounter record it, and one pair's onsets less than a window apart overlap), so the standard errors
+are clustered by encounter (CR1 over the clusters of :class:`~socbots_tools.encounter_log.EncounterLog`); a
+margin's standard error combines its two means' as if they were independent. The premise for
 a rule holds where its behaviour gives the pair the most progress (``desired_best_for_pair``); direct
 reinforcement alone favours it where it gives the robot itself the most (``desired_best_for_me``).
 """
@@ -27,7 +30,7 @@ import math
 import numpy as np
 
 from learner_nodes.social import BEHAVIOURS, DESIRED_POLICY
-from socbots_tools.encounter_log import FIELDS, PEER_CONDITIONS
+from socbots_tools.encounter_log import FORMAT, PEER_CONDITIONS
 from socbots_tools.forage_signals import UNIFORM
 from socbots_tools.trial import TrialConfig
 
@@ -36,39 +39,53 @@ PEER_CHOICES = BEHAVIOURS + ("none",)
 GOING_ON = tuple(b for b in BEHAVIOURS if b != "yield")
 
 
-def _pool(rows: list[list[float]]) -> dict | None:
-    tot = np.sum(np.asarray(rows, float), axis=0) if rows else None
-    if tot is None or tot[0] == 0:
+def _clustered(x: np.ndarray, cluster: np.ndarray) -> tuple[float, float | None]:
+    """Mean of ``x`` and its standard error clustered by ``cluster`` (CR1: with every record its own cluster it is
+    the usual s / sqrt(n)); None with fewer than two clusters."""
+    n = len(x)
+    mean = float(x.mean())
+    ids, inv = np.unique(cluster, return_inverse=True)
+    g = len(ids)
+    if g < 2:
+        return mean, None
+    r = np.bincount(inv, weights=x - mean, minlength=g)
+    return mean, float(math.sqrt(g / (g - 1) * float(r @ r)) / n)
+
+
+def _pool(rows: list[tuple]) -> dict | None:
+    """``rows``: (cluster, me, peer, collisions, interference_me, interference_peer) of the pooled records."""
+    if not rows:
         return None
-    s = dict(zip(FIELDS, tot))
-    n = s["n"]
-    out = {"n": int(n)}
-    for k in ("me", "peer", "pair"):
-        mean = s[k] / n
-        var = max(0.0, s[k + "2"] / n - mean * mean) * n / (n - 1) if n > 1 else None
-        out[k] = float(mean)
-        out[k + "_se"] = float(math.sqrt(var / n)) if var is not None else None
-    out["collisions"] = float(s["collisions"] / n)
-    out["interference_s"] = float((s["interference_me"] + s["interference_peer"]) / n)
+    a = np.asarray([r[1:] for r in rows], float)
+    cluster = np.asarray([r[0] for r in rows])
+    out = {"n": len(rows), "clusters": int(len(np.unique(cluster)))}
+    for k, x in (("me", a[:, 0]), ("peer", a[:, 1]), ("pair", a[:, 0] + a[:, 1])):
+        out[k], out[k + "_se"] = _clustered(x, cluster)
+    out["collisions"] = float(a[:, 2].mean())
+    out["interference_s"] = float((a[:, 3] + a[:, 4]).mean())
     return out
 
 
 def summarize(trials: list[dict], desired: dict[str, str] = DESIRED_POLICY) -> dict:
-    """Pool the trials' encounter sums per condition: by my choice, by joint choice, and on a collision course."""
+    """Pool the trials' encounter records per condition: by my choice, by joint choice, on a collision course, and
+    against a peer that goes on; standard errors clustered by encounter (:class:`encounter_log.EncounterLog`)."""
     keys: dict[tuple, list] = {}
     windows = set()
-    for tr in trials:
+    for ti, tr in enumerate(trials):
         enc = tr.get("encounters")
         if enc is None:
             raise ValueError(f"trial seed {tr.get('seed')} has no encounter record (run with encounters_s > 0)")
+        if enc.get("format") != FORMAT:
+            raise ValueError(f"trial seed {tr.get('seed')} has encounter records of another format "
+                             f"({enc.get('format', 1)}, not {FORMAT}): delete its cached trial and run it again")
         windows.add(enc["window_s"])
-        for k, s in enc["sums"].items():
-            c, b, pb, course = k.split("|")
-            keys.setdefault((c, b, pb, course), []).append(s)
+        for key, cluster, *vals in enc["records"]:
+            c, b, pb, course = key.split("|")
+            keys.setdefault((c, b, pb, course), []).append((f"{ti}:{cluster}", *vals))
     out: dict = {"trials": len(trials), "window_s": sorted(windows), "conditions": {}}
     for c in PEER_CONDITIONS:
         def pooled(pred):
-            return _pool([s for k, ss in keys.items() if k[0] == c and pred(k) for s in ss])
+            return _pool([r for k, rs in keys.items() if k[0] == c and pred(k) for r in rs])
         mine = {b: pooled(lambda k, b=b: k[1] == b) for b in BEHAVIOURS}
         joint = {f"{b}|{pb}": pooled(lambda k, b=b, pb=pb: k[1] == b and k[2] == pb)
                  for b in BEHAVIOURS for pb in PEER_CHOICES}
