@@ -70,12 +70,15 @@ def test_language_trace_max_lines_shows_that_many_iterations(capsys):
 
 
 def test_language_trace_run_is_the_run_of_the_seeds_run_streams():
-    """--run r takes run r's stream directly (a large --run does not make the r streams before it)."""
-    from learner_nodes.language import run_generators
-    from socbots_tools.language_cli import _run_generator
+    """--run r takes run r's stream directly (a large --run does not make the r streams before it): the r-th child
+    that SeedSequence.spawn gives, as run_generators always had it."""
+    import numpy as np
+    from learner_nodes.language import run_generator, run_generators
+    spawned = [np.random.Generator(np.random.PCG64(c)) for c in np.random.SeedSequence(7, spawn_key=(3, 4)).spawn(5)]
     gens = run_generators(7, 3, 4, 5)
     for r in range(5):
-        assert _run_generator(7, 3, 4, r).random(4).tolist() == gens[r].random(4).tolist()
+        want = spawned[r].random(4).tolist()
+        assert run_generator(7, 3, 4, r).random(4).tolist() == want and gens[r].random(4).tolist() == want, r
 
 
 # ---------------------------------------------------------------- 4: language bench / sweep / table counts

@@ -101,8 +101,13 @@ def uniforms_per_iteration(n_followers: int) -> int:
 
 def run_generators(seed: int, members: int, k: int, runs: int) -> list[np.random.Generator]:
     """One independent Generator per run, spawned from (master seed, members, size)."""
-    ss = np.random.SeedSequence(seed, spawn_key=(members, k))
-    return [np.random.Generator(np.random.PCG64(c)) for c in ss.spawn(runs)]
+    return [run_generator(seed, members, k, i) for i in range(runs)]
+
+
+def run_generator(seed: int, members: int, k: int, run: int) -> np.random.Generator:
+    """Run ``run``'s Generator alone, without the ones before it: child i of
+    ``SeedSequence(seed, spawn_key=(members, k)).spawn(...)`` is ``SeedSequence(seed, spawn_key=(members, k, i))``."""
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(members, k, run))))
 
 
 class UniformStream:

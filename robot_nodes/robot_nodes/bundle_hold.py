@@ -26,6 +26,16 @@ class BundleHold:
         self.released = 0  # bundles stepped without all they waited for
         self.checks = 0  # polls that found a bundle held (what a test waits on to see a hold last)
 
+    def receive(self, bundle: dict, answer) -> None:
+        """A bundle as it arrives. The last one again (the lockstep start-up handshake's repeat, ``answer``'s
+        :meth:`~robot_nodes.lockstep_answer.LockstepAnswer.is_repeat`) is answered again, unless it is the one held,
+        whose answer is still to come; a new one is offered."""
+        if answer.is_repeat(bundle["seq"], bundle["stamp"]):
+            if self.held is None:
+                answer.repeat()
+            return
+        self.offer(bundle)
+
     def offer(self, bundle: dict) -> None:
         """A new bundle: the one held before it is stepped without what it still misses, then this one is held
         if it misses something, else stepped."""

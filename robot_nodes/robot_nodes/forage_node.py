@@ -47,8 +47,6 @@ def robot_streams(seed: int, robot_id: int) -> tuple[np.random.Generator, np.ran
     return np.random.default_rng(c), np.random.default_rng(lr)
 
 
-
-
 def missing_deliveries(bundle: dict, have_fix: bool, n_packets: int) -> list[str]:
     """What the bundle's ``deliveries`` manifest names that has not come yet (the position fix and the radio
     packets: what the controller takes with the bundle). A bundle without a manifest misses nothing."""
@@ -190,11 +188,7 @@ class ForageBehaviourNode(Node):
             return
         # a new /sim/epoch made the answer forget the old simulator's last bundle (on_sim_epoch), so the new one's
         # first bundle is never taken for a repeat, and its own repeats are
-        if self.answer.is_repeat(bundle["seq"], bundle["stamp"]):
-            if self.hold.held is None:  # the same tick again (lockstep start-up): answered again, not stepped twice
-                self.answer.repeat()
-            return  # (while it is held, its answer is still to come)
-        self.hold.offer(bundle)
+        self.hold.receive(bundle, self.answer)
 
     def _publish_side(self, pub, msg) -> None:
         """A command beside cmd_vel, acknowledged by the simulator before cmd_vel goes out: a lockstep simulator

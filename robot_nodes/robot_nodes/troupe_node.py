@@ -123,11 +123,7 @@ class TroupeBehaviourNode(Node):
             self.get_logger().warn(f"{exc}; going on with the last time", throttle_duration_sec=1.0)
             self._answer(None)
             return
-        if self.answer.is_repeat(bundle["seq"], bundle["stamp"]):  # the same tick again (lockstep start-up)
-            if self.hold.held is None:
-                self.answer.repeat()
-            return
-        self.hold.offer(bundle)
+        self.hold.receive(bundle, self.answer)
 
     def _step(self, bundle: dict) -> None:
         self.t = float(bundle["stamp"])

@@ -8,6 +8,8 @@ from __future__ import annotations
 import argparse
 import math
 
+from msgs_json.seeding import master_seed
+
 
 def integer(lo: int | None = None, hi: int | None = None):
     """An integer in [lo, hi] (either bound may be None: open)."""
@@ -47,8 +49,8 @@ def _range(lo, hi, lo_open: bool = False) -> str:
     return f"<= {hi:g}"
 
 
-#: a master seed: numpy's SeedSequence takes non-negative integers only
-SEED = integer(0)
+#: a master seed: numpy's SeedSequence takes non-negative integers only (the type every process's --seed has)
+SEED = master_seed
 #: how many trials, seeds or runs
 COUNT = integer(1)
 #: a duration or a rate that must be positive

@@ -243,8 +243,6 @@ def cmd_render(args) -> int:
     kind = os.path.splitext(out)[1].lower().lstrip(".")
     if kind not in ("png", "gif", "mp4"):
         return _fail("render", f"--output must end in .png, .gif or .mp4, not {out!r}")
-    if args.width < 16 or args.height < 16:
-        return _fail("render", f"--width and --height must be at least 16 pixels, not {args.width} x {args.height}")
     if args.at is not None and kind != "png":
         return _fail("render", "--at draws one frame: use it with a .png output (or --from/--to for animations)")
     if kind == "mp4" and R.ffmpeg_path() is None:

@@ -231,19 +231,12 @@ def register(subparsers) -> None:
 
 
 # ---------------------------------------------------------------- trace
-def _run_generator(seed: int, members: int, k: int, run: int):
-    """``language.run_generators(seed, members, k, run + 1)[run]`` without making the ``run`` generators before
-    it (a large ``--run`` would): ``SeedSequence.spawn`` gives its i-th child the parent's spawn key + (i,)."""
-    import numpy as np
-    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(members, k, run))))
-
-
 def cmd_trace(args) -> int:
-    from learner_nodes.language import (InputSource, Task, Troupe, UniformStream, run_to_convergence,
-                                        uniforms_per_iteration)
+    from learner_nodes.language import (InputSource, Task, Troupe, UniformStream, run_generator,
+                                        run_to_convergence, uniforms_per_iteration)
     cfg = config_from_args(args)
     k, m = args.size, args.members
-    gen = _run_generator(args.seed, m, k, args.run)
+    gen = run_generator(args.seed, m, k, args.run)  # not the ones before it: a large --run would make them all
     troupe = Troupe(k, m, cfg)
     res = run_to_convergence(troupe, Task.identity(k, m), InputSource(k, cfg.inputs, cfg.max_run),
                              UniformStream(gen, uniforms_per_iteration(m - 1)), cfg, trace=True)
