@@ -27,9 +27,11 @@ def test_bench_floor_reports_the_worlds_bodies_and_a_real_time_factor(capsys):
 def test_bench_sim_reports_its_ratio_to_the_floor_and_writes_a_profile(capsys, tmp_path):
     pytest.importorskip("pyinstrument")
     prof = tmp_path / "prof" / "sim.txt"
-    out, err = _json(capsys, "bench", "sim", "--robots", "2", "--seconds", "0.3", "--json", "--quiet",
+    # 20 simulated seconds (200 ticks of 0.1 s, tens of ms of stepping) so that the 0.5 ms sampler always lands in the
+    # world's code: 0.3 s (3 ticks, about 1.5 ms) once gave 3 samples, none of them in sim_bridge.
+    out, err = _json(capsys, "bench", "sim", "--robots", "2", "--seconds", "20", "--json", "--quiet",
                      "--profile", str(prof))
-    assert out["robots"] == 2 and out["ticks"] == 3 and out["sensor_bundles"] == 6
+    assert out["robots"] == 2 and out["ticks"] == 200 and out["sensor_bundles"] == 400
     assert set(out["floor"]) == {"wall_seconds", "real_time_factor", "cpu_seconds", "cpu_real_time_factor"}
     assert out["vs_floor"] == pytest.approx(out["real_time_factor"] / out["floor"]["real_time_factor"])
     assert out["vs_floor_cpu"] == pytest.approx(out["cpu_real_time_factor"] / out["floor"]["cpu_real_time_factor"])
