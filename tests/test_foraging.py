@@ -189,6 +189,26 @@ def test_too_near_stopped_peer_social_proceeds_and_greedy_disperses():
             assert acts[0].v < 0.1 and abs(acts[0].w) > 1.0  # turns away from the peer ahead
 
 
+def test_moving_toward_counts_a_peer_as_moving_only_while_it_comes_toward_me():
+    """forage.moving_toward: the peer's displacement between its last two beacons, projected on the line to me."""
+    for start, then, expect in (((3.4, 2.0), (2.5, 2.0), "too_near_moving"),    # 0.9 m toward me in 1 s
+                                ((1.8, 2.6), (2.5, 2.0), "too_near_stopped"),   # coming from the far side: away
+                                ((2.4, 1.0), (2.4, 2.0), "too_near_stopped")):  # across my line of sight
+        pol = Recorder()
+        c = mk(pol, moving_toward=True, condition_refractory_s=8.0)
+        t, _ = run(c, 0.0, 1, sensors(), fix(2.0, 2.0))
+        t, _ = run(c, t, 1, sensors(), rx=[beacon(2, *start, moving=True)])
+        t, _ = run(c, t, 9, sensors())
+        t, _ = run(c, t, 1, sensors(), rx=[beacon(2, *then, moving=True)])
+        fired = [x[1] for x in pol.calls if x[0] == "choose"]
+        assert fired and fired[-1] == expect, f"peer {start} -> {then}: fired {fired}, expected {expect} last"
+    plain = Recorder()  # the default: the peer's own moving flag alone
+    c = mk(plain)
+    t, _ = run(c, 0.0, 1, sensors(), fix(2.0, 2.0))
+    t, _ = run(c, t, 1, sensors(), rx=[beacon(2, 2.4, 2.4, moving=True)])
+    assert [x[1] for x in plain.calls if x[0] == "choose"] == ["too_near_moving"]
+
+
 def test_observe_range_conditions_and_refractory():
     pol = Recorder({"near_moving": "store", "near_stopped": "proceed"})
     c = mk(pol, sigma_observe=1.2, sigma_interfere=0.6, condition_refractory_s=8.0)

@@ -127,6 +127,10 @@ class ForagingParams:
     sigma_observe: float = 1.2                # observing range (centre distance), m
     sigma_interfere: float = 0.6              # interference range (centre distance), m
     moving_speed: float = 0.04                # "moving" flag threshold on the speed, m/s
+    moving_toward: bool = False               # conditions: a peer is "moving" only while it comes toward me at > moving_speed
+    #                                           (its displacement between its last two radio positions, projected on
+    #                                           the line to me; a peer moving away or across counts as stopped: it is
+    #                                           not coming into my path. Measured: no gain, analysis.md)
     peer_timeout_s: float = 3.0               # forget a peer not heard from for, s
     condition_refractory_s: float = 8.0       # same condition with the same peer not re-fired within, s
     social_at_night: bool = False             # social conditions while going home / asleep at night
@@ -410,6 +414,7 @@ class ForagingController:
             return
         st = sr.decode_state(int(f["state"]))
         st.update(x=float(f["x"]), y=float(f["y"]), t=t)
+        st["toward"] = self._approach_speed(self.peers.get(snd), st)
         self.peers[snd] = st
         if name == sr.PUCK:
             self.last_heard[snd] = (True, (float(f["puck_x"]), float(f["puck_y"])), t)
@@ -449,6 +454,22 @@ class ForagingController:
                         mine = self._interaction_with(t, snd)
                         if mine:
                             self._vicarious(t, mine[0], mine[1], sign)
+
+    def _approach_speed(self, before: dict | None, now: dict) -> float | None:
+        """How fast a peer moved toward me between its last two radio positions, m/s (None: not known)."""
+        if before is None or not self.has_pose or now["t"] - before["t"] <= 0:
+            return None
+        dx, dy = self.x - now["x"], self.y - now["y"]
+        d = math.hypot(dx, dy)
+        if d <= 0:
+            return None
+        return ((now["x"] - before["x"]) * dx + (now["y"] - before["y"]) * dy) / d / (now["t"] - before["t"])
+
+    def _peer_moving(self, peer: dict) -> bool:
+        """The peer is "moving" for the social conditions (its own flag; with ``moving_toward``, also toward me)."""
+        if not self.p.moving_toward:
+            return bool(peer["moving"])
+        return bool(peer["moving"]) and (peer.get("toward") or 0.0) > self.p.moving_speed
 
     def _interaction_with(self, t: float, peer: int) -> tuple | None:
         """My latest social episode (c, b, peer, t0) with ``peer``, if it began within ``vicarious_window_s``."""
@@ -509,9 +530,9 @@ class ForagingController:
         for pid, peer in self.peers.items():
             d = self._dist_to(peer)
             if d <= p.sigma_interfere:
-                cls = "too_near_" + ("moving" if peer["moving"] else "stopped")
+                cls = "too_near_" + ("moving" if self._peer_moving(peer) else "stopped")
             elif d <= p.sigma_observe:
-                cls = "near_" + ("moving" if peer["moving"] else "stopped")
+                cls = "near_" + ("moving" if self._peer_moving(peer) else "stopped")
             else:
                 cls = None
             if cls != self.peer_class.get(pid):
