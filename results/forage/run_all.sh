@@ -11,6 +11,12 @@ nice -n 10 socbots forage signals --trials 6 --minutes 20 --seed 100 --workers 2
 # the physical premise: what each choice does to the two robots that meet (random choices, the same trials' seeds)
 nice -n 10 socbots forage encounters --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-encounters --out $R --json > $R/encounters_stdout.json
 nice -n 10 socbots forage encounters --preset stop7 --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-encounters --out $R/variant_preset_stop7 --json > $R/variant_preset_stop7/encounters_stdout.json
+# the physical premise in its simplest form: two robots alone whose paths cross, both going on against one
+# yielding, per crossing angle and sideways offset (5 seeds a cell), for the default and both presets
+nice -n 10 socbots forage crossings --seeds 5 --seed 0 --workers 2 --cache runs/cache/forage-crossings --out $R --json > $R/crossings_stdout.json
+nice -n 10 socbots forage crossings --preset stop7 --seeds 5 --seed 0 --workers 2 --cache runs/cache/forage-crossings --out $R/variant_preset_stop7 --json > $R/variant_preset_stop7/crossings_stdout.json
+mkdir -p $R/variant_preset_interference
+nice -n 10 socbots forage crossings --preset interference --seeds 5 --seed 0 --workers 2 --cache runs/cache/forage-crossings --out $R/variant_preset_interference --json > $R/variant_preset_interference/crossings_stdout.json
 # Fig. 4: A_d, A_do and A_dov, 10 trials of 30 simulated minutes each
 nice -n 10 socbots forage learn --reinforcement all --trials 10 --minutes 30 --seed 0 --workers 2 --out $R --json > $R/learn_stdout.json
 # the control experiment on the paper's measure (first deliveries, censored), 10 paired seeds

@@ -55,3 +55,19 @@ SEED = master_seed
 COUNT = integer(1)
 #: a duration or a rate that must be positive
 POSITIVE = number(0.0, lo_open=True)
+
+
+def number_list(lo: float | None = None, hi: float | None = None, lo_open: bool = False):
+    """A comma-separated list of distinct numbers, each as :func:`number` takes it; an empty list is refused."""
+    one = number(lo, hi, lo_open)
+
+    def parse(text: str) -> tuple[float, ...]:
+        parts = [p.strip() for p in text.split(",")]
+        if not text.strip() or any(not p for p in parts):
+            raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}")
+        vals = tuple(one(p) for p in parts)
+        if len(set(vals)) != len(vals):
+            raise argparse.ArgumentTypeError(f"a value is listed twice in {text!r}")
+        return vals
+    parse.__name__ = "number list"
+    return parse

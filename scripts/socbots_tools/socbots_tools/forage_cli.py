@@ -18,7 +18,7 @@ import json
 import os
 import sys
 
-from socbots_tools.argtypes import COUNT, POSITIVE, SEED, integer, number
+from socbots_tools.argtypes import COUNT, POSITIVE, SEED, integer, number, number_list
 
 DEFAULT_OUT = "results/forage"  # the committed reproduction: refreshed only by results/forage/run_all.sh (--out)
 
@@ -114,6 +114,22 @@ def register(subparsers) -> None:
     en.add_argument("--joint", default="too_near_moving", help="condition whose joint-choice table is printed "
                     "(default too_near_moving)")
     en.set_defaults(func=_encounters)
+
+    cr = _cached_parser(sub, "crossings", "the physical premise, two robots: where a yield lets the other pass",
+                        "socbots_tools.forage_crossings")
+    cr.add_argument("--angles", type=number_list(0.0, 180.0, lo_open=True), default=None,
+                    help="comma-separated crossing angles, degrees, 0 < angle <= 180 (180: head-on; default "
+                         "180,150,120,90,60,30)")
+    cr.add_argument("--offsets", type=number_list(-1.0, 1.0), default=None,
+                    help="comma-separated sideways shifts of robot 2's path, m, within +-1 (+: robot 1 reaches the "
+                         "crossing first; default -0.4,-0.2,0,0.2,0.4)")
+    cr.add_argument("--seeds", type=COUNT, default=3, help="seeds per cell (default 3)")
+    cr.add_argument("--leg", type=POSITIVE, default=1.2, help="each robot starts this far before the crossing and "
+                    "drives as far beyond it, m (default 1.2)")
+    cr.add_argument("--limit", type=POSITIVE, default=60.0, help="a run ends after this many simulated seconds; a "
+                    "robot that has not arrived counts it (jammed; default 60)")
+    cr.add_argument("--no-plot", action="store_true", help="write no crossings.png")
+    cr.set_defaults(func=_crossings)
 
     sw = _cached_parser(sub, "sweep", "the sensitivity study: every variant of a grid for A_d, A_do and A_dov",
                         "socbots_tools.forage_sweep")
@@ -220,7 +236,7 @@ def _overrides(args) -> tuple[dict, dict, dict]:
 #: random (forage_signals.UNIFORM), and encounters as well, measuring only the robots' progress, which no learner
 #: value changes then; every learner's function comes from --reinforcement
 _UNUSED_LEARNER = {"control": "*", "ablate": "*", "signals": ("p_observed", "p_untried", "p_best", "p_random"),
-                   "encounters": "*"}
+                   "encounters": "*", "crossings": "*"}
 
 
 def _refuse_unused_learner(command: str | None, learner: dict) -> None:
@@ -232,6 +248,8 @@ def _refuse_unused_learner(command: str | None, learner: dict) -> None:
     if ignored:
         why = ("chooses at random and measures progress, which no learner value changes" if command == "encounters"
                else "runs no learner" if unused == "*" else "chooses every behaviour at random")
+        if command == "crossings":
+            why = "runs fixed rules, no learner"
         raise SystemExit(f"socbots forage {command}: {', '.join('learner.' + k for k in ignored)} would be ignored: "
                          f"the command {why}")
 
@@ -425,6 +443,45 @@ def _encounters(args) -> int:
         print(format_joint(res, args.joint))
         print(f"the desired behaviour gives the pair the most progress in {res['desired_best_for_pair_in']}/4 "
               f"conditions with a peer, the robot itself in {res['desired_best_for_me_in']}/4")
+    return 0
+
+
+def _crossings(args) -> int:
+    from socbots_tools.executor import executor_from_args
+    from socbots_tools.forage_crossings import (DEFAULT_ANGLES, DEFAULT_OFFSETS, check_geometry, format_table, plot,
+                                                run_crossings)
+    from socbots_tools.forage_run import build_config
+    from socbots_tools.trial import TrialConfig
+    if args.pucks is not None:
+        raise SystemExit("socbots forage crossings: --pucks would be ignored: the arena's pucks are parked out of "
+                         "the way")
+    angles = args.angles or DEFAULT_ANGLES
+    forage, _, cfg = _overrides(args)
+    arena = build_config(TrialConfig(mode="greedy", seed=0, config=args.config, config_overrides=cfg))
+    out_dir, cache = _out_and_cache(args, "crossings")
+    offsets = args.offsets if args.offsets is not None else DEFAULT_OFFSETS
+    try:
+        check_geometry(arena, offsets, args.leg, angles)
+    except ValueError as exc:
+        raise SystemExit(f"socbots forage crossings: {exc}") from None
+    with executor_from_args(args, args.workers) as ex:
+        res = run_crossings(arena, forage, angles=angles, offsets=offsets,
+                            seeds=tuple(range(args.seed, args.seed + args.seeds)), leg_m=args.leg, limit_s=args.limit,
+                            workers=args.workers, progress=_progress(args), cache_dir=cache, executor=ex)
+    res.update(experiment="crossings", command=" ".join(["socbots"] + sys.argv[1:]),
+               params={"forage": forage, "config": cfg})
+    _write(out_dir, "crossings.json", res)
+    if out_dir and not args.no_plot:
+        plot(res, os.path.join(out_dir, "crossings.png"))
+    if args.json:
+        print(json.dumps(res))
+        return 0
+    s = res["summary"]
+    print(format_table(res))
+    print(f"a yield saves the pair time (by >= 2 SE) in {s['yield_pays_in']} of {s['cells']} crossings and costs it "
+          f"in {s['yield_costs_in']}; mean margin {s['mean_yield_margin_s']:+.1f} s")
+    if out_dir:
+        print(f"wrote {os.path.join(out_dir, 'crossings.json')}" + ("" if args.no_plot else " and crossings.png"))
     return 0
 
 

@@ -1,0 +1,138 @@
+"""``socbots forage crossings``: two robots whose paths cross, both going on against one yielding. No ROS."""
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from msgs_json.arena import load_config
+from socbots_tools.cli import main
+from socbots_tools.forage_crossings import (PAIRINGS, check_geometry, format_table, jobs, path_ends, run_crossing,
+                                            summarize)
+from socbots_tools.forage_run import preset
+
+
+def _to_line(start, heading, y_line):
+    """Distance from ``start`` along ``heading`` to the line y = y_line."""
+    return (y_line - start[1]) / math.sin(heading)
+
+
+@pytest.mark.parametrize("angle", [150.0, 90.0, 30.0])
+def test_with_a_positive_offset_robot_1_reaches_the_crossing_point_first(angle):
+    (s1, g1, h1), (s2, g2, h2) = path_ends((4.5, 3.6), angle, 0.3, 1.2)
+    assert h1 == 0.0 and math.hypot(g1[0] - s1[0], g1[1] - s1[1]) == pytest.approx(2.4)
+    assert math.hypot(g2[0] - s2[0], g2[1] - s2[1]) == pytest.approx(2.4)
+    assert s2[1] > 1.8, "robot 2 comes from above (away from the home corner)"
+    d2 = _to_line(s2, h2, 1.8)                        # robot 2's distance to robot 1's line
+    x = s2[0] + d2 * math.cos(h2)                     # where it crosses it
+    d1 = x - s1[0]
+    assert d1 < d2, f"angle {angle}: robot 1 is {d1:.2f} m from the crossing, robot 2 {d2:.2f} m"
+    (_, _, _), (t2, _, k2) = path_ends((4.5, 3.6), angle, -0.3, 1.2)
+    e2 = _to_line(t2, k2, 1.8)
+    assert t2[0] + e2 * math.cos(k2) - s1[0] > e2, "a negative offset lets robot 2 reach it first"
+
+
+def test_head_on_paths_are_antiparallel_and_the_offset_is_sideways():
+    (s1, g1, h1), (s2, g2, h2) = path_ends((4.5, 3.6), 180.0, 0.2, 1.2)
+    assert math.cos(h2) == pytest.approx(-1.0)
+    assert s2[1] == pytest.approx(g2[1]) and abs(s2[1] - s1[1]) == pytest.approx(0.2)
+
+
+def test_paths_that_leave_the_arena_are_refused():
+    cfg = load_config(None)
+    check_geometry(cfg, (-0.4, 0.4), 1.2, (180.0, 150.0, 90.0, 30.0))
+    with pytest.raises(ValueError, match="too near the walls"):
+        check_geometry(cfg, (0.0,), 2.2, (180.0,))
+    with pytest.raises(ValueError, match="too near the walls"):
+        check_geometry(cfg, (0.0,), 1.6, (90.0,))
+
+
+def _fake(job_list, times):
+    """Results giving each (pairing) its pair time from ``times`` plus the seed (alone runs 10 s each)."""
+    out = []
+    for j in job_list:
+        if j["pairing"] in ("alone1", "alone2"):
+            out.append({"format": 1, "arrive_s": [10.0, 10.0], "jammed": 0, "collisions": 0})
+        else:
+            half = (times[j["pairing"]] + j["seed"]) / 2
+            out.append({"format": 1, "arrive_s": [half, half], "jammed": int(times[j["pairing"]] >= 60),
+                        "collisions": 1})
+    return out
+
+
+def test_summary_margin_is_both_going_on_minus_one_yielding_paired_by_seed():
+    js = jobs({}, {}, (180.0, 90.0), (0.0,), (0, 1, 2), 1.2, 60.0)
+    times = {"both_go_on": 50.0, "one_yields": 30.0, "both_yield": 40.0, "base": 35.0}
+    res = summarize(js, _fake(js, times))
+    assert res["summary"]["cells"] == 2 and res["summary"]["yield_pays_in"] == 2
+    c = res["cells"][0]
+    assert (c["angle"], c["offset"], c["seeds"]) == (180.0, 0.0, 3)
+    # the seed adds the same to every pairing: paired by seed, the margin has no spread (SE 0)
+    assert c["yield_margin_s"] == pytest.approx(20.0) and c["yield_margin_se"] == pytest.approx(0.0)
+    assert c["alone_s"] == pytest.approx(20.0)
+    assert c["pairings"]["both_go_on"]["delay_s"] == pytest.approx(31.0)  # 50 + mean seed 1 - 20 alone
+    assert c["pairings"]["one_yields"]["jammed_runs"] == 0
+    costs = summarize(js, _fake(js, dict(times, one_yields=55.0)))
+    assert costs["summary"]["yield_costs_in"] == 2 and costs["summary"]["yield_pays_in"] == 0
+    assert "| 180 | +0.00 |" in format_table(res) and set(c["pairings"]) == set(PAIRINGS)
+
+
+def test_a_run_is_the_same_for_the_same_seed_and_the_robots_alone_arrive_without_delay():
+    cfg = load_config(None)
+    job = {"cfg": cfg, "forage": {}, "angle": 90.0, "offset": 0.2, "leg": 1.2, "limit_s": 60.0, "seed": 3,
+           "pairing": "one_yields"}
+    a, b = run_crossing(job), run_crossing(dict(job))
+    assert a == b, "the same job gave two different runs"
+    alone = run_crossing(dict(job, pairing="alone1"))
+    assert alone["arrive_s"][1] is None and alone["jammed"] == 0
+    assert alone["arrive_s"][0] < 2.4 / 0.22 + 3.0, f"alone, robot 1 took {alone['arrive_s'][0]} s for 2.4 m"
+
+
+QUIET = ["--set", "config.ir.noise_sd=0", "--set", "config.robot.wheel_speed_noise=0",
+         "--set", "config.gripper.force_noise=0"]
+
+
+def test_head_on_with_the_reaction_latency_both_going_on_jams_and_a_yield_lets_them_pass(capsys):
+    """The preset interference (IR latency, committed avoidance) in a world without sensor and wheel noise: the
+    scripted head-on jam of test_social_incentives, measured by the command."""
+    assert main(["forage", "crossings", "--preset", "interference", *QUIET, "--angles", "180", "--offsets", "0",
+                 "--seeds", "2", "--workers", "1", "--quiet", "--json", "--out", ""]) == 0
+    res = json.loads(capsys.readouterr().out)
+    c = res["cells"][0]
+    both, one = c["pairings"]["both_go_on"], c["pairings"]["one_yields"]
+    assert both["jammed_runs"] == 2 and one["jammed_runs"] == 0, f"both going on: {both}, one yielding: {one}"
+    assert both["delay_s"] > one["delay_s"] + 20.0 and c["verdict"] == "pays", c
+    assert res["params"]["forage"] == preset("interference")["forage"] and res["experiment"] == "crossings"
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["--set", "learner.m=5"], "runs fixed rules, no learner"),
+    (["--pucks", "4"], "--pucks would be ignored"),
+    (["--leg", "2.5"], "too near the walls"),
+])
+def test_crossings_refuses_what_it_would_ignore_or_cannot_place(argv, says, tmp_path):
+    with pytest.raises(SystemExit) as exc:
+        main(["forage", "crossings", *argv, "--quiet", "--out", str(tmp_path / "out")])
+    assert says in str(exc.value.code)
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("value", ["0", "181", "90,90", "", "a"])
+def test_crossing_angles_must_be_distinct_numbers_in_0_to_180(value, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["forage", "crossings", "--angles", value])
+    assert exc.value.code == 2 and "--angles" in capsys.readouterr().err
+
+
+def test_the_report_shows_the_crossing_table_and_its_heat_map(tmp_path, capsys):
+    out = tmp_path / "res"
+    assert main(["forage", "crossings", "--angles", "90", "--offsets", "0,0.2", "--seeds", "2", "--workers", "1",
+                 "--quiet", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "| 90 | +0.20 |" in printed and "crossings.json and crossings.png" in printed
+    assert (out / "crossings.png").stat().st_size > 0 and (out / "trials").is_dir(), "the heat map and the run cache"
+    assert main(["forage", "report", "--out", str(out)]) == 0
+    report = (out / "report.md").read_text()
+    assert "## The physical premise in two-robot crossings" in report and "![crossings, default](crossings.png)" in report
+    assert "| 90 | +0.00 |" in report
