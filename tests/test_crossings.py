@@ -136,3 +136,28 @@ def test_the_report_shows_the_crossing_table_and_its_heat_map(tmp_path, capsys):
     report = (out / "report.md").read_text()
     assert "## The physical premise in two-robot crossings" in report and "![crossings, default](crossings.png)" in report
     assert "| 90 | +0.00 |" in report
+
+
+def test_a_sweep_of_crossings_gives_one_row_per_variant_and_reports_refused_ones():
+    from socbots_tools.forage_crossings import sweep
+    from socbots_tools.forage_sweep import format_table, region
+    grid = {"variants": [{"name": "default"}, {"name": "m half", "set": {"learner.m": 5}},
+                         {"name": "latency", "set": {"forage.ir_latency_s": 0.3}},
+                         {"name": "too far", "set": {"forage.sigma_interfere": 2.0}}]}
+    out = sweep(grid, seeds=(0, 1), angles=(180.0,), offsets=(0.0, 0.3), workers=1, progress=False)
+    rows = {r["variant"]: r for r in out["rows"]}
+    assert set(rows) == {"default", "m half", "latency"} and "too far" in out["invalid"]
+    assert rows["m half"]["margins"] == rows["default"]["margins"], "a learner value changed a crossing"
+    assert rows["latency"]["margins"] != rows["default"]["margins"], "the IR latency changed no crossing"
+    assert all(r["cells"] == 2 and len(r["margins"]) == 2 for r in rows.values())
+    out["measure"] = "crossings"
+    assert "| latency |" in format_table(out)
+    reg = region(out)
+    assert sorted(reg["holds"] + reg["fails"]) == ["default", "latency", "m half"]
+    assert all((v in reg["holds"]) == (rows[v]["yield_pays_in"] > rows[v]["yield_costs_in"]) for v in rows)
+
+
+def test_sweep_measure_crossings_refuses_the_learning_options():
+    with pytest.raises(SystemExit) as exc:
+        main(["forage", "sweep", "--grid", "hardware", "--measure", "crossings", "--functions", "A_d", "--out", ""])
+    assert "--functions and --minutes would be ignored" in str(exc.value.code)

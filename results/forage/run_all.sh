@@ -42,6 +42,12 @@ nice -n 10 socbots forage sweep --grid combinations --measure signals --function
 # loss and latency, position-fix noise, wheel slip, slippery bodies, social conditions at dusk, all the noise at once)
 mkdir -p $R/sweep_premise_hardware
 nice -n 10 socbots forage sweep --grid hardware --measure signals --functions A_dov --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-signals --out $R/sweep_premise_hardware --json > $R/sweep_premise_hardware/sweep_stdout.json
+# the physical premise in two-robot crossings across the same grids (3 seeds a crossing; learner-only variants repeat
+# the default's runs)
+mkdir -p $R/sweep_crossings_region $R/sweep_crossings_mechanisms $R/sweep_crossings_hardware
+nice -n 10 socbots forage sweep --grid region --measure crossings --trials 3 --seed 0 --workers 2 --cache runs/cache/forage-crossings --out $R/sweep_crossings_region --json > $R/sweep_crossings_region/sweep_stdout.json
+nice -n 10 socbots forage sweep --grid mechanisms --measure crossings --trials 3 --seed 0 --workers 2 --cache runs/cache/forage-crossings --out $R/sweep_crossings_mechanisms --json > $R/sweep_crossings_mechanisms/sweep_stdout.json
+nice -n 10 socbots forage sweep --grid hardware --measure crossings --trials 3 --seed 0 --workers 2 --cache runs/cache/forage-crossings --out $R/sweep_crossings_hardware --json > $R/sweep_crossings_hardware/sweep_stdout.json
 # the variant the three premise sweeps ranked highest (the most conditions where the desired behaviour earns the most)
 # before position fixes rounded their heading (fix_yaw), run through the learning
 nice -n 10 socbots forage learn --reinforcement A_dov --trials 10 --minutes 30 --seed 0 --workers 2 --set learner.w=-20 --set forage.yield_max_s=2.5 --set forage.imitation_credit=false --set config.arena.width=3.0 --set config.arena.height=2.4 --set 'config.pucks.cluster_center=[2.33,1.73]' --set config.pucks.cluster_radius=0.3 --set 'config.positioning.stations=[[0.0,-0.3],[3.0,-0.3]]' --out $R/variant_best_premise --json > $R/variant_best_premise/learn_stdout.json

@@ -142,9 +142,12 @@ def register(subparsers) -> None:
                     "else 30)")
     sw.add_argument("--functions", default=None, help="comma-separated reinforcement functions (default: the "
                     "grid's, else A_d,A_do,A_dov)")
-    sw.add_argument("--measure", default="learn", choices=["learn", "signals"],
+    sw.add_argument("--measure", default="learn", choices=["learn", "signals", "crossings"],
                     help="learn: run the learning and count converged trials (default); signals: the learning "
-                    "premise per variant (random choices, mean reinforcement per choice, as forage signals)")
+                    "premise per variant (random choices, mean reinforcement per choice, as forage signals); "
+                    "crossings: the physical premise per variant in two-robot crossings (as forage crossings with "
+                    "its default grid, --trials seeds per crossing; no learner, so --functions and --minutes do not "
+                    "apply)")
     sw.set_defaults(func=_sweep)
 
     r = sub.add_parser("report", help="rebuild report.md and figures from the JSON results")
@@ -493,6 +496,9 @@ def _sweep(args) -> int:
         grid = load_grid(args.grid)
     except (OSError, ValueError) as exc:
         raise SystemExit(f"forage sweep: {exc}") from None
+    if args.measure == "crossings" and (args.functions or args.minutes is not None):
+        raise SystemExit("forage sweep --measure crossings: --functions and --minutes would be ignored (crossings "
+                         "run fixed rules until both robots arrive)")
     out_dir, cache = _out_and_cache(args, "sweep")
     fns = args.functions.split(",") if args.functions else None
     from learner_nodes.social import REINFORCEMENT_FUNCTIONS

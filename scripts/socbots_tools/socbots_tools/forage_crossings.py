@@ -256,3 +256,57 @@ def plot(out: dict, path: str) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def sweep(grid: dict, seeds=(0, 1, 2), angles=DEFAULT_ANGLES, offsets=DEFAULT_OFFSETS, leg_m: float = 1.2,
+          limit_s: float = 60.0, workers: int = 2, progress: bool = True, cache_dir: str | None = None,
+          executor=None) -> dict:
+    """``forage sweep --measure crossings``: the crossing grid for every variant of a sweep grid, one row each (the
+    counts of crossings where a yield pays and costs, the mean margin and delays, and each crossing's margin). Learner
+    values change nothing here, so variants that differ only in them run the same jobs (each job runs once)."""
+    from socbots_tools.executor import LocalExecutor, run_jobs
+    from socbots_tools.forage_run import build_config
+    from socbots_tools.forage_sweep import refusal, variant_overrides
+    from socbots_tools.trial import TrialConfig
+    per_variant, invalid, all_jobs = {}, {}, []
+    for v in grid["variants"]:
+        why = refusal(v)
+        if why is None:
+            forage, _, cfg = variant_overrides(v)
+            try:
+                arena = build_config(TrialConfig(mode="greedy", seed=0, config_overrides=cfg))
+                from msgs_json.arena import load_config
+                load_config(arena)
+                check_geometry(arena, offsets, leg_m, angles)
+            except (OSError, ValueError) as exc:
+                why = str(exc)
+        if why is not None:  # reported, not run
+            invalid[v["name"]] = why
+            continue
+        js = jobs(arena, forage, angles, offsets, seeds, leg_m, limit_s)
+        per_variant[v["name"]] = (v, js)
+        all_jobs += js
+    res = run_jobs(run_crossing, all_jobs, [job_key(j) for j in all_jobs],
+                   executor or LocalExecutor(workers, method="fork"), cache_dir=cache_dir, progress=progress,
+                   desc="crossings", unit="run")
+    by_key = {job_key(j): r for j, r in zip(all_jobs, res)}
+    rows = []
+    for name, (v, js) in per_variant.items():
+        s = summarize(js, [by_key[job_key(j)] for j in js])
+        rows.append({"variant": name, "set": v.get("set", {}), "preset": v.get("preset", "default"),
+                     **s["summary"],
+                     "margins": [{k: c[k] for k in ("angle", "offset", "yield_margin_s", "yield_margin_se", "verdict")}
+                                 for c in s["cells"]]})
+    return {"measure": "crossings", "seeds": list(seeds), "angles": [float(a) for a in angles],
+            "offsets": [float(o) for o in offsets], "leg_m": leg_m, "limit_s": limit_s, "rows": rows,
+            "invalid": invalid}
+
+
+def format_sweep_table(out: dict) -> str:
+    lines = ["| variant | crossings where a yield pays / costs (2 SE) | mean yield margin s | mean delay s: both go on, "
+             "one yields, both yield, no rule |", "|---|---|---|---|"]
+    for r in out["rows"]:
+        d = r["mean_delay_s"]
+        lines.append(f"| {r['variant']} | {r['yield_pays_in']} / {r['yield_costs_in']} of {r['cells']} | "
+                     f"{r['mean_yield_margin_s']:+.1f} | " + ", ".join(f"{d[p]:.1f}" for p in PAIRINGS) + " |")
+    return "\n".join(lines)

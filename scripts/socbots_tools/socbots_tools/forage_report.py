@@ -355,6 +355,16 @@ def _sweep_section(out: str, summary: dict) -> list[str]:
         if sw.get("measure") == "signals":
             L += _premise_sweep_section(name, sw, reg, format_table)
             continue
+        if sw.get("measure") == "crossings":
+            L += [f"## The two-robot crossings across the open choices (`{name}/`)", "",
+                  f"Command: `{sw.get('command', '')}`", "",
+                  f"Per variant, `forage crossings` over {len(sw['angles'])} angles x {len(sw['offsets'])} offsets, "
+                  f"{len(sw['seeds'])} seeds a crossing (learner values change nothing here: such variants repeat "
+                  "the default's runs).", "", format_table(sw), "", *_refused(sw),
+                  f"A yield saves the pair time in more crossings than it costs in {len(reg.get('holds', []))} of "
+                  f"{len(reg.get('holds', [])) + len(reg.get('fails', []))} variants"
+                  + (f": {', '.join(reg['holds'])}." if reg.get("holds") else "."), ""]
+            continue
         L += [f"## Sensitivity study (`{name}/`)", "", f"Command: `{sw.get('command', '')}`", "",
               f"{sw['trials']} trials of {sw['minutes']:g} min per variant and function; each open magnitude at half "
               "and at double its default.", "", format_table(sw), "",

@@ -45,7 +45,7 @@ from socbots_tools.trial import TrialConfig
 from socbots_tools.forage_run import deep_merge, preset, run_many, summarize_learning
 from socbots_tools import forage_signals
 
-MEASURES = ("learn", "signals")
+MEASURES = ("learn", "signals", "crossings")
 
 #: the paper's open magnitudes and windows, and the interference mechanism's parameters: scope, name
 REGION_KEYS = (
@@ -261,6 +261,12 @@ def run_sweep(grid: dict, trials: int, seed0: int = 0, workers: int = 2, progres
               executor=None, measure: str = "learn") -> dict:
     if measure not in MEASURES:
         raise ValueError(f"measure must be one of {MEASURES}, got {measure!r}")
+    if measure == "crossings":  # the physical premise in two-robot crossings (trials: seeds per crossing)
+        from socbots_tools import forage_crossings
+        out = forage_crossings.sweep(grid, seeds=tuple(range(seed0, seed0 + trials)), workers=workers,
+                                     progress=progress, cache_dir=cache_dir, executor=executor)
+        out.update(trials=trials, seed=seed0)
+        return out
     fns = functions or grid.get("functions") or ["A_d", "A_do", "A_dov"]
     mins = float(minutes if minutes is not None else grid.get("minutes", 30.0))
     select = forage_signals.UNIFORM if measure == "signals" else {}
@@ -322,6 +328,9 @@ def signals_row(v: dict, fn: str, trials: list[dict]) -> dict:
 
 def format_table(out: dict) -> str:
     short = {c: "".join(w[0] for w in c.split("_")) for c in CONDITIONS}
+    if out.get("measure") == "crossings":
+        from socbots_tools.forage_crossings import format_sweep_table
+        return format_sweep_table(out)
     if out.get("measure") == "signals":
         return format_signals_table(out, short)
     lines = ["| variant | function | converged | policy at 10 min | policy at end | rules learned by all robots "
@@ -349,6 +358,12 @@ def format_signals_table(out: dict, short: dict) -> str:
 def region(out: dict, function: str = "A_dov", threshold: float = 0.8) -> dict:
     """Which variants keep ``function`` converging in at least ``threshold`` of the trials (the learning measure),
     or make the desired behaviour earn the most under every condition (the signals measure)."""
+    if out.get("measure") == "crossings":
+        rows = out["rows"]
+        return {"criterion": "a yield saves the pair time (by 2 SE) in more two-robot crossings than it costs",
+                "holds": [r["variant"] for r in rows if r["yield_pays_in"] > r["yield_costs_in"]],
+                "fails": [r["variant"] for r in rows if r["yield_pays_in"] <= r["yield_costs_in"]],
+                "max_yield_pays_in": max((r["yield_pays_in"] for r in rows), default=None)}
     rows = [r for r in out["rows"] if r["function"] == function]
     if out.get("measure") == "signals":
         return {"function": function, "criterion": "desired behaviour earns the most in 6/6 conditions",
