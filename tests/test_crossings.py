@@ -140,11 +140,13 @@ def test_the_report_shows_the_crossing_table_and_its_heat_map(tmp_path, capsys):
 
 def test_a_sweep_of_crossings_gives_one_row_per_variant_and_reports_refused_ones():
     from socbots_tools.forage_crossings import sweep
-    from socbots_tools.forage_sweep import format_table, region
+    from socbots_tools.forage_sweep import format_table, refusal, region, variant_overrides
     grid = {"variants": [{"name": "default"}, {"name": "m half", "set": {"learner.m": 5}},
                          {"name": "latency", "set": {"forage.ir_latency_s": 0.3}},
                          {"name": "too far", "set": {"forage.sigma_interfere": 2.0}}]}
-    out = sweep(grid, seeds=(0, 1), angles=(180.0,), offsets=(0.0, 0.3), workers=1, progress=False)
+    prepared = [(v, *(variant_overrides(v)[::2] if refusal(v) is None else ({}, {})), refusal(v))
+                for v in grid["variants"]]
+    out = sweep(prepared, seeds=(0, 1), angles=(180.0,), offsets=(0.0, 0.3), workers=1, progress=False)
     rows = {r["variant"]: r for r in out["rows"]}
     assert set(rows) == {"default", "m half", "latency"} and "too far" in out["invalid"]
     assert rows["m half"]["margins"] == rows["default"]["margins"], "a learner value changed a crossing"

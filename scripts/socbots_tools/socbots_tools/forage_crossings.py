@@ -258,25 +258,24 @@ def plot(out: dict, path: str) -> None:
     plt.close(fig)
 
 
-def sweep(grid: dict, seeds=(0, 1, 2), angles=DEFAULT_ANGLES, offsets=DEFAULT_OFFSETS, leg_m: float = 1.2,
-          limit_s: float = 60.0, workers: int = 2, progress: bool = True, cache_dir: str | None = None,
-          executor=None) -> dict:
+def sweep(variants: list[tuple[dict, dict, dict, str | None]], seeds=(0, 1, 2), angles=DEFAULT_ANGLES,
+          offsets=DEFAULT_OFFSETS, leg_m: float = 1.2, limit_s: float = 60.0, workers: int = 2,
+          progress: bool = True, cache_dir: str | None = None, executor=None) -> dict:
     """``forage sweep --measure crossings``: the crossing grid for every variant of a sweep grid, one row each (the
-    counts of crossings where a yield pays and costs, the mean margin and delays, and each crossing's margin). Learner
-    values change nothing here, so variants that differ only in them run the same jobs (each job runs once)."""
+    counts of crossings where a yield pays and costs, the mean margin and delays, and each crossing's margin).
+
+    ``variants``: (variant, its ForagingParams overrides, its arena config overrides, why the parameters refuse it or
+    None), as :mod:`socbots_tools.forage_sweep` reads a grid. Learner values change nothing here, so variants that
+    differ only in them run the same jobs (each job runs once)."""
+    from msgs_json.arena import load_config
     from socbots_tools.executor import LocalExecutor, run_jobs
     from socbots_tools.forage_run import build_config
-    from socbots_tools.forage_sweep import refusal, variant_overrides
     from socbots_tools.trial import TrialConfig
     per_variant, invalid, all_jobs = {}, {}, []
-    for v in grid["variants"]:
-        why = refusal(v)
+    for v, forage, cfg, why in variants:
         if why is None:
-            forage, _, cfg = variant_overrides(v)
             try:
-                arena = build_config(TrialConfig(mode="greedy", seed=0, config_overrides=cfg))
-                from msgs_json.arena import load_config
-                load_config(arena)
+                arena = load_config(build_config(TrialConfig(mode="greedy", seed=0, config_overrides=cfg)))
                 check_geometry(arena, offsets, leg_m, angles)
             except (OSError, ValueError) as exc:
                 why = str(exc)

@@ -263,7 +263,12 @@ def run_sweep(grid: dict, trials: int, seed0: int = 0, workers: int = 2, progres
         raise ValueError(f"measure must be one of {MEASURES}, got {measure!r}")
     if measure == "crossings":  # the physical premise in two-robot crossings (trials: seeds per crossing)
         from socbots_tools import forage_crossings
-        out = forage_crossings.sweep(grid, seeds=tuple(range(seed0, seed0 + trials)), workers=workers,
+        prepared = []
+        for v in grid["variants"]:
+            why = refusal(v)
+            forage, _, cfg = variant_overrides(v) if why is None else ({}, {}, {})
+            prepared.append((v, forage, cfg, why))
+        out = forage_crossings.sweep(prepared, seeds=tuple(range(seed0, seed0 + trials)), workers=workers,
                                      progress=progress, cache_dir=cache_dir, executor=executor)
         out.update(trials=trials, seed=seed0)
         return out
