@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
 import pytest
 
 from msgs_json.arena import load_config
@@ -48,16 +49,16 @@ def test_paths_that_leave_the_arena_are_refused():
         check_geometry(cfg, (0.0,), 1.6, (90.0,))
 
 
-def _fake(job_list, times):
-    """Results giving each (pairing) its pair time from ``times`` plus the seed (alone runs 10 s each)."""
+def _fake(job_list, times, spread=(0.0, 1.0, 3.0)):
+    """Results giving each pairing its pair time from ``times``, plus ``spread[seed]`` for both going on only (so
+    that the margin varies by seed); the robots alone take 10 s each."""
     out = []
     for j in job_list:
         if j["pairing"] in ("alone1", "alone2"):
-            out.append({"format": 1, "arrive_s": [10.0, 10.0], "jammed": 0, "collisions": 0})
+            out.append({"format": 2, "arrive_s": [10.0, 10.0], "jammed": 0, "collisions": 0})
         else:
-            half = (times[j["pairing"]] + j["seed"]) / 2
-            out.append({"format": 1, "arrive_s": [half, half], "jammed": int(times[j["pairing"]] >= 60),
-                        "collisions": 1})
+            tot = times[j["pairing"]] + (spread[j["seed"]] if j["pairing"] == "both_go_on" else 0.0)
+            out.append({"format": 2, "arrive_s": [tot / 2, tot / 2], "jammed": int(tot >= 60), "collisions": 1})
     return out
 
 
@@ -68,14 +69,24 @@ def test_summary_margin_is_both_going_on_minus_one_yielding_paired_by_seed():
     assert res["summary"]["cells"] == 2 and res["summary"]["yield_pays_in"] == 2
     c = res["cells"][0]
     assert (c["angle"], c["offset"], c["seeds"]) == (180.0, 0.0, 3)
-    # the seed adds the same to every pairing: paired by seed, the margin has no spread (SE 0)
-    assert c["yield_margin_s"] == pytest.approx(20.0) and c["yield_margin_se"] == pytest.approx(0.0)
+    # margins 20, 21 and 23 s by seed: mean 21.33, SE = sd / sqrt(3)
+    assert c["yield_margin_s"] == pytest.approx(64 / 3)
+    assert c["yield_margin_se"] == pytest.approx(np.std([20.0, 21.0, 23.0], ddof=1) / math.sqrt(3))
     assert c["alone_s"] == pytest.approx(20.0)
-    assert c["pairings"]["both_go_on"]["delay_s"] == pytest.approx(31.0)  # 50 + mean seed 1 - 20 alone
+    assert c["pairings"]["both_go_on"]["delay_s"] == pytest.approx(50 + 4 / 3 - 20)
     assert c["pairings"]["one_yields"]["jammed_runs"] == 0
-    costs = summarize(js, _fake(js, dict(times, one_yields=55.0)))
+    costs = summarize(js, _fake(js, dict(times, one_yields=55.0)))  # margins -5, -4, -2
     assert costs["summary"]["yield_costs_in"] == 2 and costs["summary"]["yield_pays_in"] == 0
+    tie = summarize(js, _fake(js, dict(times, one_yields=51.0), spread=(-4.0, 0.0, 6.0)))  # margins -5, -1, +5
+    assert tie["summary"]["yield_pays_in"] == tie["summary"]["yield_costs_in"] == 0
     assert "| 180 | +0.00 |" in format_table(res) and set(c["pairings"]) == set(PAIRINGS)
+
+
+def test_a_result_of_another_format_is_refused():
+    js = jobs({}, {}, (90.0,), (0.0,), (0, 1), 1.2, 60.0)
+    old = [dict(r, format=1) for r in _fake(js, {p: 30.0 for p in PAIRINGS})]
+    with pytest.raises(ValueError, match="another format"):
+        summarize(js, old)
 
 
 def test_a_run_is_the_same_for_the_same_seed_and_the_robots_alone_arrive_without_delay():
@@ -93,23 +104,35 @@ QUIET = ["--set", "config.ir.noise_sd=0", "--set", "config.robot.wheel_speed_noi
          "--set", "config.gripper.force_noise=0"]
 
 
-def test_head_on_with_the_reaction_latency_both_going_on_jams_and_a_yield_lets_them_pass(capsys):
-    """The preset interference (IR latency, committed avoidance) in a world without sensor and wheel noise: the
-    scripted head-on jam of test_social_incentives, measured by the command."""
-    assert main(["forage", "crossings", "--preset", "interference", *QUIET, "--angles", "180", "--offsets", "0",
+def test_head_on_no_pairing_freezes_a_robot_and_passing_side_by_side_costs_little(capsys):
+    """The harness's regression test: before stop 24's fix, a robot that read the other robot's fingers as a puck
+    froze in an approach the harness cut short every tick, and head-on runs 'jammed' until the limit. Head-on
+    with the interference mechanisms, every pairing now arrives; 0.4 m apart the robots pass with little delay."""
+    assert main(["forage", "crossings", "--preset", "interference", *QUIET, "--angles", "180", "--offsets", "0,0.4",
                  "--seeds", "2", "--workers", "1", "--quiet", "--json", "--out", ""]) == 0
     res = json.loads(capsys.readouterr().out)
-    c = res["cells"][0]
-    both, one = c["pairings"]["both_go_on"], c["pairings"]["one_yields"]
-    assert both["jammed_runs"] == 2 and one["jammed_runs"] == 0, f"both going on: {both}, one yielding: {one}"
-    assert both["delay_s"] > one["delay_s"] + 20.0 and c["verdict"] == "pays", c
+    head_on, side = res["cells"]
+    for p, x in head_on["pairings"].items():
+        assert x["jammed_runs"] == 0 and x["delay_s"] < 40.0, f"head-on, {p}: {x}"
+    assert side["pairings"]["both_go_on"]["delay_s"] < 5.0, side["pairings"]["both_go_on"]
+    assert side["verdict"] == "costs" and side["yield_margin_s"] < 0, "0.4 m apart a yield can only cost its stop"
     assert res["params"]["forage"] == preset("interference")["forage"] and res["experiment"] == "crossings"
+
+
+def test_an_arrived_robot_leaves_the_other_robots_path():
+    """At 30 degrees robot 1 stops 0.35 m short of its goal almost on robot 2's path: it is parked in a corner."""
+    cfg = load_config(None)
+    job = {"cfg": cfg, "forage": {}, "angle": 30.0, "offset": -0.4, "leg": 1.2, "limit_s": 60.0, "seed": 0,
+           "pairing": "both_go_on"}
+    r = run_crossing(job)
+    assert r["jammed"] == 0, f"a robot never arrived: {r}"
 
 
 @pytest.mark.parametrize("argv, says", [
     (["--set", "learner.m=5"], "runs fixed rules, no learner"),
     (["--pucks", "4"], "--pucks would be ignored"),
     (["--leg", "2.5"], "too near the walls"),
+    (["--set", "config.pucks.count=4"], "config.pucks values would be ignored"),
 ])
 def test_crossings_refuses_what_it_would_ignore_or_cannot_place(argv, says, tmp_path):
     with pytest.raises(SystemExit) as exc:
@@ -118,11 +141,14 @@ def test_crossings_refuses_what_it_would_ignore_or_cannot_place(argv, says, tmp_
     assert not (tmp_path / "out").exists()
 
 
-@pytest.mark.parametrize("value", ["0", "181", "90,90", "", "a"])
-def test_crossing_angles_must_be_distinct_numbers_in_0_to_180(value, capsys):
+@pytest.mark.parametrize("option, value", [("--angles", "0"), ("--angles", "181"), ("--angles", "90,90"),
+                                           ("--angles", ""), ("--angles", "a"), ("--seeds", "1"), ("--leg", "0.3")])
+def test_crossing_options_out_of_range_are_refused_by_the_parser(option, value, capsys):
+    """Angles: distinct, in (0, 180]; at least 2 seeds (a cell's SE); a leg of at least 0.5 m (the robots start
+    outside their goal's arrival radius)."""
     with pytest.raises(SystemExit) as exc:
-        main(["forage", "crossings", "--angles", value])
-    assert exc.value.code == 2 and "--angles" in capsys.readouterr().err
+        main(["forage", "crossings", option, value])
+    assert exc.value.code == 2 and option in capsys.readouterr().err
 
 
 def test_the_report_shows_the_crossing_table_and_its_heat_map(tmp_path, capsys):
@@ -159,7 +185,9 @@ def test_a_sweep_of_crossings_gives_one_row_per_variant_and_reports_refused_ones
     assert all((v in reg["holds"]) == (rows[v]["yield_pays_in"] > rows[v]["yield_costs_in"]) for v in rows)
 
 
-def test_sweep_measure_crossings_refuses_the_learning_options():
+@pytest.mark.parametrize("argv, says", [(["--functions", "A_d"], "--functions and --minutes would be ignored"),
+                                        (["--trials", "1"], "must be at least 2")])
+def test_sweep_measure_crossings_refuses_the_learning_options_and_one_seed(argv, says):
     with pytest.raises(SystemExit) as exc:
-        main(["forage", "sweep", "--grid", "hardware", "--measure", "crossings", "--functions", "A_d", "--out", ""])
-    assert "--functions and --minutes would be ignored" in str(exc.value.code)
+        main(["forage", "sweep", "--grid", "hardware", "--measure", "crossings", *argv, "--out", ""])
+    assert says in str(exc.value.code)

@@ -454,6 +454,9 @@ def _crossing(pol1, pol2, offset=0.0, seed=0, forage=None, parked2=False, limit_
             gt = w.ground_truth(rid)
             if rid in goals and arrived[rid] is None and math.hypot(gt["x"] - goals[rid][0], gt["y"] - goals[rid][1]) < 0.35:
                 arrived[rid] = t
+            # no pucks to pick up: the puck detector is off (another robot's fingers read as a puck start an
+            # approach, which the goal forced below would cut short every tick, freezing the robot)
+            c.no_approach_until = math.inf
             act = c.step(t, tick.sensors[rid], tick.positions.get(rid), tick.radio_rx.get(rid, ()))
             if rid not in goals or arrived[rid] is not None:
                 w.set_cmd_vel(rid, 0.0, 0.0)
@@ -466,18 +469,16 @@ def _crossing(pol1, pol2, offset=0.0, seed=0, forage=None, parked2=False, limit_
     return [arrived[r] if arrived[r] is not None else limit_s for r in goals], w.stats[1]["robot_collisions"]
 
 
-def test_two_robots_that_both_go_on_head_on_lose_progress_against_one_that_yields():
+def test_with_the_reaction_latency_two_robots_head_on_touch_before_their_avoidance_turns():
     """Reaction latency (``ir_latency_s``): closing at twice the cruise speed, two robots that both go on meet
-    before their IR avoidance reacts and jam; when one stops and waits, the other gets round it."""
-    yield1 = dict(GO_ON, too_near_moving="yield")
-    both, one = [], []
+    before their IR avoidance reacts; without it (stop 7's avoidance) they turn in time. They do not jam: both
+    arrive within 25 s either way (before stop 24 this scenario's harness froze robots that read the other's
+    fingers as a puck, and the test asserted the jam that froze them)."""
     for seed in (0, 1):
-        both.append(max(_crossing(GO_ON, GO_ON, seed=seed)[0]))
-        one.append(max(_crossing(yield1, GO_ON, seed=seed)[0]))
-    assert sum(both) > sum(one) + 20.0, f"both going on took {both} s, one yielding {one} s: going on cost nothing"
-    assert max(one) < 30.0, f"one yielding still jammed: {one} s"
-    # without the latency (and the going-round), stop-7's avoidance lets both pass at once: the cost is the mechanism's
-    assert max(_crossing(GO_ON, GO_ON, forage=STOP7_AVOID)[0]) < 20.0
+        (t_mech, c_mech), (t_stop7, c_stop7) = _crossing(GO_ON, GO_ON, seed=seed), _crossing(GO_ON, GO_ON, seed=seed,
+                                                                                           forage=STOP7_AVOID)
+        assert c_mech >= 1 and c_stop7 == 0, f"seed {seed}: {c_mech} collisions with the latency, {c_stop7} without"
+        assert max(t_mech) < 25.0 and max(t_stop7) < 25.0, f"seed {seed}: {t_mech} s, {t_stop7} s"
 
 
 def test_going_round_a_parked_robot_needs_the_avoidance_to_commit():

@@ -1,10 +1,15 @@
-"""``socbots forage control|learn|report``: the Mataric (1997) experiments.
+"""``socbots forage``: the Mataric (1997) experiments, and the premises they rest on.
 
 * ``control``: greedy foraging against the hand-written social policy (Fig. 3),
   time to collect 80 % of the pucks per seed.
 * ``learn``: the learning experiment of Fig. 4 for one or all reinforcement
   functions (A_d, A_do, A_dov): per trial the fraction of the desired policy
   learned over time, when each rule was learned, and whether it converged.
+* ``ablate``: the premise rule by rule: Fig. 3 against each one-rule swap, paired by seed.
+* ``signals``: the learning premise: the reinforcement each social choice earns, by source.
+* ``encounters``: the physical premise: what a choice does to the two robots that meet.
+* ``crossings``: the same in two-robot crossings: both going on against one yielding.
+* ``sweep``: any of learn, signals or crossings for every variant of a grid.
 * ``report``: rebuild results/forage/report.md and the figures from the JSON files.
 
 Headless by default (World + controllers + learners stepped in process, trials
@@ -122,10 +127,11 @@ def register(subparsers) -> None:
                          "180,150,120,90,60,30)")
     cr.add_argument("--offsets", type=number_list(-1.0, 1.0), default=None,
                     help="comma-separated sideways shifts of robot 2's path, m, within +-1 (+: robot 1 reaches the "
-                         "crossing first; default -0.4,-0.2,0,0.2,0.4)")
-    cr.add_argument("--seeds", type=COUNT, default=3, help="seeds per cell (default 3)")
-    cr.add_argument("--leg", type=POSITIVE, default=1.2, help="each robot starts this far before the crossing and "
-                    "drives as far beyond it, m (default 1.2)")
+                         "crossing first; head-on, a shift sideways only; default -0.4,-0.2,0,0.2,0.4)")
+    cr.add_argument("--seeds", type=integer(2), default=3, help="seeds per cell, at least 2 (a cell's standard "
+                    "error needs two; default 3)")
+    cr.add_argument("--leg", type=number(0.5), default=1.2, help="each robot starts this far before the crossing and "
+                    "drives as far beyond it, m, at least 0.5 (default 1.2)")
     cr.add_argument("--limit", type=POSITIVE, default=60.0, help="a run ends after this many simulated seconds; a "
                     "robot that has not arrived counts it (jammed; default 60)")
     cr.add_argument("--no-plot", action="store_true", help="write no crossings.png")
@@ -137,7 +143,8 @@ def register(subparsers) -> None:
                     "double its default), 'mechanisms' (the other open choices, one at a time), 'combinations' (40 random "
                     "combinations of 2-4 of those) or 'hardware' (the R2's sensing, radio and drive imperfections, "
                     "one at a time)")
-    sw.add_argument("--trials", type=COUNT, default=10, help="trials per variant and function (default 10)")
+    sw.add_argument("--trials", type=COUNT, default=10, help="trials per variant and function; with --measure "
+                    "crossings, seeds per crossing (default 10)")
     sw.add_argument("--minutes", type=POSITIVE, default=None, help="simulated minutes per trial (default: the grid's, "
                     "else 30)")
     sw.add_argument("--functions", default=None, help="comma-separated reinforcement functions (default: the "
@@ -460,6 +467,9 @@ def _crossings(args) -> int:
                          "the way")
     angles = args.angles or DEFAULT_ANGLES
     forage, _, cfg = _overrides(args)
+    if "pucks" in cfg:
+        raise SystemExit("socbots forage crossings: config.pucks values would be ignored: the arena's pucks are "
+                         "lined up out of the way")
     arena = build_config(TrialConfig(mode="greedy", seed=0, config=args.config, config_overrides=cfg))
     out_dir, cache = _out_and_cache(args, "crossings")
     offsets = args.offsets if args.offsets is not None else DEFAULT_OFFSETS
@@ -467,10 +477,14 @@ def _crossings(args) -> int:
         check_geometry(arena, offsets, args.leg, angles)
     except ValueError as exc:
         raise SystemExit(f"socbots forage crossings: {exc}") from None
-    with executor_from_args(args, args.workers) as ex:
-        res = run_crossings(arena, forage, angles=angles, offsets=offsets,
-                            seeds=tuple(range(args.seed, args.seed + args.seeds)), leg_m=args.leg, limit_s=args.limit,
-                            workers=args.workers, progress=_progress(args), cache_dir=cache, executor=ex)
+    try:
+        with executor_from_args(args, args.workers) as ex:
+            res = run_crossings(arena, forage, angles=angles, offsets=offsets,
+                                seeds=tuple(range(args.seed, args.seed + args.seeds)), leg_m=args.leg,
+                                limit_s=args.limit, workers=args.workers, progress=_progress(args), cache_dir=cache,
+                                executor=ex)
+    except ValueError as exc:  # e.g. a cached run of another format
+        raise SystemExit(f"socbots forage crossings: {exc}") from None
     res.update(experiment="crossings", command=" ".join(["socbots"] + sys.argv[1:]),
                params={"forage": forage, "config": cfg})
     _write(out_dir, "crossings.json", res)
@@ -499,6 +513,8 @@ def _sweep(args) -> int:
     if args.measure == "crossings" and (args.functions or args.minutes is not None):
         raise SystemExit("forage sweep --measure crossings: --functions and --minutes would be ignored (crossings "
                          "run fixed rules until both robots arrive)")
+    if args.measure == "crossings" and args.trials < 2:
+        raise SystemExit("forage sweep --measure crossings: --trials (seeds per crossing) must be at least 2")
     out_dir, cache = _out_and_cache(args, "sweep")
     fns = args.functions.split(",") if args.functions else None
     from learner_nodes.social import REINFORCEMENT_FUNCTIONS

@@ -7,8 +7,9 @@ measures it in its simplest form, free of the foraging: two robots, alone in the
 controller (the basis behaviours, the social conditions and the radio as in a trial; no pucks), each driving to a
 goal ``2 x --leg`` metres away along a straight path. The paths cross at the arena's centre at an angle (180:
 head-on), robot 2's path shifted sideways by an offset (positive: towards robot 1's start, so that robot 1 reaches
-the crossing point first; negative: robot 2 does). For each (angle, offset) and seed, four pairings of fixed
-rules run from the same start, and each robot alone on its path (the other parked in a corner):
+the crossing point first, by ``offset x tan(angle / 2)``; negative: robot 2 does; head-on, a shift sideways only).
+For each (angle, offset) and seed, four pairings of fixed rules run from the same start, and each robot alone on
+its path (the other parked in a corner):
 
 * ``both_go_on``: both robots go on under every condition (proceed; the base dispersion is suppressed);
 * ``one_yields``: robot 1 yields too near a moving agent (stop and wait, the paper's yield), robot 2 goes on;
@@ -16,8 +17,9 @@ rules run from the same start, and each robot alone on its path (the other parke
 * ``base``: no social rule at all (the base controller's dispersion, as in greedy foraging).
 
 Each run ends when both robots are within ``goto_radius_m`` of their goals or at ``--limit`` seconds (a robot that
-never arrives counts the limit: jammed). A run's measure is the pair's total travel time, its excess over the two
-robots' times alone on their paths (their delay), and their collisions. Per cell the yield margin is ``both_go_on``
+never arrives counts the limit: jammed). An arrived robot is moved at once to a corner, off the other's path, and
+the puck detector is off (no pucks are in play). A run's measure is the pair's total travel time, its excess over
+the two robots' times alone on their paths (their delay), and their collisions. Per cell the yield margin is ``both_go_on``
 minus ``one_yields``, paired by seed: positive where a yield saves the pair time, negative where it costs. The
 premise holds in a cell where the margin is at least two standard errors above zero.
 
@@ -47,14 +49,15 @@ PAIRINGS: dict[str, tuple[dict, dict]] = {
 }
 DEFAULT_ANGLES = (180.0, 150.0, 120.0, 90.0, 60.0, 30.0)
 DEFAULT_OFFSETS = (-0.4, -0.2, 0.0, 0.2, 0.4)
-FORMAT = 1
+FORMAT = 2  # 2: arrived robots park off the paths, the puck detector is off (1 froze robots in approaches)
 
 
 def path_ends(arena: tuple[float, float], angle_deg: float, offset_m: float, leg_m: float):
     """(start, goal, heading) of robot 1 and of robot 2. Robot 1 drives along +x through the arena's centre; robot
     2 crosses its path from above (away from the home corner) at ``angle_deg`` to it (180: head-on), through the
     centre shifted ``offset_m`` towards robot 1's start, so that with a positive offset robot 1 reaches the
-    crossing point first (it is ``offset / sin(angle)`` nearer to it, robot 2 ``offset * cot(angle)``)."""
+    crossing point first (it is ``offset / sin(angle)`` nearer to it, robot 2 ``offset * cot(angle)``: robot 1 leads
+    by ``offset * tan(angle / 2)``). Head-on (180) the shift is sideways only and neither robot leads."""
     cx, cy = arena[0] / 2.0, arena[1] / 2.0
     th = math.radians(angle_deg)
     ux, uy = math.cos(th), -math.sin(th)         # robot 2's heading
@@ -79,13 +82,27 @@ def check_geometry(cfg: dict, offsets, leg_m: float, angles) -> None:
 
 
 def job_key(job: dict) -> str:
-    return "crossing_" + hashlib.sha256(json.dumps(job, sort_keys=True).encode()).hexdigest()[:16]
+    """The run's cache key: the job, the harness's FORMAT and the rules of its pairing."""
+    rules = PAIRINGS.get(job["pairing"], GO_ON)
+    return "crossing_" + hashlib.sha256(json.dumps([job, FORMAT, rules], sort_keys=True).encode()).hexdigest()[:16]
+
+
+def parking(arena: tuple[float, float], radius: float) -> dict[int, tuple[float, float]]:
+    """Where each robot waits out of every path: robot 1 (whose goal is on the right) in the top right corner,
+    robot 2 in the bottom right one (robot 2's paths run from the top down)."""
+    W, H = arena
+    return {1: (W - radius - 0.05, H - radius - 0.05), 2: (W - radius - 0.05, radius + 0.05)}
 
 
 def run_crossing(job: dict) -> dict:
     """One run: ``job`` has cfg (arena config), forage (ForagingParams overrides), angle, offset, leg, limit_s,
     seed and pairing (a key of PAIRINGS, or "alone1"/"alone2": that robot's path with the other parked in a
-    corner). Returns the arrival times (``limit_s`` if never) and the robot-robot collisions."""
+    corner). Returns the arrival times (``limit_s`` if never) and the robot-robot collisions.
+
+    The pucks are lined up along the left wall, out of every path, and the robots' puck detector is off (there is
+    nothing to pick up; another robot's fingers would otherwise read as a puck and start an approach that the
+    harness cuts short). A robot that arrives within ``goto_radius_m`` of its goal is moved at once to its
+    parking corner, so that it never waits on the other robot's path."""
     from msgs_json.seeding import robot_seed_sequences, world_seed
     from robot_nodes.foraging import ForagingController, ForagingParams
     from sim_bridge.world import World
@@ -94,14 +111,15 @@ def run_crossing(job: dict) -> dict:
     W, H = cfg["arena"]["width"], cfg["arena"]["height"]
     R = cfg["robot"]["radius"]
     for pid in range(world.n_pucks):
-        world.place_puck(pid, W - 0.05 - 0.07 * (pid % 30), H - 0.05 - 0.07 * (pid // 30))
+        world.place_puck(pid, 0.05 + 0.07 * (pid // 40), H - 0.05 - 0.07 * (pid % 40))
     ends = dict(zip((1, 2), path_ends((W, H), job["angle"], job["offset"], job["leg"])))
+    park = parking((W, H), R)
     pairing = job["pairing"]
     alone = {"alone1": 1, "alone2": 2}.get(pairing)
     pols = (GO_ON, GO_ON) if alone else PAIRINGS[pairing]
     for rid, (start, _, th) in ends.items():
-        if alone and rid != alone:  # parked in a bottom corner away from home, out of every path
-            world.place_robot(rid, W - R - 0.05, R + 0.05, 0.0)
+        if alone and rid != alone:
+            world.place_robot(rid, *park[rid], 0.0)
         else:
             world.place_robot(rid, *start, th)
     fp = ForagingParams.from_arena_config(cfg, **job["forage"])
@@ -115,17 +133,20 @@ def run_crossing(job: dict) -> dict:
     while tick.time < limit and any(v is None for v in arrived.values()):
         t = tick.time
         for rid, c in ctrl.items():
+            if arrived[rid] is not None:
+                continue  # parked: out of the run
             goal = ends[rid][1]
             gt = world.ground_truth(rid)
-            if arrived[rid] is None and math.hypot(gt["x"] - goal[0], gt["y"] - goal[1]) < fp.goto_radius_m:
+            if math.hypot(gt["x"] - goal[0], gt["y"] - goal[1]) < fp.goto_radius_m:
                 arrived[rid] = t
+                world.set_cmd_vel(rid, 0.0, 0.0)
+                world.place_robot(rid, *park[rid], 0.0)
+                continue
+            c.no_approach_until = math.inf  # no pucks: never an approach
+            if c.state != "goto" or c.goto_target != goal:  # drive to the goal (never a search or a trip home)
+                c.state, c.goto_target, c.t_state = "goto", goal, t
             act = c.step(t, tick.sensors[rid], tick.positions.get(rid), tick.radio_rx.get(rid, ()))
-            if arrived[rid] is not None:
-                world.set_cmd_vel(rid, 0.0, 0.0)  # arrived: parks at its goal
-            else:
-                if c.state != "goto" or c.goto_target != goal:  # drive to the goal (never a search or a trip home)
-                    c.state, c.goto_target, c.t_state = "goto", goal, t
-                world.set_cmd_vel(rid, act.v, act.w)
+            world.set_cmd_vel(rid, act.v, act.w)
             if act.radio_tx is not None:
                 world.radio_send(rid, act.radio_tx)
         tick = world.step()
@@ -164,6 +185,7 @@ def summarize(job_list: list[dict], results: list[dict]) -> dict:
         seeds = sorted(by["both_go_on"])
         free = {s: by["alone1"][s]["arrive_s"][0] + by["alone2"][s]["arrive_s"][1] for s in seeds}
         cell = {"angle": ang, "offset": off, "seeds": len(seeds), "alone_s": _mean_se(list(free.values()))[0],
+                "alone_jammed_runs": int(sum(by[a][s]["jammed"] > 0 for a in ("alone1", "alone2") for s in seeds)),
                 "pairings": {}}
         for p in PAIRINGS:
             tot = [sum(by[p][s]["arrive_s"]) for s in seeds]
@@ -213,7 +235,9 @@ def format_table(out: dict) -> str:
             x = c["pairings"][p]
             cols.append(f"{x['delay_s']:+.1f}" + (f" ({x['jammed_runs']} jammed)" if x["jammed_runs"] else ""))
         se = c["yield_margin_se"]
-        lines.append(f"| {c['angle']:g} | {c['offset']:+.2f} | {c['alone_s']:.1f} | " + " | ".join(cols)
+        alone = f"{c['alone_s']:.1f}" + (f" ({c['alone_jammed_runs']} cut at the limit)"
+                                          if c.get("alone_jammed_runs") else "")
+        lines.append(f"| {c['angle']:g} | {c['offset']:+.2f} | {alone} | " + " | ".join(cols)
                      + f" | {c['yield_margin_s']:+.1f}" + (f" ±{se:.1f}" if se is not None else "")
                      + f" | {c['verdict']} |")
     return "\n".join(lines)
@@ -236,7 +260,7 @@ def plot(out: dict, path: str) -> None:
         im = ax.imshow(data, cmap=cmap, vmin=vmin, vmax=vmax, aspect="auto")
         ax.set_xticks(range(len(offsets)), [f"{o:+.2f}" for o in offsets])
         ax.set_yticks(range(len(angles)), [f"{a:g}" for a in angles])
-        ax.set_xlabel("offset of robot 2's path, m (+: robot 1 reaches the crossing first)")
+        ax.set_xlabel("offset of robot 2's path, m (+: robot 1 reaches the crossing first; 180: sideways only)")
         ax.set_ylabel("crossing angle, degrees (180: head-on)")
         ax.set_title(title, fontsize=10)
         for i in range(len(angles)):
