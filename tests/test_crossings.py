@@ -9,8 +9,8 @@ import pytest
 
 from msgs_json.arena import load_config
 from socbots_tools.cli import main
-from socbots_tools.forage_crossings import (PAIRINGS, check_geometry, format_table, jobs, path_ends, run_crossing,
-                                            summarize)
+from socbots_tools.forage_crossings import (FORMAT, PAIRINGS, check_geometry, format_table, jobs, path_ends,
+                                            run_crossing, summarize)
 from socbots_tools.forage_run import preset
 
 
@@ -55,10 +55,10 @@ def _fake(job_list, times, spread=(0.0, 1.0, 3.0)):
     out = []
     for j in job_list:
         if j["pairing"] in ("alone1", "alone2"):
-            out.append({"format": 2, "arrive_s": [10.0, 10.0], "jammed": 0, "collisions": 0})
+            out.append({"format": FORMAT, "arrive_s": [10.0, 10.0], "jammed": 0, "collisions": 0})
         else:
             tot = times[j["pairing"]] + (spread[j["seed"]] if j["pairing"] == "both_go_on" else 0.0)
-            out.append({"format": 2, "arrive_s": [tot / 2, tot / 2], "jammed": int(tot >= 60), "collisions": 1})
+            out.append({"format": FORMAT, "arrive_s": [tot / 2, tot / 2], "jammed": int(tot >= 60), "collisions": 1})
     return out
 
 
@@ -84,7 +84,7 @@ def test_summary_margin_is_both_going_on_minus_one_yielding_paired_by_seed():
 
 def test_a_result_of_another_format_is_refused():
     js = jobs({}, {}, (90.0,), (0.0,), (0, 1), 1.2, 60.0)
-    old = [dict(r, format=1) for r in _fake(js, {p: 30.0 for p in PAIRINGS})]
+    old = [dict(r, format=FORMAT - 1) for r in _fake(js, {p: 30.0 for p in PAIRINGS})]
     with pytest.raises(ValueError, match="another format"):
         summarize(js, old)
 
@@ -120,12 +120,33 @@ def test_head_on_no_pairing_freezes_a_robot_and_passing_side_by_side_costs_littl
 
 
 def test_an_arrived_robot_leaves_the_other_robots_path():
-    """At 30 degrees robot 1 stops 0.35 m short of its goal almost on robot 2's path: it is parked in a corner."""
+    """At 30 degrees, offset -0.4, robot 2 arrives first and stops 0.08 m from robot 1's path: it is parked in a
+    corner, so robot 1 gets through."""
     cfg = load_config(None)
     job = {"cfg": cfg, "forage": {}, "angle": 30.0, "offset": -0.4, "leg": 1.2, "limit_s": 60.0, "seed": 0,
            "pairing": "both_go_on"}
     r = run_crossing(job)
     assert r["jammed"] == 0, f"a robot never arrived: {r}"
+
+
+def test_a_parked_robot_is_forgotten_by_the_other(monkeypatch):
+    """Head-on, robot 2 arrives first; robot 1 must not fire a condition about it afterwards (its last beacon, still
+    kept or in flight, would put a ghost where robot 2 stopped)."""
+    from robot_nodes.foraging import ForagingController
+    fired = []
+    fire = ForagingController._fire
+
+    def record(self, t, condition, peer):
+        fired.append((self.id, t, condition, peer))
+        return fire(self, t, condition, peer)
+    monkeypatch.setattr(ForagingController, "_fire", record)
+    cfg = load_config(None)
+    r = run_crossing({"cfg": cfg, "forage": {}, "angle": 180.0, "offset": 0.0, "leg": 1.2, "limit_s": 60.0, "seed": 0,
+                      "pairing": "one_yields"})
+    (t1, t2), first = r["arrive_s"], 2 if r["arrive_s"][1] < r["arrive_s"][0] else 1
+    gone = t2 if first == 2 else t1
+    late = [f for f in fired if f[3] == first and f[1] > gone]
+    assert r["jammed"] == 0 and not late, f"conditions about robot {first} after it parked at {gone} s: {late}"
 
 
 @pytest.mark.parametrize("argv, says", [

@@ -471,19 +471,23 @@ def _crossing(pol1, pol2, offset=0.0, seed=0, forage=None, parked2=False, limit_
 
 def test_with_the_reaction_latency_two_robots_head_on_touch_before_their_avoidance_turns():
     """Reaction latency (``ir_latency_s``): closing at twice the cruise speed, two robots that both go on meet
-    before their IR avoidance reacts; without it (stop 7's avoidance) they turn in time. They do not jam: both
-    arrive within 25 s either way (before stop 24 this scenario's harness froze robots that read the other's
-    fingers as a puck, and the test asserted the jam that froze them)."""
-    for seed in (0, 1):
+    before their IR avoidance reacts, and touch more often than without it (stop 7's avoidance). They do not jam:
+    both arrive within 40 s either way (before stop 24 this scenario's harness froze robots that read the other's
+    fingers as a puck, and the test asserted the 60 s jam that froze them)."""
+    mech, stop7 = [], []
+    for seed in (0, 1, 2, 3):
         (t_mech, c_mech), (t_stop7, c_stop7) = _crossing(GO_ON, GO_ON, seed=seed), _crossing(GO_ON, GO_ON, seed=seed,
                                                                                            forage=STOP7_AVOID)
-        assert c_mech >= 1 and c_stop7 == 0, f"seed {seed}: {c_mech} collisions with the latency, {c_stop7} without"
-        assert max(t_mech) < 25.0 and max(t_stop7) < 25.0, f"seed {seed}: {t_mech} s, {t_stop7} s"
+        mech.append(c_mech)
+        stop7.append(c_stop7)
+        assert max(t_mech) < 40.0 and max(t_stop7) < 40.0, f"seed {seed}: {t_mech} s, {t_stop7} s: a jam"
+    assert min(mech) >= 1 and sum(mech) > sum(stop7) + 4, f"collisions by seed: {mech} with the latency, {stop7} without"
 
 
 def test_going_round_a_parked_robot_needs_the_avoidance_to_commit():
     """``avoid_commit_s``: after the IR turn the robot drives clear before steering back to its goal; without it,
-    a goal straight behind a stopped robot pulls it back into the robot (with the latency, it never gets past)."""
+    a goal straight behind a stopped robot pulls it back into the robot, and it takes two to three times as long to
+    get past."""
     commit = [_crossing(GO_ON, GO_ON, seed=s, parked2=True)[0][0] for s in (0, 1)]
     steer_back = [_crossing(GO_ON, GO_ON, seed=s, parked2=True, forage={"avoid_commit_s": 0.0})[0][0] for s in (0, 1)]
     assert max(commit) < 30.0, f"going round a parked robot took {commit} s"

@@ -16,9 +16,10 @@ its path (the other parked in a corner):
 * ``both_yield``: both yield too near a moving agent;
 * ``base``: no social rule at all (the base controller's dispersion, as in greedy foraging).
 
-Each run ends when both robots are within ``goto_radius_m`` of their goals or at ``--limit`` seconds (a robot that
-never arrives counts the limit: jammed). An arrived robot is moved at once to a corner, off the other's path, and
-the puck detector is off (no pucks are in play). A run's measure is the pair's total travel time, its excess over
+Each run ends when both robots have reached their goals (each controller's own judgement, within ``goto_radius_m``)
+or at ``--limit`` seconds (a robot that never arrives counts the limit: jammed). An arrived robot is moved at once
+to a corner, off the other's path, and forgotten by the other; the puck detector is off (no pucks are in play),
+and it is always day. A run's measure is the pair's total travel time, its excess over
 the two robots' times alone on their paths (their delay), and their collisions. Per cell the yield margin is ``both_go_on``
 minus ``one_yields``, paired by seed: positive where a yield saves the pair time, negative where it costs. The
 premise holds in a cell where the margin is at least two standard errors above zero.
@@ -49,7 +50,8 @@ PAIRINGS: dict[str, tuple[dict, dict]] = {
 }
 DEFAULT_ANGLES = (180.0, 150.0, 120.0, 90.0, 60.0, 30.0)
 DEFAULT_OFFSETS = (-0.4, -0.2, 0.0, 0.2, 0.4)
-FORMAT = 2  # 2: arrived robots park off the paths, the puck detector is off (1 froze robots in approaches)
+FORMAT = 3  # 3: arrival is the controller's own, a parked robot is forgotten, always day; 2: arrived robots park
+#            off the paths, the puck detector is off (1 froze robots in approaches)
 
 
 def path_ends(arena: tuple[float, float], angle_deg: float, offset_m: float, leg_m: float):
@@ -99,14 +101,17 @@ def run_crossing(job: dict) -> dict:
     seed and pairing (a key of PAIRINGS, or "alone1"/"alone2": that robot's path with the other parked in a
     corner). Returns the arrival times (``limit_s`` if never) and the robot-robot collisions.
 
-    The pucks are lined up along the left wall, out of every path, and the robots' puck detector is off (there is
-    nothing to pick up; another robot's fingers would otherwise read as a puck and start an approach that the
-    harness cuts short). A robot that arrives within ``goto_radius_m`` of its goal is moved at once to its
-    parking corner, so that it never waits on the other robot's path."""
+    A robot has arrived when its own controller says so (its goto ends in the local search around the goal, as a
+    stored location's trip does), and is then moved at once to its parking corner, off the other robot's path; the
+    other robot forgets it (a parked robot sends nothing more, and what it sent is dropped). The pucks are lined up
+    along the left wall, out of every path, and the robots' puck detector is off (there is nothing to pick up;
+    another robot's fingers would otherwise read as a puck and start an approach that the harness cuts short). It
+    is always day (no trip home at dusk)."""
     from msgs_json.seeding import robot_seed_sequences, world_seed
     from robot_nodes.foraging import ForagingController, ForagingParams
     from sim_bridge.world import World
-    cfg = job["cfg"]
+    cfg = json.loads(json.dumps(job["cfg"]))
+    cfg.setdefault("day_night", {})["night_length"] = 0.0
     world = World(config=cfg, n_robots=2, seed=world_seed(job["seed"]))
     W, H = cfg["arena"]["width"], cfg["arena"]["height"]
     R = cfg["robot"]["radius"]
@@ -136,16 +141,19 @@ def run_crossing(job: dict) -> dict:
             if arrived[rid] is not None:
                 continue  # parked: out of the run
             goal = ends[rid][1]
-            gt = world.ground_truth(rid)
-            if math.hypot(gt["x"] - goal[0], gt["y"] - goal[1]) < fp.goto_radius_m:
-                arrived[rid] = t
-                world.set_cmd_vel(rid, 0.0, 0.0)
-                world.place_robot(rid, *park[rid], 0.0)
-                continue
             c.no_approach_until = math.inf  # no pucks: never an approach
             if c.state != "goto" or c.goto_target != goal:  # drive to the goal (never a search or a trip home)
                 c.state, c.goto_target, c.t_state = "goto", goal, t
-            act = c.step(t, tick.sensors[rid], tick.positions.get(rid), tick.radio_rx.get(rid, ()))
+            rx = [(snd, pkt) for snd, pkt in tick.radio_rx.get(rid, ()) if snd not in arrived or arrived[snd] is None]
+            act = c.step(t, tick.sensors[rid], tick.positions.get(rid), rx)
+            if c.local_search is not None and c.local_search[:2] == goal:  # the controller reached its goal
+                arrived[rid] = t
+                world.set_cmd_vel(rid, 0.0, 0.0)
+                world.place_robot(rid, *park[rid], 0.0)
+                for other in ctrl.values():  # a parked robot is gone: nobody keeps it as a peer
+                    other.peers.pop(rid, None)
+                    other.peer_class.pop(rid, None)
+                continue
             world.set_cmd_vel(rid, act.v, act.w)
             if act.radio_tx is not None:
                 world.radio_send(rid, act.radio_tx)
