@@ -463,7 +463,7 @@ def _crossings(args) -> int:
     from socbots_tools.forage_run import build_config
     from socbots_tools.trial import TrialConfig
     if args.pucks is not None:
-        raise SystemExit("socbots forage crossings: --pucks would be ignored: the arena's pucks are parked out of "
+        raise SystemExit("socbots forage crossings: --pucks would be ignored: the arena's pucks are lined up out of "
                          "the way")
     angles = args.angles or DEFAULT_ANGLES
     forage, _, cfg = _overrides(args)

@@ -19,10 +19,10 @@ its path (the other parked in a corner):
 Each run ends when both robots have reached their goals (each controller's own judgement, within ``goto_radius_m``)
 or at ``--limit`` seconds (a robot that never arrives counts the limit: jammed). An arrived robot is moved at once
 to a corner, off the other's path, and forgotten by the other; the puck detector is off (no pucks are in play),
-and it is always day. A run's measure is the pair's total travel time, its excess over
-the two robots' times alone on their paths (their delay), and their collisions. Per cell the yield margin is ``both_go_on``
-minus ``one_yields``, paired by seed: positive where a yield saves the pair time, negative where it costs. The
-premise holds in a cell where the margin is at least two standard errors above zero.
+and it is always day. A run's measure is the pair's total travel time, its excess over the two robots' times
+alone on their paths (their delay), and their collisions. Per cell the yield margin is ``both_go_on`` minus
+``one_yields``, paired by seed: positive where a yield saves the pair time, negative where it costs. The premise
+holds in a cell where the margin is at least two standard errors above zero.
 
 Every world and controller option applies as in the other commands (``--preset``, ``--set forage.*``,
 ``--set config.*``, ``--config``); learner values are refused (no learner runs). Runs are seeded from the master

@@ -329,7 +329,7 @@ def _crossings_section(out: str, figs: list, summary: dict) -> list[str]:
             L += ["## The physical premise in two-robot crossings", "",
                   "Two robots alone in the arena drive through each other's path to goals "
                   f"{2 * cr['leg_m']:g} m away, at each crossing angle (180: head-on) and sideways offset of robot "
-                  "2's path (+: robot 1 reaches the crossing first), "
+                  "2's path (+: robot 1 reaches the crossing first; head-on, a shift sideways only), "
                   f"{len(cr['seeds'])} seeds per cell, a run cut at {cr['limit_s']:g} s. Delay: the pair's time "
                   "beyond the two robots' times alone on their paths. Yield margin: both going on minus robot 1 "
                   "yielding too near a moving agent, paired by seed (+: the yield saves the pair time).", ""]
