@@ -149,29 +149,6 @@ def test_a_parked_robot_is_forgotten_by_the_other(monkeypatch):
     assert r["jammed"] == 0 and not late, f"conditions about robot {first} after it parked at {gone} s: {late}"
 
 
-@pytest.mark.parametrize("argv, says", [
-    (["--set", "learner.m=5"], "runs fixed rules, no learner"),
-    (["--pucks", "4"], "--pucks would be ignored"),
-    (["--leg", "2.5"], "too near the walls"),
-    (["--set", "config.pucks.count=4"], "config.pucks values would be ignored"),
-])
-def test_crossings_refuses_what_it_would_ignore_or_cannot_place(argv, says, tmp_path):
-    with pytest.raises(SystemExit) as exc:
-        main(["forage", "crossings", *argv, "--quiet", "--out", str(tmp_path / "out")])
-    assert says in str(exc.value.code)
-    assert not (tmp_path / "out").exists()
-
-
-@pytest.mark.parametrize("option, value", [("--angles", "0"), ("--angles", "181"), ("--angles", "90,90"),
-                                           ("--angles", ""), ("--angles", "a"), ("--seeds", "1"), ("--leg", "0.3")])
-def test_crossing_options_out_of_range_are_refused_by_the_parser(option, value, capsys):
-    """Angles: distinct, in (0, 180]; at least 2 seeds (a cell's SE); a leg of at least 0.5 m (the robots start
-    outside their goal's arrival radius)."""
-    with pytest.raises(SystemExit) as exc:
-        main(["forage", "crossings", option, value])
-    assert exc.value.code == 2 and option in capsys.readouterr().err
-
-
 def test_the_report_shows_the_crossing_table_and_its_heat_map(tmp_path, capsys):
     out = tmp_path / "res"
     assert main(["forage", "crossings", "--angles", "90", "--offsets", "0,0.2", "--seeds", "2", "--workers", "1",
@@ -204,11 +181,3 @@ def test_a_sweep_of_crossings_gives_one_row_per_variant_and_reports_refused_ones
     reg = region(out)
     assert sorted(reg["holds"] + reg["fails"]) == ["default", "latency", "m half"]
     assert all((v in reg["holds"]) == (rows[v]["yield_pays_in"] > rows[v]["yield_costs_in"]) for v in rows)
-
-
-@pytest.mark.parametrize("argv, says", [(["--functions", "A_d"], "--functions and --minutes would be ignored"),
-                                        (["--trials", "1"], "must be at least 2")])
-def test_sweep_measure_crossings_refuses_the_learning_options_and_one_seed(argv, says):
-    with pytest.raises(SystemExit) as exc:
-        main(["forage", "sweep", "--grid", "hardware", "--measure", "crossings", *argv, "--out", ""])
-    assert says in str(exc.value.code)

@@ -42,6 +42,14 @@ def _refused(argv: list[str], tmp_path) -> str:
     (["learn", "--ros", "--preset", "stop7"], "--preset apply to headless trials only"),
     (["learn", "--ros", "--checkpoints", "x"], "--checkpoints apply to headless trials only"),
     (["sweep", "--grid", "region", "--functions", "A_x"], "unknown function(s) ['A_x']"),
+    # crossings: fixed rules, no learner, the pucks lined up out of the way, paths inside the arena
+    (["crossings", "--set", "learner.m=5"], "learner.m would be ignored: the command runs fixed rules, no learner"),
+    (["crossings", "--pucks", "4"], "--pucks would be ignored"),
+    (["crossings", "--set", "config.pucks.count=4"], "config.pucks values would be ignored"),
+    (["crossings", "--leg", "2.5"], "too near the walls"),
+    (["sweep", "--grid", "hardware", "--measure", "crossings", "--functions", "A_d"],
+     "--functions and --minutes would be ignored"),
+    (["sweep", "--grid", "hardware", "--measure", "crossings", "--trials", "1"], "must be at least 2"),
 ])
 def test_forage_commands_refuse_before_any_trial(argv, says, tmp_path):
     msg = _refused(argv, tmp_path)
@@ -64,6 +72,14 @@ def test_an_output_or_cache_folder_that_is_a_file_is_refused_before_the_trials(t
     (["ablate", "--minutes", "0"], "argument --minutes: must be > 0, got 0"),
     (["learn", "--workers", "0"], "argument --workers: must be >= 1, got 0"),
     (["learn", "--loss", "120"], "argument --loss: must be in [0, 100], got 120"),
+    # crossings: distinct angles in (0, 180]; two seeds for a cell's SE; a leg that starts outside the goal radius
+    (["crossings", "--angles", "0"], "argument --angles: must be in (0, 180], got 0"),
+    (["crossings", "--angles", "181"], "argument --angles: must be in (0, 180], got 181"),
+    (["crossings", "--angles", "90,90"], "argument --angles: a value is listed twice in '90,90'"),
+    (["crossings", "--angles", ""], "argument --angles: expected comma-separated numbers, got ''"),
+    (["crossings", "--angles", "a"], "argument --angles: expected a number, got 'a'"),
+    (["crossings", "--seeds", "1"], "argument --seeds: must be >= 2, got 1"),
+    (["crossings", "--leg", "0.3"], "argument --leg: must be >= 0.5, got 0.3"),
 ])
 def test_a_bad_count_or_range_is_refused_by_the_argument_parser(argv, says, capsys):
     with pytest.raises(SystemExit) as exc:

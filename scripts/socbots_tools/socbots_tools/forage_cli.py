@@ -242,24 +242,25 @@ def _overrides(args) -> tuple[dict, dict, dict]:
     return forage, learner, cfg
 
 
-#: the learner values a command would not use: control and ablate run no learner; signals chooses uniformly at
-#: random (forage_signals.UNIFORM), and encounters as well, measuring only the robots' progress, which no learner
-#: value changes then; every learner's function comes from --reinforcement
-_UNUSED_LEARNER = {"control": "*", "ablate": "*", "signals": ("p_observed", "p_untried", "p_best", "p_random"),
-                   "encounters": "*", "crossings": "*"}
+#: per command, the learner values it would not use ("*": all of them) and why: control, ablate and crossings run no
+#: learner; signals chooses uniformly at random (forage_signals.UNIFORM), and encounters as well, measuring only the
+#: robots' progress, which no learner value changes then; every learner's function comes from --reinforcement
+_UNUSED_LEARNER = {
+    "control": ("*", "runs no learner"),
+    "ablate": ("*", "runs no learner"),
+    "signals": (("p_observed", "p_untried", "p_best", "p_random"), "chooses every behaviour at random"),
+    "encounters": ("*", "chooses at random and measures progress, which no learner value changes"),
+    "crossings": ("*", "runs fixed rules, no learner"),
+}
 
 
 def _refuse_unused_learner(command: str | None, learner: dict) -> None:
     """A learner value the command would silently ignore is refused (its JSON would name it as used)."""
     if "reinforcement" in learner:
         raise SystemExit("socbots forage: learner.reinforcement comes from --reinforcement (or the command), not --set")
-    unused = _UNUSED_LEARNER.get(command or "", ())
+    unused, why = _UNUSED_LEARNER.get(command or "", ((), ""))
     ignored = sorted(learner) if unused == "*" else sorted(k for k in learner if k in unused)
     if ignored:
-        why = ("chooses at random and measures progress, which no learner value changes" if command == "encounters"
-               else "runs no learner" if unused == "*" else "chooses every behaviour at random")
-        if command == "crossings":
-            why = "runs fixed rules, no learner"
         raise SystemExit(f"socbots forage {command}: {', '.join('learner.' + k for k in ignored)} would be ignored: "
                          f"the command {why}")
 

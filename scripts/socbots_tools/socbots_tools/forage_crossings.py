@@ -218,15 +218,19 @@ def summarize(job_list: list[dict], results: list[dict]) -> dict:
                                          for p in PAIRINGS} if cells else {}}}
 
 
+def _run(js: list[dict], workers: int, progress: bool, cache_dir: str | None, executor) -> list[dict]:
+    """Every job's result through ``executor`` (default: ``workers`` local processes), kept in ``cache_dir``."""
+    from socbots_tools.executor import LocalExecutor, run_jobs
+    return run_jobs(run_crossing, js, [job_key(j) for j in js], executor or LocalExecutor(workers, method="fork"),
+                    cache_dir=cache_dir, progress=progress, desc="crossings", unit="run")
+
+
 def run_crossings(cfg: dict, forage: dict, angles=DEFAULT_ANGLES, offsets=DEFAULT_OFFSETS, seeds=(0, 1, 2),
                   leg_m: float = 1.2, limit_s: float = 60.0, workers: int = 2, progress: bool = True,
                   cache_dir: str | None = None, executor=None) -> dict:
-    from socbots_tools.executor import LocalExecutor, run_jobs
     check_geometry(cfg, offsets, leg_m, angles)
     js = jobs(cfg, forage, angles, offsets, seeds, leg_m, limit_s)
-    res = run_jobs(run_crossing, js, [job_key(j) for j in js], executor or LocalExecutor(workers, method="fork"),
-                   cache_dir=cache_dir, progress=progress, desc="crossings", unit="run")
-    out = summarize(js, res)
+    out = summarize(js, _run(js, workers, progress, cache_dir, executor))
     out.update(angles=[float(a) for a in angles], offsets=[float(o) for o in offsets], seeds=list(seeds),
                leg_m=leg_m, limit_s=limit_s)
     return out
@@ -300,7 +304,6 @@ def sweep(variants: list[tuple[dict, dict, dict, str | None]], seeds=(0, 1, 2), 
     None), as :mod:`socbots_tools.forage_sweep` reads a grid. Learner values change nothing here, so variants that
     differ only in them run the same jobs (each job runs once)."""
     from msgs_json.arena import load_config
-    from socbots_tools.executor import LocalExecutor, run_jobs
     from socbots_tools.forage_run import build_config
     from socbots_tools.trial import TrialConfig
     per_variant, invalid, all_jobs = {}, {}, []
@@ -317,9 +320,7 @@ def sweep(variants: list[tuple[dict, dict, dict, str | None]], seeds=(0, 1, 2), 
         js = jobs(arena, forage, angles, offsets, seeds, leg_m, limit_s)
         per_variant[v["name"]] = (v, js)
         all_jobs += js
-    res = run_jobs(run_crossing, all_jobs, [job_key(j) for j in all_jobs],
-                   executor or LocalExecutor(workers, method="fork"), cache_dir=cache_dir, progress=progress,
-                   desc="crossings", unit="run")
+    res = _run(all_jobs, workers, progress, cache_dir, executor)
     by_key = {job_key(j): r for j, r in zip(all_jobs, res)}
     rows = []
     for name, (v, js) in per_variant.items():
