@@ -149,6 +149,25 @@ def test_a_parked_robot_is_forgotten_by_the_other(monkeypatch):
     assert r["jammed"] == 0 and not late, f"conditions about robot {first} after it parked at {gone} s: {late}"
 
 
+def test_a_robot_parked_on_the_path_beacons_as_stopped_and_only_robot_1_drives(monkeypatch):
+    """``parked2``: robot 2 stands at the crossing point with its controller beaconing; robot 1 meets it as a
+    stopped agent (never a moving one), gets round it and arrives; robot 2 has no arrival time."""
+    from robot_nodes.foraging import ForagingController
+    fired = []
+    fire = ForagingController._fire
+
+    def record(self, t, condition, peer):
+        fired.append((self.id, condition, peer))
+        return fire(self, t, condition, peer)
+    monkeypatch.setattr(ForagingController, "_fire", record)
+    r = run_crossing({"cfg": load_config(None), "forage": preset("interference")["forage"], "angle": 180.0,
+                      "offset": 0.0, "leg": 1.2, "limit_s": 60.0, "seed": 0, "pairing": "parked2"})
+    about_2 = {c for rid, c, peer in fired if rid == 1 and peer == 2}
+    assert r["jammed"] == 0 and r["arrive_s"][1] is None, r
+    assert about_2 & {"near_stopped", "too_near_stopped"} and not about_2 & {"near_moving", "too_near_moving"}, \
+        f"robot 1's conditions about the parked robot: {sorted(about_2)}"
+
+
 def test_the_report_shows_the_crossing_table_and_its_heat_map(tmp_path, capsys):
     out = tmp_path / "res"
     assert main(["forage", "crossings", "--angles", "90", "--offsets", "0,0.2", "--seeds", "2", "--workers", "1",

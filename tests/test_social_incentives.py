@@ -7,6 +7,7 @@ import pytest
 
 from learner_nodes.social import BEHAVIOURS, CONDITIONS, DESIRED_POLICY
 from msgs_json import forage_radio as sr
+from msgs_json.arena import load_config
 from socbots_tools.forage_ablate import summarize, variants
 from socbots_tools.forage_run import PRESETS, preset, run_many, summarize_control
 from socbots_tools.trial import TrialConfig
@@ -389,7 +390,6 @@ def test_sweep_signals_measure_runs_every_variant_with_uniform_choices(tmp_path)
 @pytest.mark.parametrize("name", ["mechanisms", "combinations", "hardware"])
 def test_built_in_grids_list_only_variants_the_parameters_and_the_arena_schema_accept(name):
     from learner_nodes.social import SocialLearnerParams
-    from msgs_json.arena import load_config
     from robot_nodes.foraging import ForagingParams
     from socbots_tools.forage_run import deep_merge
     from socbots_tools.forage_sweep import load_grid, variant_overrides
@@ -422,51 +422,21 @@ def test_combination_grid_is_drawn_from_its_seed_and_combines_disjoint_choices()
 
 # ------------------------------------------- interference between two robots, in the world and the basis behaviours
 
-GO_ON = {c: "proceed" for c in CONDITIONS}
 STOP7_AVOID = {k: preset("stop7")["forage"][k] for k in ("ir_latency_s", "avoid_commit_s")}
 INTERFERENCE = preset("interference")["forage"]  # the mechanisms on (the default leaves them off)
 
 
-def _crossing(pol1, pol2, offset=0.0, seed=0, forage=None, parked2=False, limit_s=60.0):
-    """Robots 1 and 2 drive to goals 2.4 m apart through each other's start (robot 2 parked: it never moves).
-
-    The interference mechanisms are on (preset "interference"), ``forage`` overrides them.
-    Returns (seconds until each arrived within 0.35 m of its goal, or ``limit_s``; robot-robot collisions)."""
-    from learner_nodes.social import FixedPolicy
-    from robot_nodes.foraging import ForagingController, ForagingParams
-    w = quiet_world(n_robots=2, seed=seed, day_night={"night_length": 0.0})
-    clear_pucks(w)
-    a, b = (1.0, 1.6), (3.4, 1.6 + offset)
-    w.place_robot(1, *a, 0.0)
-    w.place_robot(2, *b, math.pi)
-    goals = {1: (3.4, 1.6), 2: (1.0, 1.6 + offset)}
-    fp = ForagingParams.from_arena_config(w.config, **{**INTERFERENCE, **(forage or {})})
-    ctrl = {rid: ForagingController(rid, fp, np.random.default_rng(seed * 10 + rid), FixedPolicy(pol))
-            for rid, pol in ((1, pol1), (2, pol2))}
-    if parked2:  # robot 2 sits halfway, stopped (as if picking up): robot 1 must get round it
-        w.place_robot(2, 2.2, 1.6 + offset, math.pi)
-        goals.pop(2)
-    arrived = {rid: None for rid in goals}
-    tick = w.step()
-    while tick.time < limit_s and any(v is None for v in arrived.values()):
-        t = tick.time
-        for rid, c in ctrl.items():
-            gt = w.ground_truth(rid)
-            if rid in goals and arrived[rid] is None and math.hypot(gt["x"] - goals[rid][0], gt["y"] - goals[rid][1]) < 0.35:
-                arrived[rid] = t
-            # no pucks to pick up: the puck detector is off (another robot's fingers read as a puck start an
-            # approach, which the goal forced below would cut short every tick, freezing the robot)
-            c.no_approach_until = math.inf
-            act = c.step(t, tick.sensors[rid], tick.positions.get(rid), tick.radio_rx.get(rid, ()))
-            if rid not in goals or arrived[rid] is not None:
-                w.set_cmd_vel(rid, 0.0, 0.0)
-            else:
-                c.state, c.goto_target, c.t_state = "goto", goals[rid], t  # keep driving to the goal
-                w.set_cmd_vel(rid, act.v, act.w)
-            if act.radio_tx is not None:
-                w.radio_send(rid, act.radio_tx)
-        tick = w.step()
-    return [arrived[r] if arrived[r] is not None else limit_s for r in goals], w.stats[1]["robot_collisions"]
+def _crossing(seed, forage=None, pairing="both_go_on"):
+    """A head-on run of ``socbots forage crossings`` (robots 1 and 2 drive 2.4 m through each other's start; with
+    ``pairing="parked2"`` robot 2 is stopped halfway instead: robot 1 must get round it), noise-free, the
+    interference mechanisms on (preset "interference"), ``forage`` overriding them.
+    Returns (the driving robots' arrival times, ``limit_s`` if never; robot-robot collisions)."""
+    from socbots_tools.forage_crossings import run_crossing
+    cfg = load_config(None)
+    cfg["ir"]["noise_sd"], cfg["gripper"]["force_noise"], cfg["robot"]["wheel_speed_noise"] = 0.0, 0.0, 0.0
+    r = run_crossing({"cfg": cfg, "forage": {**INTERFERENCE, **(forage or {})}, "angle": 180.0, "offset": 0.0,
+                      "leg": 1.2, "limit_s": 60.0, "seed": seed, "pairing": pairing})
+    return [t for t in r["arrive_s"] if t is not None], r["collisions"]
 
 
 def test_with_the_reaction_latency_two_robots_head_on_touch_before_their_avoidance_turns():
@@ -476,8 +446,7 @@ def test_with_the_reaction_latency_two_robots_head_on_touch_before_their_avoidan
     fingers as a puck, and the test asserted the 60 s jam that froze them)."""
     mech, stop7 = [], []
     for seed in (0, 1, 2, 3):
-        (t_mech, c_mech), (t_stop7, c_stop7) = _crossing(GO_ON, GO_ON, seed=seed), _crossing(GO_ON, GO_ON, seed=seed,
-                                                                                           forage=STOP7_AVOID)
+        (t_mech, c_mech), (t_stop7, c_stop7) = _crossing(seed), _crossing(seed, forage=STOP7_AVOID)
         mech.append(c_mech)
         stop7.append(c_stop7)
         assert max(t_mech) < 40.0 and max(t_stop7) < 40.0, f"seed {seed}: {t_mech} s, {t_stop7} s: a jam"
@@ -486,12 +455,12 @@ def test_with_the_reaction_latency_two_robots_head_on_touch_before_their_avoidan
 
 def test_going_round_a_parked_robot_needs_the_avoidance_to_commit():
     """``avoid_commit_s``: after the IR turn the robot drives clear before steering back to its goal; without it,
-    a goal straight behind a stopped robot pulls it back into the robot, and it takes two to three times as long to
-    get past."""
-    commit = [_crossing(GO_ON, GO_ON, seed=s, parked2=True)[0][0] for s in (0, 1)]
-    steer_back = [_crossing(GO_ON, GO_ON, seed=s, parked2=True, forage={"avoid_commit_s": 0.0})[0][0] for s in (0, 1)]
+    a goal straight behind a stopped robot pulls it back into the robot, and it takes more than twice as long to
+    get past (in these two seeds it is not past within the minute; alone on the path it takes 10 s)."""
+    commit = [_crossing(s, pairing="parked2")[0][0] for s in (0, 1)]
+    steer_back = [_crossing(s, forage={"avoid_commit_s": 0.0}, pairing="parked2")[0][0] for s in (0, 1)]
     assert max(commit) < 30.0, f"going round a parked robot took {commit} s"
-    assert sum(steer_back) > sum(commit) + 20.0, (commit, steer_back)
+    assert all(b > 2 * a for a, b in zip(commit, steer_back)), f"{commit} s committed, {steer_back} s steering back"
 
 
 def test_avoidance_reacts_to_the_ir_reading_of_ir_latency_s_ago():

@@ -98,8 +98,10 @@ def parking(arena: tuple[float, float], radius: float) -> dict[int, tuple[float,
 
 def run_crossing(job: dict) -> dict:
     """One run: ``job`` has cfg (arena config), forage (ForagingParams overrides), angle, offset, leg, limit_s,
-    seed and pairing (a key of PAIRINGS, or "alone1"/"alone2": that robot's path with the other parked in a
-    corner). Returns the arrival times (``limit_s`` if never) and the robot-robot collisions.
+    seed and pairing (a key of PAIRINGS; "alone1"/"alone2": that robot's path with the other parked in a corner;
+    "parked2": robot 1's path with robot 2 stopped on it at the crossing point, as if picking up: its controller
+    runs and beacons, its wheels never turn). Returns the arrival times of the robots that drive (``limit_s`` if
+    never; None for one that does not drive) and the robot-robot collisions.
 
     A robot has arrived when its own controller says so (its goto ends in the local search around the goal, as a
     stored location's trip does), and is then moved at once to its parking corner, off the other robot's path; the
@@ -121,23 +123,33 @@ def run_crossing(job: dict) -> dict:
     park = parking((W, H), R)
     pairing = job["pairing"]
     alone = {"alone1": 1, "alone2": 2}.get(pairing)
-    pols = (GO_ON, GO_ON) if alone else PAIRINGS[pairing]
-    for rid, (start, _, th) in ends.items():
+    blocker = 2 if pairing == "parked2" else None
+    pols = (GO_ON, GO_ON) if alone or blocker else PAIRINGS[pairing]
+    for rid, (start, goal, th) in ends.items():
         if alone and rid != alone:
             world.place_robot(rid, *park[rid], 0.0)
+        elif rid == blocker:
+            world.place_robot(rid, (start[0] + goal[0]) / 2, (start[1] + goal[1]) / 2, th)
         else:
             world.place_robot(rid, *start, th)
     fp = ForagingParams.from_arena_config(cfg, **job["forage"])
-    movers = [alone] if alone else [1, 2]
+    movers = [alone] if alone else [1] if blocker else [1, 2]
     ctrl = {rid: ForagingController(rid, fp, np.random.default_rng(robot_seed_sequences(job["seed"], rid)[0]),
                                     FixedPolicy(pols[rid - 1]))
-            for rid in movers}
+            for rid in movers + ([blocker] if blocker else [])}
     arrived = {rid: None for rid in movers}
     limit = float(job["limit_s"])
     tick = world.step()
     while tick.time < limit and any(v is None for v in arrived.values()):
         t = tick.time
         for rid, c in ctrl.items():
+            if rid == blocker:  # stopped on the path: it beacons (a stopped peer), it never drives
+                act = c.step(t, tick.sensors[rid], tick.positions.get(rid), tick.radio_rx.get(rid, ()))
+                world.set_cmd_vel(rid, 0.0, 0.0)
+                c.v_est = 0.0  # what it commanded never reached its wheels (else its first beacon says "moving")
+                if act.radio_tx is not None:
+                    world.radio_send(rid, act.radio_tx)
+                continue
             if arrived[rid] is not None:
                 continue  # parked: out of the run
             goal = ends[rid][1]
