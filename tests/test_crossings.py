@@ -200,3 +200,16 @@ def test_a_sweep_of_crossings_gives_one_row_per_variant_and_reports_refused_ones
     reg = region(out)
     assert sorted(reg["holds"] + reg["fails"]) == ["default", "latency", "m half"]
     assert all((v in reg["holds"]) == (rows[v]["yield_pays_in"] > rows[v]["yield_costs_in"]) for v in rows)
+
+
+def test_a_config_file_with_pucks_runs_and_says_its_pucks_are_not_used(tmp_path, capsys):
+    run = ["forage", "crossings", "--angles", "90", "--offsets", "0", "--seeds", "2", "--workers", "1", "--quiet",
+           "--json", "--out", ""]
+    plain, pucks = tmp_path / "arena.json", tmp_path / "arena_pucks.json"
+    plain.write_text(json.dumps({"arena": {"width": 4.5}}))
+    pucks.write_text(json.dumps({"pucks": {"count": 12}}))
+    assert main(run + ["--config", str(plain)]) == 0
+    assert "not used" not in capsys.readouterr().err, "a file without pucks drew the note"
+    assert main(run + ["--config", str(pucks)]) == 0
+    err = capsys.readouterr().err
+    assert f"the pucks section of {pucks} is not used" in err, err

@@ -472,6 +472,9 @@ def _crossings(args) -> int:
         raise SystemExit("socbots forage crossings: config.pucks values would be ignored: the arena's pucks are "
                          "lined up out of the way")
     arena = build_config(TrialConfig(mode="greedy", seed=0, config=args.config, config_overrides=cfg))
+    if args.config and arena["pucks"] != build_config(TrialConfig(mode="greedy", seed=0))["pucks"]:
+        print(f"socbots forage crossings: note: the pucks section of {args.config} is not used (the pucks are lined "
+              "up out of the way); the rest of the file is", file=sys.stderr)
     out_dir, cache = _out_and_cache(args, "crossings")
     offsets = args.offsets if args.offsets is not None else DEFAULT_OFFSETS
     try:

@@ -25,8 +25,10 @@ alone on their paths (their delay), and their collisions. Per cell the yield mar
 holds in a cell where the margin is at least two standard errors above zero.
 
 Every world and controller option applies as in the other commands (``--preset``, ``--set forage.*``,
-``--set config.*``, ``--config``); learner values are refused (no learner runs). Runs are seeded from the master
-seed (:mod:`msgs_json.seeding`): the same command gives the same JSON.
+``--set config.*``, ``--config``); learner values are refused (no learner runs), and so are puck values
+(``--pucks``, ``config.pucks``: the pucks are lined up out of the way; a ``--config`` file's puck section draws a
+note that it is not used). Runs are seeded from the master seed (:mod:`msgs_json.seeding`): the same command gives
+the same JSON.
 """
 from __future__ import annotations
 
