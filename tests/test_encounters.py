@@ -7,7 +7,7 @@ import subprocess
 
 import pytest
 
-from socbots_tools.encounter_log import FIELDS, FORMAT, PAIR_S, EncounterLog, collision_course
+from socbots_tools.encounter_log import FIELDS, FORMAT, PAIR_S, EncounterLog, collision_course, lead
 from socbots_tools.forage_encounters import format_joint, format_table, summarize
 from socbots_tools.trial import TrialConfig
 
@@ -23,6 +23,22 @@ def test_collision_course_needs_closing_centres_that_come_within_the_distance_in
     assert not collision_course(_body(0, 0, 0.0, 0.2), _body(2, 0.5, math.pi, 0.2), 0.3), "passing 0.5 m apart"
     assert not collision_course(_body(0, 0, 0.0, 0.05), _body(4, 0, math.pi, 0.05), 0.3), "meet after 5 s"
     assert collision_course(_body(0, 0, 0.0, 0.2), _body(1.0, 0, 0.0, 0.0), 0.3), "driving into a stopped robot"
+
+
+def test_the_robot_that_reaches_the_crossing_point_of_the_two_paths_first_leads():
+    me = _body(0, 0, 0.0, 0.2)                                          # along +x, 5 s from x = 1
+    up = math.pi / 2
+    assert lead(me, _body(1, -0.5, up, 0.2)) == "peer", "the peer crosses my path 2.5 s before I get there"
+    assert lead(me, _body(1, -2.0, up, 0.2)) == "me", "the peer is 10 s from it"
+    assert lead(me, _body(1, -1.0, up, 0.2)) == "neither", "both 5 s from it: a tie"
+    assert lead(me, _body(1, 0.3, up, 0.2)) == "peer", "the peer has crossed my path already"
+    assert lead(me, _body(-0.3, -1.0, up, 0.2)) == "me", "I have crossed the peer's path already"
+    assert lead(me, _body(-0.3, 0.3, up, 0.2)) == "neither", "both past the point: diverging"
+    assert lead(me, _body(2, 0.1, math.pi, 0.2)) == "neither", "head-on"
+    assert lead(me, _body(0.5, 0.0, 0.0, 0.2)) == "peer" and lead(me, _body(-0.5, 0.0, 0.0, 0.2)) == "me", "one behind"
+    assert lead(me, _body(0.05, 0.5, 0.0, 0.2)) == "neither", "side by side"
+    assert lead(me, _body(1, -0.5, up, 0.01)) == "neither", "the peer is not going anywhere"
+    assert lead(_body(0, 0, math.pi, -0.2), _body(1, -0.5, up, 0.2)) == "peer", "backing up along +x is going +x"
 
 
 class _Ctrl:
@@ -65,7 +81,7 @@ def test_an_encounter_pairs_the_peers_choice_and_sums_both_robots_progress_over_
     ctrls[2].stats["direct_plus"] += 100                            # after the window: not counted
     log.tick(16.0)
     assert [dict(zip(FIELDS, r)) for r in log.records] == [
-        {"key": "too_near_moving|yield|proceed|1", "cluster": 0, "me": -1, "peer": 4, "collisions": 1,
+        {"key": "too_near_moving|yield|proceed|1|neither", "cluster": 0, "me": -1, "peer": 4, "collisions": 1,
          "interference_me": 2.0, "interference_peer": 0.0}]
 
 
@@ -77,8 +93,8 @@ def test_a_peer_that_chose_nothing_about_me_near_the_onset_counts_as_none():
     ctrls[2].recent_eps.append(("too_near_moving", "yield", 1, 10.0 - PAIR_S - 0.5))  # too early to answer it
     log.tick(10.0 + PAIR_S)
     log.tick(12.0)
-    assert [r[0] for r in log.records] == ["too_near_moving|proceed|none|0"], \
-        "parallel robots are not on a collision course"
+    assert [r[0] for r in log.records] == ["too_near_moving|proceed|none|0|neither"], \
+        "parallel robots side by side are not on a collision course, and neither leads"
 
 
 def test_both_robots_onsets_of_one_encounter_and_a_pairs_overlapping_onsets_share_a_cluster():
@@ -114,11 +130,11 @@ def _trial(rows: dict[str, tuple]) -> dict:
 
 
 def test_summary_pools_trials_by_my_choice_and_judges_the_desired_behaviour_for_the_pair_and_for_me():
-    t = _trial({"too_near_moving|yield|proceed|1": (10, 0.0, 3.0),      # my yield lets the peer through
-                "too_near_moving|proceed|proceed|1": (10, 1.0, 0.0),    # both going on: the peer is held up
-                "too_near_moving|store|none|0": (4, 1.5, 0.0),
-                "too_near_moving|broadcast|yield|0": (4, 0.5, 0.5),
-                "near_moving|yield|none|0": (5, 0.0, 0.0)})
+    t = _trial({"too_near_moving|yield|proceed|1|neither": (10, 0.0, 3.0),      # my yield lets the peer through
+                "too_near_moving|proceed|proceed|1|neither": (10, 1.0, 0.0),    # both going on: the peer is held up
+                "too_near_moving|store|none|0|neither": (4, 1.5, 0.0),
+                "too_near_moving|broadcast|yield|0|neither": (4, 0.5, 0.5),
+                "near_moving|yield|none|0|neither": (5, 0.0, 0.0)})
     res = summarize([t, t])
     r = res["conditions"]["too_near_moving"]
     assert r["by_choice"]["yield"]["n"] == 20 and r["by_choice"]["yield"]["pair"] == pytest.approx(3.0)
@@ -134,6 +150,20 @@ def test_summary_pools_trials_by_my_choice_and_judges_the_desired_behaviour_for_
     assert "+3.00 ±0.00 (20)" in format_joint(res, "too_near_moving")
 
 
+def test_summary_splits_a_yield_against_going_on_by_who_leads():
+    t = _trial({"too_near_moving|yield|proceed|0|peer": (6, 0.0, 4.0),   # the peer is ahead: my stop lets it pass
+                "too_near_moving|proceed|proceed|0|peer": (6, 1.0, 1.0),
+                "too_near_moving|yield|store|0|me": (6, 0.0, 1.0),       # I am ahead: my stop only costs
+                "too_near_moving|broadcast|proceed|0|me": (6, 2.0, 1.0),
+                "too_near_moving|yield|yield|0|me": (6, 0.0, 0.0)})      # the peer yields too: not counted
+    by = summarize([t])["conditions"]["too_near_moving"]["peer_goes_on_by_lead"]
+    assert by["peer"]["pair_margin"] == pytest.approx(2.0) and by["peer"]["yield"]["n"] == 6
+    assert by["me"]["pair_margin"] == pytest.approx(-2.0) and by["me"]["go_on"]["n"] == 6
+    assert by["neither"] == {"yield": None, "go_on": None, "pair_margin": None, "pair_margin_se": None}
+    assert "| the peer (it reaches the crossing point first) | +4.00 ±0.00 (6) | +2.00 ±0.00 (6) | +2.00 ±0.00 |" in \
+        format_joint(summarize([t]), "too_near_moving")
+
+
 def test_summary_refuses_a_trial_without_an_encounter_record_or_with_an_older_one():
     with pytest.raises(ValueError, match="no encounter record"):
         summarize([{"seed": 3, "robots": {}}])
@@ -145,7 +175,7 @@ def test_standard_errors_are_clustered_by_encounter():
     """Two records of one encounter are one sample: pair values 0, 0 (one encounter) and 2, 2 (another) give the
     standard error of two samples, 1.0, not the 0.58 of four independent ones; singletons give s / sqrt(n)."""
     def trial(clusters):
-        recs = [["too_near_moving|yield|proceed|1", c, x, 0, 0, 0.0, 0.0] for c, x in zip(clusters, (0, 0, 2, 2))]
+        recs = [["too_near_moving|yield|proceed|1|neither", c, x, 0, 0, 0.0, 0.0] for c, x in zip(clusters, (0, 0, 2, 2))]
         return {"seed": 0, "encounters": {"format": FORMAT, "window_s": 10.0, "records": recs}}
     paired = summarize([trial([0, 0, 1, 1])])["conditions"]["too_near_moving"]["by_choice"]["yield"]
     single = summarize([trial([0, 1, 2, 3])])["conditions"]["too_near_moving"]["by_choice"]["yield"]

@@ -10,13 +10,16 @@ The robots choose every social behaviour uniformly at random (as in ``forage sig
 social condition that involves a peer, the judge (ground truth, never seen by a robot) notes the choice of the
 robot, the choice the peer made about this robot within 1 s of the onset (``none`` if it made none: the condition
 did not fire for it, or was refractory), whether the two are on a collision course (at their present velocities
-their centres would come within two robot radii within 5 s), and then, over the next ``--window`` seconds, each
+their centres would come within two robot radii within 5 s), which of the two leads where their present straight
+paths cross (:func:`~socbots_tools.encounter_log.lead`: the robot that reaches that point first, as in ``forage
+crossings``), and then, over the next ``--window`` seconds, each
 robot's net progress events (the progress estimator's + minus its - events: homing or going to a stored location
 closer / further, a grasp, a drop at home, a lost puck, a bump; what D is made of), each robot's interference
 time, and the robot's collisions with other robots. (:mod:`socbots_tools.encounter_log` keeps the record.)
 
 Per condition it reports, by the robot's own choice, the means over onsets of its own net progress, the peer's
-and their sum (the pair's), and the same by joint choice (mine x the peer's). Onsets are not independent (both
+and their sum (the pair's), and the same by joint choice (mine x the peer's); against a peer that goes on, a
+yield against going on, also split by who leads. Onsets are not independent (both
 robots of an encounter record it, and one pair's onsets less than a window apart overlap), so the standard errors
 are clustered by encounter (CR1 over the clusters of :class:`~socbots_tools.encounter_log.EncounterLog`); a
 margin's standard error combines its two means' as if they were independent. The premise for
@@ -30,7 +33,7 @@ import math
 import numpy as np
 
 from learner_nodes.social import BEHAVIOURS, DESIRED_POLICY
-from socbots_tools.encounter_log import FORMAT, PEER_CONDITIONS
+from socbots_tools.encounter_log import FORMAT, LEADS, PEER_CONDITIONS
 from socbots_tools.forage_signals import UNIFORM
 from socbots_tools.trial import TrialConfig
 
@@ -66,6 +69,16 @@ def _pool(rows: list[tuple]) -> dict | None:
     return out
 
 
+def _margin(yld: dict | None, go_on: dict | None) -> dict:
+    """A yield against going on: both pooled cells and the pair's margin (yield minus going on) with its SE."""
+    out = {"yield": yld, "go_on": go_on, "pair_margin": None, "pair_margin_se": None}
+    if yld is not None and go_on is not None:
+        out["pair_margin"] = yld["pair"] - go_on["pair"]
+        if yld["pair_se"] is not None and go_on["pair_se"] is not None:
+            out["pair_margin_se"] = math.hypot(yld["pair_se"], go_on["pair_se"])
+    return out
+
+
 def summarize(trials: list[dict], desired: dict[str, str] = DESIRED_POLICY) -> dict:
     """Pool the trials' encounter records per condition: by my choice, by joint choice, on a collision course, and
     against a peer that goes on; standard errors clustered by encounter (:class:`encounter_log.EncounterLog`)."""
@@ -80,8 +93,7 @@ def summarize(trials: list[dict], desired: dict[str, str] = DESIRED_POLICY) -> d
                              f"({enc.get('format', 1)}, not {FORMAT}): delete its cached trial and run it again")
         windows.add(enc["window_s"])
         for key, cluster, *vals in enc["records"]:
-            c, b, pb, course = key.split("|")
-            keys.setdefault((c, b, pb, course), []).append((f"{ti}:{cluster}", *vals))
+            keys.setdefault(tuple(key.split("|")), []).append((f"{ti}:{cluster}", *vals))
     out: dict = {"trials": len(trials), "window_s": sorted(windows), "conditions": {}}
     for c in PEER_CONDITIONS:
         def pooled(pred):
@@ -96,7 +108,14 @@ def summarize(trials: list[dict], desired: dict[str, str] = DESIRED_POLICY) -> d
                # the paper's interference: against a peer that goes on, a yield should let it pass and both
                # going on should cost the pair; pooled over the peer's going-on choices, my yield and my going on
                "peer_goes_on": {"yield": pooled(lambda k: k[1] == "yield" and k[2] in GOING_ON),
-                                "go_on": pooled(lambda k: k[1] in GOING_ON and k[2] in GOING_ON)}}
+                                "go_on": pooled(lambda k: k[1] in GOING_ON and k[2] in GOING_ON)},
+               # the same split by who leads at the crossing point of the two paths (forage crossings: a yield
+               # can only pay where the robot met is ahead)
+               "peer_goes_on_by_lead": {ld: _margin(pooled(lambda k, ld=ld: k[1] == "yield" and k[2] in GOING_ON
+                                                           and k[4] == ld),
+                                                    pooled(lambda k, ld=ld: k[1] in GOING_ON and k[2] in GOING_ON
+                                                           and k[4] == ld))
+                                        for ld in LEADS}}
         for who in ("me", "pair"):
             best = max((b for b in BEHAVIOURS if mine[b] is not None), key=lambda b: mine[b][who], default=None)
             row[f"desired_best_for_{who}"] = bool(best == want)
@@ -169,4 +188,18 @@ def format_joint(out: dict, condition: str) -> str:
     if g["yield"] is not None and g["go_on"] is not None:
         lines.append(f"\nagainst a peer that goes on, the pair's progress after my yield {_cell(g['yield'], 'pair')} "
                      f"({g['yield']['n']}), after my going on {_cell(g['go_on'], 'pair')} ({g['go_on']['n']})")
+    by = r.get("peer_goes_on_by_lead") or {}
+    if by:
+        lines += ["", "| against a peer that goes on, who leads | my yield (onsets) | my going on (onsets) | "
+                      "yield minus going on |", "|---|---|---|---|"]
+        for ld in LEADS:
+            m = by[ld]
+            cells = ["-" if m[k] is None else f"{_cell(m[k], 'pair')} ({m[k]['n']})" for k in ("yield", "go_on")]
+            diff = "-" if m["pair_margin"] is None else f"{m['pair_margin']:+.2f}" + (
+                f" ±{m['pair_margin_se']:.2f}" if m["pair_margin_se"] is not None else "")
+            lines.append(f"| {_LEAD_TEXT[ld]} | {cells[0]} | {cells[1]} | {diff} |")
     return "\n".join(lines)
+
+
+_LEAD_TEXT = {"peer": "the peer (it reaches the crossing point first)", "me": "I do",
+              "neither": "neither (head-on, a tie, stopped or diverging)"}
