@@ -66,10 +66,18 @@ def run(args, ros_args: list[str]) -> int:
     from msgs_json.rosutil import spin_node
     from msgs_json.arena import MAX_ROBOTS
     if args.id < 1 or args.id > MAX_ROBOTS:
-        print(f"socbots robot: --id must be 1..{MAX_ROBOTS} (the radio header's sender field holds 4 bits; the "
-              "simulator takes as many robots)", file=sys.stderr)
+        print(f"socbots robot: --id must be 1..{MAX_ROBOTS}: the radio header's sender field has 4 bits, and the "
+              f"simulator takes at most {MAX_ROBOTS} robots", file=sys.stderr)
         return 2
-    return spin_node(lambda: make_nodes(args), ros_args, defaults=PROCESS_DEFAULTS, prog="socbots robot")
+
+    def build():
+        nodes = make_nodes(args)
+        what = ("test pattern" if args.behaviour else f"troupe {args.role}, k={args.size}" if args.role
+                else f"forager, {args.learner}")
+        (nodes[0] if isinstance(nodes, list) else nodes).get_logger().info(
+            f"robot_{args.id} up ({what}); it acts on the simulator's /robot_{args.id}/sensors (Ctrl-C to stop)")
+        return nodes
+    return spin_node(build, ros_args, defaults=PROCESS_DEFAULTS, prog="socbots robot")
 
 
 def main(argv: list[str] | None = None) -> int:

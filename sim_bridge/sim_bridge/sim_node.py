@@ -331,6 +331,9 @@ class SimNode(Node):
         extra = [t.strip() for t in str(self.p["startup_subscribers"]).split(",") if t.strip()]
         missing = self.ids
         next_clock = 0.0
+        self.get_logger().info(f"waiting up to {self.p['startup_timeout_s']:g} s for robots {list(self.ids)}"
+                               + (f" and subscribers of {extra}" if extra else "")
+                               + " (each robot: a cmd_vel publisher and a sensors subscriber)")
         while missing and time.monotonic() < deadline and rclpy.ok(context=self.context):
             if time.monotonic() >= next_clock:  # late joiners with use_sim_time get a time meanwhile
                 self.clock_pub.publish(conv.clock(self.world.time))
@@ -343,6 +346,8 @@ class SimNode(Node):
         if missing:
             self.get_logger().warn(f"starting without {missing} (no cmd_vel publisher and sensors subscriber, or no "
                                    f"subscriber) after {self.p['startup_timeout_s']} s")
+        else:
+            self.get_logger().info("every robot is up: starting")
 
     def on_parameter_change(self, name: str, value) -> None:
         if name == "rtf":

@@ -18,6 +18,8 @@ from socbots_tools.argtypes import POSITIVE, integer, number
 
 DEFAULT_TIMEOUT_S = 10.0
 DEFAULT_TRUNCATE_LENGTH = 128  # as ros2 topic echo (msgs_json.rosyaml)
+#: `socbots topics`: the longest it waits for discovery to settle after --wait, s
+SETTLE_LIMIT_S = 10.0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -26,7 +28,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "each topic's rate over --window seconds.")
     p.add_argument("--hz", action="store_true", help="measure each topic's message rate (wall-clock Hz)")
     p.add_argument("--window", type=POSITIVE, default=3.0, help="seconds to measure rates over (default 3)")
-    p.add_argument("--wait", type=number(0.0), default=1.5, help="seconds to let discovery settle (default 1.5)")
+    p.add_argument("--wait", type=number(0.0), default=1.5,
+                   help="seconds to listen before the first look at the graph (default 1.5)")
+    p.add_argument("--settle", type=number(0.0), default=1.0,
+                   help="then list once the topics and their counts have not changed for this long, at most "
+                        f"{SETTLE_LIMIT_S:g} s more (a note says when they still changed); 0: list at once "
+                        "(default 1.0)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.set_defaults(func=cmd_topics)
 
@@ -165,6 +172,35 @@ def cmd_echo(args) -> int:
     return 0
 
 
+def settle(look, spin, quiet_s: float, limit_s: float, clock=time.monotonic):
+    """(what ``look()`` returns once it has not changed for ``quiet_s``, whether it settled): ``spin()`` between
+    looks, for at most ``limit_s``; ``quiet_s`` 0 takes the first look."""
+    seen = look()
+    now = clock()
+    changed, limit = now, now + limit_s
+    while now - changed < quiet_s and now < limit:
+        spin()
+        now = clock()
+        again = look()
+        if again != seen:
+            seen, changed = again, now
+    return seen, now - changed >= quiet_s
+
+
+def _topic_rows(node) -> list[dict]:
+    """The graph as this node sees it now: per topic its type and the publishers and subscribers of other nodes."""
+    own = {"/parameter_events", "/rosout"}
+    rows = []
+    for name, types in sorted(node.get_topic_names_and_types()):
+        pubs = [i for i in node.get_publishers_info_by_topic(name) if i.node_name != "socbots_topics"]
+        subs = [i for i in node.get_subscriptions_info_by_topic(name) if i.node_name != "socbots_topics"]
+        if name in own and not pubs and not subs:
+            continue
+        rows.append({"name": name, "type": types[0] if types else "", "publishers": len(pubs),
+                     "subscribers": len(subs)})
+    return rows
+
+
 def cmd_topics(args) -> int:
     from msgs_json.rosutil import RosSession, message_class, qos_for_subscribing
     import rclpy
@@ -175,15 +211,12 @@ def cmd_topics(args) -> int:
         end = time.monotonic() + args.wait
         while time.monotonic() < end:
             session.executor.spin_once(timeout_sec=0.05)
-        own = {"/parameter_events", "/rosout"}
-        rows = []
-        for name, types in sorted(node.get_topic_names_and_types()):
-            pubs = [i for i in node.get_publishers_info_by_topic(name) if i.node_name != "socbots_topics"]
-            subs = [i for i in node.get_subscriptions_info_by_topic(name) if i.node_name != "socbots_topics"]
-            if name in own and not pubs and not subs:
-                continue
-            rows.append({"name": name, "type": types[0] if types else "", "publishers": len(pubs),
-                         "subscribers": len(subs)})
+        # discovery on a loaded machine can take seconds: list once the graph has stopped changing
+        rows, settled = settle(lambda: _topic_rows(node), lambda: session.executor.spin_once(timeout_sec=0.05),
+                               args.settle, SETTLE_LIMIT_S)
+        if not settled:
+            print(f"socbots topics: note: the graph still changed {SETTLE_LIMIT_S:g} s after --wait; the counts "
+                  "may be incomplete", file=sys.stderr)
         if args.hz:
             counts: dict[str, int] = {}
             subs = []

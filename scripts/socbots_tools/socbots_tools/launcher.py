@@ -143,14 +143,52 @@ def sim_argv(robots: int, seed: int, rtf: str, lockstep: bool, duration: float, 
     return argv
 
 
-def wait_graph(graph: Graph, until: Child, timeout_wall: float, on_poll=None, poll_s: float = 0.2) -> str:
-    """Wait until ``until`` exits (the simulator reaching its duration, the instructor done), a child
-    fails, or the wall timeout.
+class Interrupts:
+    """SIGINT (Ctrl-C) and SIGTERM as a flag that :func:`wait_graph` polls, while the ``with`` block lasts.
 
-    Returns 'done', 'failed:<name>' or 'timeout'. ``on_poll()`` is called every ``poll_s``.
+    Raised as KeyboardInterrupt wherever the main thread happened to be, Ctrl-C could land inside an rclpy call of
+    the monitor, come out of pybind11 as a RuntimeError, and end the run without its summary; SIGTERM ended it
+    without one at all. A second signal raises KeyboardInterrupt at once (to stop waiting for a graph that does
+    not stop). It also undoes an inherited "ignore SIGINT" (a background job of a shell without job control), so
+    that ``kill -INT`` stops a run as it stops the simulator and the robots. Off the main thread it does nothing
+    (Python delivers signals to the main thread only)."""
+
+    def __init__(self):
+        self.signum: int | None = None
+        self._prev: dict = {}
+
+    def __enter__(self) -> "Interrupts":
+        import threading
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._prev[sig] = signal.signal(sig, self._on_signal)
+        return self
+
+    def _on_signal(self, signum, _frame) -> None:
+        if self.signum is not None:
+            raise KeyboardInterrupt
+        self.signum = signum
+
+    def __exit__(self, *exc) -> None:
+        for sig, handler in self._prev.items():
+            signal.signal(sig, handler)
+
+    @property
+    def asked(self) -> bool:
+        return self.signum is not None
+
+
+def wait_graph(graph: Graph, until: Child, timeout_wall: float, on_poll=None, poll_s: float = 0.2,
+               interrupts: Interrupts | None = None) -> str:
+    """Wait until ``until`` exits (the simulator reaching its duration, the instructor done), a child
+    fails, the wall timeout, or (with ``interrupts``) a SIGINT or SIGTERM.
+
+    Returns 'done', 'failed:<name>', 'timeout' or 'interrupted'. ``on_poll()`` is called every ``poll_s``.
     """
     deadline = time.monotonic() + timeout_wall
     while time.monotonic() < deadline:
+        if interrupts is not None and interrupts.asked:
+            return "interrupted"
         if until.popen.poll() is not None:
             return "done" if until.popen.returncode == 0 else f"failed:{until.name}"
         bad = graph.failed()
@@ -159,4 +197,4 @@ def wait_graph(graph: Graph, until: Child, timeout_wall: float, on_poll=None, po
         if on_poll:
             on_poll()
         time.sleep(poll_s)  # poll: the children run on their own
-    return "timeout"
+    return "interrupted" if interrupts is not None and interrupts.asked else "timeout"

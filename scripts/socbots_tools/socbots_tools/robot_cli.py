@@ -6,6 +6,10 @@ import argparse
 from msgs_json.seeding import master_seed
 
 
+_ROS_ARGS = (" Anything after --ros-args goes on to every process it starts (e.g. `--ros-args -p "
+             "sigma_interfere:=0.5` or `--params-file FILE`).")
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     from robot_nodes.robot_process import add_arguments
     r = sub.add_parser("robot", help="run one robot: its behaviour and learner nodes in one process",
@@ -15,7 +19,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.set_defaults(func=lambda a: _robot(a))
 
     i = sub.add_parser("instructor", help="run the troupe's instructor (IR signals, judging, reinforcement)",
-                       description="Run the instructor node of the adaptive communication protocol experiment.")
+                       description="Run the instructor node of the adaptive communication protocol experiment. Anything after "
+                       "--ros-args goes to rclpy, as with `ros2 run robot_nodes instructor`.")
     i.add_argument("--size", type=int, default=2, help="language size k (default 2)")
     i.add_argument("--members", type=int, default=2, help="troupe size: leader robot_1 plus followers (default 2)")
     i.add_argument("--seed", type=master_seed, default=0, help="master seed (default 0)")
@@ -29,20 +34,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     from socbots_tools.troupe_graph import register_args
     tr = sub.add_parser("troupe", help="the embodied troupe (Yanco & Stein) in the node graph, to convergence",
                         description="Run the simulator, a leader, followers and the instructor as separate processes "
-                        "until the troupe converges on a language; prints iterations and dialect.")
+                        "until the troupe converges on a language; prints iterations and dialect." + _ROS_ARGS)
     register_args(tr)
     tr.set_defaults(func=lambda a: __import__("socbots_tools.troupe_graph", fromlist=["run"]).run(a))
 
     from socbots_tools.run_cli import add_run_arguments
     run = sub.add_parser("run", help="start the simulator and N robots as separate processes, for a trial",
                          description="Start the simulator and N robot processes (one per robot), show progress, "
-                         "stop them all at the end or on Ctrl-C, and write a summary and a picture.")
+                         "stop them all at the end, on Ctrl-C or SIGTERM, and write a summary and a picture." + _ROS_ARGS)
     add_run_arguments(run, minutes=5.0)
     run.set_defaults(func=lambda a: _run(a))
 
     demo = sub.add_parser("demo", help="the README's demo: a short learning-society trial, faster than real time",
                           description="Four learning robots (A_dov) forage in lockstep, as fast as the machine "
-                          "allows, for a few simulated minutes; prints a summary and writes a picture.")
+                          "allows, for a few simulated minutes; prints a summary and writes a picture." + _ROS_ARGS)
     add_run_arguments(demo, minutes=3.0)
     demo.set_defaults(func=lambda a: _run(a))
 

@@ -34,10 +34,12 @@ def graph_trial(cfg: TrialConfig, quiet: bool = False) -> tuple[dict, object]:
     The summary holds the learners' final states (``learner_states``); a learning curve is computed from them
     (``forage_graph.learning_curve``), not sampled while the graph runs.
     """
-    from socbots_tools.launcher import Graph, sim_argv, socbots_argv, startup_subscribers, wait_graph
+    from socbots_tools.launcher import Graph, Interrupts, sim_argv, socbots_argv, startup_subscribers, wait_graph
     from msgs_json.seeding import world_seed
 
     g = cfg.graph or GraphOptions()
+    if g.record and Path(g.record).exists():  # before anything starts (the recorder would refuse it after)
+        raise SystemExit(f"socbots {g.command}: --record {g.record} already exists: a recording needs a new folder")
     duration = float(cfg.minutes) * 60.0
     out = Path(g.output or f"runs/{g.command}-{time.strftime('%Y%m%d-%H%M%S')}")
     out.mkdir(parents=True, exist_ok=True)
@@ -80,18 +82,19 @@ def graph_trial(cfg: TrialConfig, quiet: bool = False) -> tuple[dict, object]:
 
     timeout = g.timeout_s or (20 * duration + 120)
     wall0 = time.monotonic()
-    graph.start(host_env)
-    try:
-        state = wait_graph(graph, sim, timeout, on_poll=poll, poll_s=0.05)
-    except KeyboardInterrupt:
-        state = "interrupted"
-    finally:
-        mon.spin(0.5)  # last latched states
-        codes = graph.stop()  # always: an interrupted run must not leave its processes behind
-        mon.spin(0.3)  # the learners' final states, published as they shut down
-        mon.close()
-        if bar is not None:
-            bar.close()
+    with Interrupts() as interrupts:  # Ctrl-C and SIGTERM: stop the graph, then write the summary
+        graph.start(host_env)
+        try:
+            state = wait_graph(graph, sim, timeout, on_poll=poll, poll_s=0.05, interrupts=interrupts)
+        except KeyboardInterrupt:  # a second signal
+            state = "interrupted"
+        finally:
+            mon.spin(0.5)  # last latched states
+            codes = graph.stop()  # always: an interrupted run must not leave its processes behind
+            mon.spin(0.3)  # the learners' final states, published as they shut down
+            mon.close()
+            if bar is not None:
+                bar.close()
     wall = time.monotonic() - wall0
     sim_summary = json.loads(summary_file.read_text()) if summary_file.exists() else {}
     summary = {
@@ -143,14 +146,19 @@ def run_trial(args) -> int:
         if state.startswith("failed"):
             name = state.split(":", 1)[1]
             child = next(c for c in graph.children if c.name == name)
-            print(f"\n{name} failed; the end of its log ({child.log_path}):\n{child.tail()}", file=sys.stderr)
+            print(f"\nsocbots {summary['command']}: {name} failed (exit {summary['exit_codes'].get(name)}); the end "
+                  f"of its log ({child.log_path}):\n{child.tail()}", file=sys.stderr)
     return 0 if summary["ok"] else 1
 
 
 def print_summary(s: dict) -> None:
-    print(f"\n{s['command']} {s['state']}: {s['sim_seconds']:.0f} simulated s in {s['wall_seconds']:.0f} wall s"
-          f" (real-time factor {s['real_time_factor']})")
-    print(f"pucks at home: {s['pucks_at_home']} of {s['pucks']}")
+    state = s["state"]
+    if state.startswith("failed:"):
+        state = f"failed ({state.split(':', 1)[1]} stopped with exit {s['exit_codes'].get(state.split(':', 1)[1])})"
+    rtf = "" if s["real_time_factor"] is None else f" (the simulator's real-time factor {s['real_time_factor']})"
+    print(f"\n{s['command']} {state}: {s['sim_seconds']:.0f} simulated s in {s['wall_seconds']:.0f} wall s{rtf}")
+    print(f"pucks at home: {s['pucks_at_home']} of {s['pucks']}" if s["pucks"] else
+          "pucks at home: unknown (no world snapshot reached this process)")
     for rid, info in sorted(s["learners"].items()):
         learned = info.get("learned") or {}
         got = [c for c, t in learned.items() if t is not None]

@@ -72,7 +72,7 @@ def run_troupe(cfg: TrialConfig, quiet: bool = False) -> dict | None:
     """One embodied troupe trial: the simulator (troupe arena), the leader and followers, and the instructor,
     which ends the run at convergence or at ``troupe.max_iterations``. Returns the instructor's result with the
     run's state, or None (said on stderr) when there is none."""
-    from socbots_tools.launcher import Graph, sim_argv, socbots_argv, startup_subscribers, wait_graph
+    from socbots_tools.launcher import Graph, Interrupts, sim_argv, socbots_argv, startup_subscribers, wait_graph
 
     g, tr = cfg.graph or GraphOptions(command="troupe"), cfg.troupe or TroupeOptions()
     boot = ["--bootstrap", "--pairs-first", str(tr.pairs_first), "--schedule", tr.schedule] if tr.bootstrap else []
@@ -106,13 +106,14 @@ def run_troupe(cfg: TrialConfig, quiet: bool = False) -> dict | None:
         print(f"socbots troupe: k={tr.size}, {cfg.n_robots} members, seed {cfg.seed}; logs in {out / 'logs'}",
               file=sys.stderr)
     wall0 = time.monotonic()
-    graph.start()
-    try:
-        state = wait_graph(graph, instructor, g.timeout_s or 900.0)
-    except KeyboardInterrupt:
-        state = "interrupted"
-    finally:
-        graph.stop()
+    with Interrupts() as interrupts:  # Ctrl-C and SIGTERM: stop the troupe, then report what it has
+        graph.start()
+        try:
+            state = wait_graph(graph, instructor, g.timeout_s or 900.0, interrupts=interrupts)
+        except KeyboardInterrupt:  # a second signal
+            state = "interrupted"
+        finally:
+            graph.stop()
     if not result_file.exists():
         print(f"socbots troupe: no result ({state}); instructor log:\n{instructor.tail()}", file=sys.stderr)
         return None

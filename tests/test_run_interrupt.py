@@ -1,0 +1,44 @@
+"""``socbots run`` stopped by a signal: it stops its graph and still writes its summary."""
+from __future__ import annotations
+
+import json
+import signal
+import sys
+
+import pytest
+from graph import SOCBOTS, wait_until
+from rosgraph_msgs.msg import Clock
+
+from msgs_json import qos
+
+#: start a command with SIGINT ignored, as a shell without job control starts a background job (`cmd &`)
+IGNORING_SIGINT = [sys.executable, "-c", "import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_IGN); "
+                   "os.execv(sys.argv[1], sys.argv[1:])"]
+
+
+@pytest.mark.parametrize("sig, inherited", [(signal.SIGINT, "ignored"), (signal.SIGTERM, "default")])
+def test_a_signalled_run_stops_its_processes_and_writes_its_summary(sig, inherited, ros, procs, tmp_path):
+    ros.subscribe("/clock", Clock, qos.CLOCK)
+    out = tmp_path / "run"
+    argv = [SOCBOTS, "run", "--robots", "2", "--minutes", "30", "--rtf", "5", "--quiet", "--output", str(out)]
+    run = procs.start((IGNORING_SIGINT if inherited == "ignored" else []) + argv, name="run")
+    wait_until(lambda: len(ros.got("/clock")) >= 20 or not run.alive(), 60, f"the run's /clock\n{run.describe()}")
+    assert run.alive(), f"the run ended before the signal\n{run.describe()}"
+    run.kill(sig)
+    rc = run.wait(40)
+    summary = out / "summary.json"
+    assert summary.exists(), f"no summary.json after {sig.name} (exit {rc})\n{run.describe()}"
+    s = json.loads(summary.read_text())
+    assert s["state"] == "interrupted" and rc == 1, f"after {sig.name}: state {s['state']!r}, exit {rc}"
+    assert all(c is not None for c in s["exit_codes"].values()), f"a process was left running: {s['exit_codes']}"
+    assert (out / "learner_1.json").exists() and (out / "learner_2.json").exists(), "a robot kept no checkpoint"
+
+
+def test_a_run_whose_recording_folder_exists_is_refused_before_anything_starts(tmp_path):
+    from socbots_tools.cli import main
+    bag, out = tmp_path / "bag", tmp_path / "run"
+    bag.mkdir()
+    with pytest.raises(SystemExit) as exc:
+        main(["demo", "--minutes", "1", "--record", str(bag), "--output", str(out)])
+    assert f"--record {bag} already exists" in str(exc.value), exc.value
+    assert not out.exists(), "the run made its output folder (and so started) before refusing the recording"
