@@ -78,6 +78,16 @@ def test_run_jobs_keeps_each_result_and_a_rerun_computes_only_the_missing(tmp_pa
     assert again[3]["x"] == 2, "repeated keys must get copies, not one shared result"
 
 
+def test_run_jobs_says_how_many_it_found_and_that_nothing_is_left_when_all_are(tmp_path, capsys):
+    run_jobs(square, [1, 2], ["a", "b"], LocalExecutor(1), cache_dir=str(tmp_path), progress=False)
+    (tmp_path / "b.json").unlink()
+    capsys.readouterr()
+    run_jobs(square, [1, 2], ["a", "b"], LocalExecutor(1), cache_dir=str(tmp_path), progress=False, desc="learn")
+    assert f"learn: 1 of 2 trials found in {tmp_path}; running the other 1" in capsys.readouterr().err
+    run_jobs(square, [1, 2], ["a", "b"], LocalExecutor(1), cache_dir=str(tmp_path), progress=False, desc="learn")
+    assert f"learn: all 2 trials found in {tmp_path}; nothing to run" in capsys.readouterr().err
+
+
 def test_run_jobs_writes_a_result_as_soon_as_it_finishes(tmp_path):
     seen = []
 

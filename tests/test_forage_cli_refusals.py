@@ -39,8 +39,8 @@ def _refused(argv: list[str], tmp_path) -> str:
     (["encounters", "--set", "learner.m=3"], "learner.m would be ignored: the command chooses at random"),
     (["ablate", "--set", "learner.alpha=0.8"], "learner.alpha would be ignored: the command runs no learner"),
     (["learn", "--hosts", "3", "--loss", "10"], "--hosts, --loss apply to the node graph (--ros)"),
-    (["learn", "--ros", "--preset", "stop7"], "--preset apply to headless trials only"),
-    (["learn", "--ros", "--checkpoints", "x"], "--checkpoints apply to headless trials only"),
+    (["learn", "--ros", "--preset", "stop7"], "--preset applies to headless trials only"),
+    (["learn", "--ros", "--checkpoints", "x"], "--checkpoints applies to headless trials only"),
     (["sweep", "--grid", "region", "--functions", "A_x"], "unknown function(s) ['A_x']"),
     # crossings: fixed rules, no learner, the pucks lined up out of the way, paths inside the arena
     (["crossings", "--set", "learner.m=5"], "learner.m would be ignored: the command runs fixed rules, no learner"),
@@ -62,6 +62,14 @@ def test_an_output_or_cache_folder_that_is_a_file_is_refused_before_the_trials(t
     assert "--out " + str(f) + ": is a file, not a folder" in _refused(["control", "--out", str(f)], tmp_path)
     assert f"{f} is a file, not a folder" in _refused(["learn", "--out", str(f / "sub")], tmp_path)
     assert "--cache" in _refused(["signals", "--cache", str(f)], tmp_path)
+
+
+def test_a_folder_that_cannot_be_made_is_refused_before_the_trials_even_for_root(tmp_path):
+    """/proc takes no new folders, though os.access says root may write there."""
+    assert "--out /proc/socbots-x: nothing can be made in /proc" in _refused(["learn", "--out", "/proc/socbots-x"],
+                                                                             tmp_path)
+    assert "--cache /proc/socbots-x: nothing can be made in /proc" in _refused(
+        ["ablate", "--cache", "/proc/socbots-x"], tmp_path)
 
 
 @pytest.mark.parametrize("argv, says", [

@@ -627,7 +627,11 @@ def run_sim(ros_args=None) -> int:
         try:
             node.run(session.executor)
         finally:
-            node.get_logger().info(f"stopped at t={node.world.time:.1f} s sim, rtf {node.real_time_factor():.2f}")
+            stopped = f"stopped at t={node.world.time:.1f} s sim, rtf {node.real_time_factor():.2f}"
+            if node.context.ok():
+                node.get_logger().info(stopped)
+            else:  # after Ctrl-C the context is down: the logger would print an rcl error about /rosout as well
+                print(f"[INFO] [{node.get_name()}]: {stopped}", file=sys.stderr, flush=True)
             if node.p["summary_file"]:
                 import json
                 with open(node.p["summary_file"], "w") as f:

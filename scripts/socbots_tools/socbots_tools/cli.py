@@ -18,6 +18,7 @@ SUBCOMMAND_MODULES = [
     "socbots_tools.sim_cli",       # sim
     "socbots_tools.robot_cli",     # robot, instructor, troupe, run, demo
     "socbots_tools.graph_tools",   # topics, echo
+    "socbots_tools.param_cli",     # param (list, get, describe, set)
     "socbots_tools.view",          # view (Foxglove)
     "socbots_tools.bench_cli",     # bench
     "socbots_tools.forage_cli",    # forage
@@ -45,12 +46,24 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _innermost(parser: argparse.ArgumentParser, args) -> argparse.ArgumentParser:
+    """The parser of the deepest subcommand ``args`` chose (``socbots forage learn``'s for its options)."""
+    while True:
+        subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+        chosen = getattr(args, subs[0].dest, None) if subs else None
+        if chosen not in (subs[0].choices if subs else {}):
+            return parser
+        parser = subs[0].choices[chosen]
+
+
 def main(argv: list[str] | None = None) -> int:
     rosenv.ensure_local_dds()
     # `--ros-args ...` belongs to rclpy; keep it out of argparse but hand it on.
     argv, ros_args = rosenv.split_ros_args(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # said by the (sub)command's own parser, with its usage, not the top level's
+        _innermost(parser, args).error(f"unrecognized arguments: {' '.join(extra)}")
     args.ros_args = ros_args
     if not getattr(args, "func", None):
         parser.print_help()

@@ -244,8 +244,10 @@ def run_jobs(fn: Callable[[Any], Any], items: Sequence[Any], keys: Sequence[str]
                 with open(f) as fh:
                     done[k] = json.load(fh)
         if done:
-            print(f"{desc}: {len(done)} of {len(first)} {unit}s found in {cache_dir}; running the other "
-                  f"{len(first) - len(done)}", file=sys.stderr)
+            rest = len(first) - len(done)
+            print(f"{desc}: " + (f"all {len(first)} {unit}s found in {cache_dir}; nothing to run" if not rest else
+                                 f"{len(done)} of {len(first)} {unit}s found in {cache_dir}; running the other {rest}"),
+                  file=sys.stderr)
     todo = [k for k in first if k not in done]
     executor = executor or LocalExecutor(workers=1)
     if todo:

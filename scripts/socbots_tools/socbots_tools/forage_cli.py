@@ -26,6 +26,7 @@ import sys
 from socbots_tools.argtypes import COUNT, POSITIVE, SEED, integer, number, number_list
 
 DEFAULT_OUT = "results/forage"  # the committed reproduction: refreshed only by results/forage/run_all.sh (--out)
+ROS_TRIALS = "ros_trials"  # forage learn --ros --out DIR: each graph trial's folder under DIR/ros_trials/
 
 
 def _out_dir(args, what: str) -> str:
@@ -41,7 +42,12 @@ def _out_dir(args, what: str) -> str:
     return d
 
 
-def _common(p: argparse.ArgumentParser) -> None:
+#: what --cache's help says when it is not given: ``cache_by_default`` True, the command keeps its trials in
+#: <out>/trials; False (learn, control), only when given --cache. ``_out_and_cache`` reads the same flag.
+_CACHE_DEFAULT = {True: "default: <out>/trials", False: "default: none, the trials are not kept"}
+
+
+def _common(p: argparse.ArgumentParser, cache_by_default: bool = True, cache_note: str = "") -> None:
     p.add_argument("--seed", type=SEED, default=0, help="master seed; trial i uses seed + i (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--workers", type=COUNT, default=2, help="parallel trial processes (default 2)")
@@ -57,7 +63,8 @@ def _common(p: argparse.ArgumentParser) -> None:
                    "(socbots_tools.forage_run.PRESETS: default, stop7, interference); --set values apply on top")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--cache", default=None, help="keep each finished trial here as JSON; the same command run again "
-                   "computes only the missing ones (default: <out>/trials; headless trials only)")
+                   f"computes only the missing ones ({_CACHE_DEFAULT[cache_by_default]}{cache_note})")
+    p.set_defaults(cache_by_default=cache_by_default)
     from socbots_tools.executor import add_executor_args
     add_executor_args(p)
 
@@ -68,7 +75,7 @@ def register(subparsers) -> None:
     sub = p.add_subparsers(dest="forage_cmd", metavar="SUBCOMMAND")
 
     c = sub.add_parser("control", help="greedy vs hand-written social policy: time to collect 80%% of the pucks")
-    _common(c)
+    _common(c, cache_by_default=False)
     c.add_argument("--seeds", type=COUNT, default=10, help="number of seeds (default 10)")
     c.add_argument("--minutes", type=POSITIVE, default=30.0, help="give up after this many simulated minutes (default 30)")
     c.add_argument("--stop-fraction", type=number(0.0, 1.0), default=0.8,
@@ -79,8 +86,13 @@ def register(subparsers) -> None:
                         "rule alone, paired by seed: which rules make the social policy faster or slower")
     c.set_defaults(func=_control)
 
-    lr = sub.add_parser("learn", help="learn the social rules (Fig. 4) with A_d, A_do, A_dov or all")
-    _common(lr)
+    lr = sub.add_parser("learn", help="learn the social rules (Fig. 4) with A_d, A_do, A_dov or all",
+                        description="Learn the social rules (Fig. 4). Writes learn_<function>.json (with --ros: "
+                        "learn_ros_<function>.json), report.md and the figures into --out. With --ros each graph "
+                        f"trial's folder (logs, learner checkpoints, arena.png, summaries) goes to "
+                        f"<out>/{ROS_TRIALS}/<function>_seed<seed>/ (without --out: "
+                        "runs/forage-ros-<time>-<pid>/<function>_seed<seed>/).")
+    _common(lr, cache_by_default=False, cache_note="; headless trials only")
     lr.add_argument("--reinforcement", default="A_dov", choices=["A_d", "A_do", "A_dov", "all"],
                     help="reinforcement function (default A_dov); 'all' runs the three")
     lr.add_argument("--trials", type=COUNT, default=10, help="trials per reinforcement function (default 10)")
@@ -88,7 +100,9 @@ def register(subparsers) -> None:
     lr.add_argument("--record-every", type=POSITIVE, default=10.0, help="learning-curve sampling period, s (default 10)")
     lr.add_argument("--checkpoints", default=None, help="write each learner's final learner_state JSON here")
     lr.add_argument("--ros", action="store_true", help="run over the ROS graph (socbots_tools.forage_graph) "
-                    "instead of headless")
+                    "instead of headless: learn_ros_<function>.json, report.md and the figures in --out, each trial's "
+                    f"folder in <out>/{ROS_TRIALS}/ (without --out: runs/forage-ros-<time>-<pid>/); the graph records "
+                    "no per-robot condition or signal counts, so the report leaves that table out")
     from socbots_tools.graph_bench import add_arguments as add_hosts_arguments
     add_hosts_arguments(lr, "with --ros: the simulator (and this command's monitor) on one test host, the robots "
                         "spread over N more (network namespaces; root)")
@@ -161,7 +175,6 @@ def register(subparsers) -> None:
     r.add_argument("--out", default=DEFAULT_OUT, help=f"results directory (default {DEFAULT_OUT}); report only reads "
                    "the JSON there and rewrites report.md and the figures")
     r.add_argument("--json", action="store_true", help="print the summary JSON")
-    r.add_argument("--seed", type=SEED, default=0, help="unused (every command takes --seed)")
     r.set_defaults(func=_report)
     p.set_defaults(func=lambda a: (p.print_help(), 2)[1])
 
@@ -175,12 +188,13 @@ def _cached_parser(sub, name: str, help_text: str, module: str) -> argparse.Argu
     return p
 
 
-def _out_and_cache(args, what: str, default_cache: bool = True) -> tuple[str, str | None]:
+def _out_and_cache(args, what: str) -> tuple[str, str | None]:
     """The output folder, and the trial cache: ``--cache``, else ``<out>/trials`` for the commands whose trials
-    are kept by default (ablate, signals, sweep); learn and control keep their trials only when asked. Either one
-    that cannot be a writable folder is refused before any trial runs."""
+    are kept by default (``cache_by_default``, set by ``_common``: ablate, signals, encounters, crossings, sweep);
+    learn and control keep their trials only when asked. Either one that cannot be a writable folder is refused
+    before any trial runs."""
     out_dir = _out_dir(args, what)
-    cache = args.cache or (os.path.join(out_dir, "trials") if out_dir and default_cache else None)
+    cache = args.cache or (os.path.join(out_dir, "trials") if out_dir and args.cache_by_default else None)
     for opt, path in (("--out", out_dir), ("--cache", cache)):
         if path and (why := folder_problem(path)):
             raise SystemExit(f"socbots forage: {opt} {path}: {why}")
@@ -197,6 +211,11 @@ def folder_problem(path: str) -> str | None:
         return "is a file, not a folder" if p == os.path.abspath(path) else f"{p} is a file, not a folder"
     if not os.access(p, os.W_OK | os.X_OK):
         return f"{p} is not writable"
+    import tempfile
+    try:  # os.access says yes to root everywhere: make (and remove) a folder there to be sure
+        os.rmdir(tempfile.mkdtemp(prefix=".socbots-probe-", dir=p))
+    except OSError as exc:
+        return f"nothing can be made in {p} ({exc.strerror})"
     return None
 
 
@@ -228,11 +247,7 @@ def _overrides(args) -> tuple[dict, dict, dict]:
             raise SystemExit(f"--set scope must be forage, learner or config, got {scope!r}")
     from robot_nodes.foraging import ForagingParams
     from learner_nodes.social import SocialLearnerParams
-    fk = set(ForagingParams.__dataclass_fields__)
-    lk = set(SocialLearnerParams.__dataclass_fields__)
-    bad = [k for k in forage if k not in fk] + [k for k in learner if k not in lk]
-    if bad:
-        raise SystemExit(f"unknown parameter(s): {bad}")
+    _refuse_unknown({"forage": (forage, ForagingParams), "learner": (learner, SocialLearnerParams)})
     _refuse_unused_learner(getattr(args, "forage_cmd", None), learner)
     if args.pucks is not None:
         cfg.setdefault("pucks", {})["count"] = int(args.pucks)
@@ -240,6 +255,23 @@ def _overrides(args) -> tuple[dict, dict, dict]:
     _check_params(getattr(args, "config", None), forage, learner, cfg,
                   ("A_d", "A_do", "A_dov") if fn == "all" else (fn,))
     return forage, learner, cfg
+
+
+def _refuse_unknown(scopes: dict) -> None:
+    """Refuse a --set name its section has no field for, naming the section and the closest valid names."""
+    import difflib
+    problems = []
+    for scope, (values, cls) in scopes.items():
+        fields = [k for k in cls.__dataclass_fields__ if not (scope == "learner" and k == "reinforcement")]
+        for k in values:
+            if k in cls.__dataclass_fields__:
+                continue
+            close = difflib.get_close_matches(k, fields, n=3)
+            problems.append(f"{scope}.{k} is not a {scope} parameter ({cls.__name__}); "
+                            + (f"did you mean {' or '.join(f'{scope}.{c}' for c in close)}?" if close else
+                               "none has a similar name (README, Robot parameters, lists them all)"))
+    if problems:
+        raise SystemExit(f"socbots forage: unknown parameter(s): {'; '.join(problems)}")
 
 
 #: per command, the learner values it would not use ("*": all of them) and why: control, ablate and crossings run no
@@ -344,7 +376,7 @@ def _control(args) -> int:
                                          config=args.config, config_overrides=cfg, forage=forage, learner=learner,
                                          stop_fraction=stop))
                 labels.append(name)
-    args.out, cache = _out_and_cache(args, "control", default_cache=False)
+    args.out, cache = _out_and_cache(args, "control")
     w0 = time.perf_counter()
     with executor_from_args(args, args.workers) as ex:
         trials = run_many(specs, workers=args.workers, progress=_progress(args), desc="control", cache_dir=cache,
@@ -363,7 +395,7 @@ def _control(args) -> int:
            "summary": summary, "trials": trials}
     _write(args.out, "control.json", out)
     if args.out:
-        _report_quiet(args.out)
+        _report_quiet(args.out, "control")
     if args.json:
         slim = dict(out)
         slim["trials"] = [{k: t[k] for k in ("mode", "seed", "t80_first_s", "t80_s", "pucks_delivered", "pucks_home",
@@ -546,28 +578,65 @@ def _sweep(args) -> int:
     return 0
 
 
+def _options(opts: list[str]) -> str:
+    """``--a applies`` / ``--a, --b apply``: a refusal that names the options given reads right for one or more."""
+    return f"{', '.join(opts)} {'applies' if len(opts) == 1 else 'apply'}"
+
+
+def _stability_window(args, learner: dict) -> float:
+    """The learners' stability window, s: ``learner.stability_window_s`` (--set or the preset), or with --ros a
+    ``-p stability_window_s:=X`` among the ROS arguments, else the learner's default."""
+    from learner_nodes.social import SocialLearnerParams
+    window = learner.get("stability_window_s", SocialLearnerParams.stability_window_s)
+    for a in getattr(args, "ros_args", None) or ():
+        if a.startswith("stability_window_s:="):
+            try:
+                window = float(a.split(":=", 1)[1])
+            except ValueError:
+                pass
+    return float(window)
+
+
+def _warn_short_trials(args, learner: dict) -> None:
+    """A trial no longer than the stability window can learn no rule: say so on stderr, and run it all the same."""
+    window = _stability_window(args, learner)
+    if args.minutes * 60.0 <= window:
+        print(f"socbots forage learn: warning: a trial of --minutes {args.minutes:g} ({args.minutes * 60:g} s) is not "
+              f"longer than the learners' stability window (stability_window_s = {window:g} s), so no rule can be "
+              "learned in it; give more --minutes (or a shorter window)", file=sys.stderr)
+
+
 def _learn(args) -> int:
-    args.out, cache = _out_and_cache(args, "learn", default_cache=False)
+    out_given = args.out not in (None, "")
+    args.out, cache = _out_and_cache(args, "learn")
     if args.ros and (args.executor != "local" or args.ray_address):
         raise SystemExit("forage learn --ros runs one node graph at a time on this host; --executor and "
                          "--ray-address apply to headless trials")
     given = [o for o, v in (("--hosts", args.hosts), ("--delay-ms", args.delay_ms), ("--jitter-ms", args.jitter_ms),
                             ("--loss", args.loss)) if v]
     if given and not args.ros:
-        raise SystemExit(f"forage learn: {', '.join(given)} apply to the node graph (--ros), not to headless trials")
+        raise SystemExit(f"forage learn: {_options(given)} to the node graph (--ros), not to headless trials")
     headless_only = [o for o, v in (("--preset", args.preset != "default"), ("--checkpoints", args.checkpoints),
                                     ("--cache", args.cache)) if v]
     if args.ros and headless_only:
-        raise SystemExit(f"forage learn --ros: {', '.join(headless_only)} apply to headless trials only")
+        raise SystemExit(f"forage learn --ros: {_options(headless_only)} to headless trials only")
     if args.ros:
         from socbots_tools import forage_graph
-        return int(forage_graph.run(args) or 0)
+        # each graph trial's folder: under --out when one is given, else a new folder under runs/
+        args.ros_trials = os.path.join(args.out, ROS_TRIALS) if out_given else None
+        if not (args.set or args.config or args.pucks):  # (else forage_graph refuses them)
+            _warn_short_trials(args, {})
+        rc = int(forage_graph.run(args) or 0)
+        if rc == 0 and args.out:
+            _report_quiet(args.out, "learn --ros")
+        return rc
     import time
     from socbots_tools.forage_results import emit_learn, learn_result
     from socbots_tools.trial import TrialConfig
     from socbots_tools.executor import executor_from_args
     from socbots_tools.forage_run import run_many
     forage, learner, cfg = _overrides(args)
+    _warn_short_trials(args, learner)
     fns = ["A_d", "A_do", "A_dov"] if args.reinforcement == "all" else [args.reinforcement]
     specs = [TrialConfig(mode=fn, seed=args.seed + i, minutes=args.minutes, config=args.config, config_overrides=cfg,
                        forage=forage, learner=learner, record_every_s=args.record_every,
@@ -585,14 +654,14 @@ def _learn(args) -> int:
         results[fn] = res
         _write(args.out, f"learn_{fn}.json", res)
     if args.out:
-        _report_quiet(args.out)
+        _report_quiet(args.out, "learn")
     return emit_learn(results, fns, args.json, wall)
 
 
-def _report_quiet(out: str) -> None:
+def _report_quiet(out: str, command: str) -> None:
     try:
         from socbots_tools.forage_report import build_report
-        build_report(out)
+        build_report(out, command)
     except Exception as exc:  # the JSON results are already written; say why the report is missing
         print(f"forage report: could not build the report: {exc!r}", file=sys.stderr)
 

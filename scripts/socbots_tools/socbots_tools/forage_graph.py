@@ -38,8 +38,9 @@ def _run(args, hosts: str) -> int:
               "`socbots robot ... --ros-args -p name:=value` instead", file=sys.stderr)
         return 2
     fns = ["A_d", "A_do", "A_dov"] if args.reinforcement == "all" else [args.reinforcement]
-    # per-trial logs and checkpoints; the pid keeps two commands started in one second apart
-    out_dir = Path("runs") / f"forage-ros-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}"
+    # per-trial folders (logs, checkpoints, arena.png, summaries): under --out (forage_cli sets ros_trials to
+    # <out>/ros_trials), else a new folder under runs/, whose pid keeps two commands started in one second apart
+    out_dir = Path(trials_dir(args))
     results = {}
     w0 = time.perf_counter()
     for fn in fns:
@@ -79,6 +80,13 @@ def _run(args, hosts: str) -> int:
             Path(args.out).mkdir(parents=True, exist_ok=True)
             (Path(args.out) / f"learn_ros_{fn}.json").write_text(json.dumps(res, indent=1))
     return emit_learn(results, fns, args.json, round(time.perf_counter() - w0, 1), ros=True)
+
+
+def trials_dir(args) -> str:
+    """Where each graph trial's folder goes: ``args.ros_trials`` (``forage learn --ros --out DIR``:
+    DIR/ros_trials), else ``runs/forage-ros-<time>-<pid>``."""
+    return getattr(args, "ros_trials", None) or os.path.join(
+        "runs", f"forage-ros-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}")
 
 
 def learning_curve(states: dict, sim_s: float, every: float) -> dict:

@@ -37,7 +37,11 @@ def graph_trial(cfg: TrialConfig, quiet: bool = False) -> tuple[dict, object]:
     from socbots_tools.launcher import Graph, Interrupts, sim_argv, socbots_argv, startup_subscribers, wait_graph
     from msgs_json.seeding import world_seed
 
+    from msgs_json.arena import graph_robot_count_problem
     g = cfg.graph or GraphOptions()
+    problem = graph_robot_count_problem(cfg.n_robots)
+    if problem:
+        raise SystemExit(f"socbots {g.command}: {problem}")
     if g.record and Path(g.record).exists():  # before anything starts (the recorder would refuse it after)
         raise SystemExit(f"socbots {g.command}: --record {g.record} already exists: a recording needs a new folder")
     duration = float(cfg.minutes) * 60.0

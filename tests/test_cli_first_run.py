@@ -1,4 +1,4 @@
-"""``socbots run`` stopped by a signal: it stops its graph and still writes its summary."""
+"""What a user meets first: `socbots run` stopped by a signal still writes its summary; one-line refusals."""
 from __future__ import annotations
 
 import json
@@ -42,3 +42,21 @@ def test_a_run_whose_recording_folder_exists_is_refused_before_anything_starts(t
         main(["demo", "--minutes", "1", "--record", str(bag), "--output", str(out)])
     assert f"--record {bag} already exists" in str(exc.value), exc.value
     assert not out.exists(), "the run made its output folder (and so started) before refusing the recording"
+
+
+def test_too_many_robots_for_a_run_is_one_line_naming_the_command():
+    from socbots_tools.cli import main
+    with pytest.raises(SystemExit) as exc:
+        main(["run", "--robots", "16"])
+    assert str(exc.value).startswith("socbots run: --robots must be 1..15, got 16"), exc.value
+
+
+@pytest.mark.parametrize("argv, usage", [(["sim", "--bogus"], "usage: socbots sim"),
+                                         (["forage", "learn", "--bogus"], "usage: socbots forage learn"),
+                                         (["--bogus"], "usage: socbots [-h]")])
+def test_an_unknown_option_is_refused_with_the_usage_of_the_command_it_was_given_to(argv, usage, capsys):
+    from socbots_tools.cli import main
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and err.startswith(usage) and "unrecognized arguments: --bogus" in err, err
