@@ -16,8 +16,10 @@ IGNORING_SIGINT = [sys.executable, "-c", "import os, signal, sys; signal.signal(
                    "os.execv(sys.argv[1], sys.argv[1:])"]
 
 
-@pytest.mark.parametrize("sig, inherited", [(signal.SIGINT, "ignored"), (signal.SIGTERM, "default")])
-def test_a_signalled_run_stops_its_processes_and_writes_its_summary(sig, inherited, ros, procs, tmp_path):
+@pytest.mark.parametrize("sig, inherited, times", [(signal.SIGINT, "ignored", 1), (signal.SIGTERM, "default", 1),
+                                                   (signal.SIGINT, "default", 2)])
+def test_a_signalled_run_stops_its_processes_and_writes_its_summary(sig, inherited, times, ros, procs, tmp_path):
+    """Also with a second Ctrl-C while it stops (which then kills what still runs at once)."""
     ros.subscribe("/clock", Clock, qos.CLOCK)
     out = tmp_path / "run"
     argv = [SOCBOTS, "run", "--robots", "2", "--minutes", "30", "--rtf", "5", "--quiet", "--output", str(out)]
@@ -25,13 +27,18 @@ def test_a_signalled_run_stops_its_processes_and_writes_its_summary(sig, inherit
     wait_until(lambda: len(ros.got("/clock")) >= 20 or not run.alive(), 60, f"the run's /clock\n{run.describe()}")
     assert run.alive(), f"the run ended before the signal\n{run.describe()}"
     run.kill(sig)
+    if times == 2:  # while the run waits for its processes to stop
+        wait_until(lambda: "stopped at t=" in (out / "logs" / "sim.log").read_text() or not run.alive(), 20,
+                   f"the simulator to stop\n{run.describe()}")
+        run.kill(sig)
     rc = run.wait(40)
     summary = out / "summary.json"
     assert summary.exists(), f"no summary.json after {sig.name} (exit {rc})\n{run.describe()}"
     s = json.loads(summary.read_text())
     assert s["state"] == "interrupted" and rc == 1, f"after {sig.name}: state {s['state']!r}, exit {rc}"
     assert all(c is not None for c in s["exit_codes"].values()), f"a process was left running: {s['exit_codes']}"
-    assert (out / "learner_1.json").exists() and (out / "learner_2.json").exists(), "a robot kept no checkpoint"
+    if times == 1:  # (a second signal may kill a robot before its final save)
+        assert (out / "learner_1.json").exists() and (out / "learner_2.json").exists(), "a robot kept no checkpoint"
 
 
 def test_a_run_whose_recording_folder_exists_is_refused_before_anything_starts(tmp_path):

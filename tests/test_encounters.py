@@ -41,6 +41,15 @@ def test_the_robot_that_reaches_the_crossing_point_of_the_two_paths_first_leads(
     assert lead(_body(0, 0, math.pi, -0.2), _body(1, -0.5, up, 0.2)) == "peer", "backing up along +x is going +x"
 
 
+def test_who_leads_is_the_same_judgement_from_either_robot():
+    rng = __import__("numpy").random.default_rng(7)
+    mirror = {"peer": "me", "me": "peer", "neither": "neither"}
+    for _ in range(20000):
+        a = _body(*rng.uniform(0, 1, 2), rng.uniform(-math.pi, math.pi), rng.choice([-1, 1]) * rng.uniform(0, 0.3))
+        b = _body(*rng.uniform(0, 1, 2), a["theta"] + rng.normal(0, 0.3), rng.choice([-1, 1]) * rng.uniform(0, 0.3))
+        assert lead(b, a) == mirror[lead(a, b)], (a, b, lead(a, b), lead(b, a))
+
+
 class _Ctrl:
     def __init__(self):
         self.stats = {"direct_plus": 0, "direct_minus": 0, "interference_s": {"avoid": 0.0, "yield": 0.0}}

@@ -139,6 +139,25 @@ def test_learn_ros_puts_each_trials_folder_under_out_and_else_under_runs(tmp_pat
     assert "<out>/ros_trials/" in _help_of(lr, "--ros") and "<out>/ros_trials/" in lr.description
 
 
+def test_learn_ros_run_again_into_the_same_out_starts_each_trial_from_an_empty_folder(tmp_path, monkeypatch):
+    """A trial folder left by an earlier run holds its learners' checkpoints, which the robots would resume from:
+    the trial would report learning it did not do."""
+    from socbots_tools import run_cli
+    out = tmp_path / "out"
+    stale = out / "ros_trials" / "A_dov_seed0" / "learner_1.json"
+    stale.parent.mkdir(parents=True)
+    stale.write_text("{}")
+    seen = []
+
+    def graph_trial(cfg, quiet=False):
+        folder = Path(cfg.graph.output)
+        seen.append(sorted(p.name for p in folder.iterdir()) if folder.exists() else [])
+        return {"ok": False, "state": "failed:sim", "output": str(folder)}, None
+    monkeypatch.setattr(run_cli, "graph_trial", graph_trial)
+    assert main(["forage", "learn", "--ros", "--trials", "1", "--minutes", "3", "--out", str(out), "--quiet"]) == 1
+    assert seen == [[]], f"the trial started in a folder holding {seen}"
+
+
 def test_learn_ros_writes_the_report_and_figures_from_its_graph_result(tmp_path, monkeypatch):
     """The report of `learn --ros` is the headless one, built from learn_ros_<fn>.json (here the committed graph
     result), leaving out only the counts the graph does not record."""

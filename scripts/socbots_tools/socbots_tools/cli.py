@@ -62,8 +62,9 @@ def main(argv: list[str] | None = None) -> int:
     argv, ros_args = rosenv.split_ros_args(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
-    if extra:  # said by the (sub)command's own parser, with its usage, not the top level's
-        _innermost(parser, args).error(f"unrecognized arguments: {' '.join(extra)}")
+    if extra:  # said by the (sub)command's own parser, with its usage, unless it came before the command's name
+        before = getattr(args, "command", None) in argv and argv.index(extra[0]) < argv.index(args.command)
+        (parser if before else _innermost(parser, args)).error(f"unrecognized arguments: {' '.join(extra)}")
     args.ros_args = ros_args
     if not getattr(args, "func", None):
         parser.print_help()

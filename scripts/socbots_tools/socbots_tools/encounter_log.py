@@ -28,7 +28,7 @@ PEER_CONDITIONS = tuple(c for c in CONDITIONS if c.startswith(("near_", "too_nea
 #: and the peer's net progress events, my collisions and both robots' interference seconds in the window
 FIELDS = ("key", "cluster", "me", "peer", "collisions", "interference_me", "interference_peer")
 #: the trial result's record layout; a trial cached with another one is refused by the summary
-FORMAT = 3  # 3: who leads, in the key
+FORMAT = 4  # 3: who leads, in the key; 4: one behind the other judged along their common heading
 
 
 def _net(ctrl) -> int:
@@ -71,7 +71,8 @@ def lead(a: dict, b: dict, moving: float = LEAD_MOVING, tie_s: float = LEAD_TIE_
     if abs(cross) < math.sin(math.radians(parallel_deg)):
         if float(ua @ ub) < 0.0:
             return "neither"  # head-on: nobody is ahead
-        gap_s = float(dp @ ua) / max(abs(a["v"]), abs(b["v"]))  # how far the peer is in front, in travel time
+        mean = (ua + ub) / float(np.linalg.norm(ua + ub))  # their common heading: lead(b, a) mirrors lead(a, b)
+        gap_s = float(dp @ mean) / max(abs(a["v"]), abs(b["v"]))  # how far the peer is in front, in travel time
         return "peer" if gap_s >= tie_s else "me" if gap_s <= -tie_s else "neither"
     s = float(dp[0] * ub[1] - dp[1] * ub[0]) / cross  # my distance to the crossing point (negative: passed it)
     r = float(ua[1] * dp[0] - ua[0] * dp[1]) / cross  # the peer's

@@ -101,9 +101,10 @@ def parking(arena: tuple[float, float], radius: float) -> dict[int, tuple[float,
 def run_crossing(job: dict) -> dict:
     """One run: ``job`` has cfg (arena config), forage (ForagingParams overrides), angle, offset, leg, limit_s,
     seed and pairing (a key of PAIRINGS; "alone1"/"alone2": that robot's path with the other parked in a corner;
-    "parked2": robot 1's path with robot 2 stopped on it at the crossing point, as if picking up: its controller
-    runs and beacons, its wheels never turn). Returns the arrival times of the robots that drive (``limit_s`` if
-    never; None for one that does not drive) and the robot-robot collisions.
+    "parked2": robot 1's path with robot 2 stopped at the middle of its own path, which is the crossing point on
+    robot 1's path at offset 0 only, as if picking up: its controller runs and beacons, its wheels never turn).
+    Returns the arrival times of the robots that drive (``limit_s`` if never; None for one that does not drive) and
+    the robot-robot collisions.
 
     A robot has arrived when its own controller says so (its goto ends in the local search around the goal, as a
     stored location's trip does), and is then moved at once to its parking corner, off the other robot's path; the

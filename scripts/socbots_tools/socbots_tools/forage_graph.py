@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -47,8 +48,11 @@ def _run(args, hosts: str) -> int:
         trials, graph_counts = [], []
         for i in range(args.trials):
             seed = args.seed + i
+            trial_dir = out_dir / f"{fn}_seed{seed}"
+            if trial_dir.exists():  # an earlier run's: its learners' checkpoints would be resumed from
+                shutil.rmtree(trial_dir)
             cfg = TrialConfig(mode=fn, seed=seed, minutes=args.minutes, n_robots=4,
-                              graph=GraphOptions(command="forage-learn", output=str(out_dir / f"{fn}_seed{seed}"),
+                              graph=GraphOptions(command="forage-learn", output=str(trial_dir),
                                                  quiet=args.quiet, ros_args=tuple(getattr(args, "ros_args", None) or ()),
                                                  hosts=hosts))
             summ, _ = graph_trial(cfg, quiet=args.quiet)

@@ -87,18 +87,23 @@ class Graph:
     def failed(self) -> list[Child]:
         return [c for c in self.children if c.popen is not None and c.popen.poll() not in (None, 0)]
 
-    def stop(self, grace: float = 8.0) -> dict[str, int | None]:
+    def stop(self, grace: float = 8.0, forced=lambda: False) -> dict[str, int | None]:
+        """SIGINT to every child (the robots first), SIGKILL to any still running after ``grace`` s, or as soon
+        as ``forced()`` is true (a second Ctrl-C: :class:`Interrupts`)."""
         for c in reversed(self.children):
             c.signal(signal.SIGINT)
         deadline = time.monotonic() + grace
+        while time.monotonic() < deadline and not forced() and any(c.alive() for c in self.children):
+            time.sleep(0.05)
         for c in self.children:
             if c.popen is None:
                 continue
-            try:
-                c.popen.wait(timeout=max(0.1, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
+            if c.alive():
                 c.signal(signal.SIGKILL)
+            try:
                 c.popen.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                pass
         for c in self.children:
             if c.log:
                 c.log.close()
@@ -148,13 +153,15 @@ class Interrupts:
 
     Raised as KeyboardInterrupt wherever the main thread happened to be, Ctrl-C could land inside an rclpy call of
     the monitor, come out of pybind11 as a RuntimeError, and end the run without its summary; SIGTERM ended it
-    without one at all. A second signal raises KeyboardInterrupt at once (to stop waiting for a graph that does
-    not stop). It also undoes an inherited "ignore SIGINT" (a background job of a shell without job control), so
-    that ``kill -INT`` stops a run as it stops the simulator and the robots. Off the main thread it does nothing
-    (Python delivers signals to the main thread only)."""
+    without one at all. The handler never raises: a second signal sets ``forced``, and :meth:`Graph.stop` then
+    kills what is still running at once instead of waiting out its grace period. It also undoes an inherited
+    "ignore SIGINT" (a background job of a shell without job control), so that ``kill -INT`` stops a run as it
+    stops the simulator and the robots. Off the main thread it does nothing (Python delivers signals to the main
+    thread only)."""
 
     def __init__(self):
         self.signum: int | None = None
+        self.forced = False
         self._prev: dict = {}
 
     def __enter__(self) -> "Interrupts":
@@ -166,8 +173,8 @@ class Interrupts:
 
     def _on_signal(self, signum, _frame) -> None:
         if self.signum is not None:
-            raise KeyboardInterrupt
-        self.signum = signum
+            self.forced = True
+        self.signum = self.signum or signum
 
     def __exit__(self, *exc) -> None:
         for sig, handler in self._prev.items():

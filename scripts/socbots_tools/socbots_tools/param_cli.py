@@ -26,6 +26,7 @@ from socbots_tools.argtypes import POSITIVE
 
 DEFAULT_TIMEOUT_S = 5.0
 RETRY_S = 2.0  # an idempotent request without an answer is sent again after this long
+MIN_ANSWER_S = 2.0  # the one set request waits at least this long for its answer, whatever is left of --timeout
 PROG = "socbots param"
 OWN_NODE = "socbots_param"
 
@@ -228,7 +229,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                          "string). Prints `Set parameter successful`, or the node's reason for refusing it and exits 1.")
     common(s)
     s.add_argument("name", metavar="NAME", help="parameter name, e.g. rtf")
-    s.add_argument("value", metavar="VALUE", help="the new value, e.g. 5, 0.5, true, hello, '[1, 2]'")
+    s.add_argument("value", metavar="VALUE", help="the new value, e.g. 5, 0.5, true, hello, '[1, 2]' (a negative "
+                   "value in exponent form, such as -1e3, goes after --, with the options before it: "
+                   "set --timeout 2 NODE NAME -- -1e3)")
     s.add_argument("--json", action="store_true",
                    help='print {"name", "type", "value", "successful", "reason"} (type and value as sent)')
     s.set_defaults(func=cmd_set)
@@ -271,7 +274,7 @@ class _Params:
         """None once every client has matched its service (``service_is_ready``), else the one-line error."""
         if self._spin_until(lambda: all(c.service_is_ready() for c in clients), self.deadline):
             return None
-        missing = next(c for c in clients if not c.service_is_ready())
+        missing = next((c for c in clients if not c.service_is_ready()), clients[0])  # (one may have just come)
         return missing_service_text(self.target, missing.srv_name, self.timeout, self.visible_nodes())
 
     def call_idempotent(self, client, request):
@@ -288,8 +291,10 @@ class _Params:
                 return None
 
     def call_once(self, client, request):
+        """The response, or None; it waits until the deadline, and at least ``MIN_ANSWER_S`` (a set sent late in
+        the timeout still gets time for its one answer)."""
         fut = client.call_async(request)
-        return fut.result() if self._spin_until(fut.done, self.deadline) else None
+        return fut.result() if self._spin_until(fut.done, max(self.deadline, time.monotonic() + MIN_ANSWER_S)) else None
 
     def no_answer(self, client) -> str:
         return (f"{PROG}: no answer from {client.srv_name} to {self.attempts} request(s) within "

@@ -90,11 +90,12 @@ def graph_trial(cfg: TrialConfig, quiet: bool = False) -> tuple[dict, object]:
         graph.start(host_env)
         try:
             state = wait_graph(graph, sim, timeout, on_poll=poll, poll_s=0.05, interrupts=interrupts)
-        except KeyboardInterrupt:  # a second signal
+        except KeyboardInterrupt:  # from a caller's own handler (Interrupts off the main thread)
             state = "interrupted"
         finally:
             mon.spin(0.5)  # last latched states
-            codes = graph.stop()  # always: an interrupted run must not leave its processes behind
+            # always: an interrupted run must not leave its processes behind (a second signal: at once)
+            codes = graph.stop(forced=lambda: interrupts.forced)
             mon.spin(0.3)  # the learners' final states, published as they shut down
             mon.close()
             if bar is not None:
@@ -161,7 +162,7 @@ def print_summary(s: dict) -> None:
         state = f"failed ({state.split(':', 1)[1]} stopped with exit {s['exit_codes'].get(state.split(':', 1)[1])})"
     rtf = "" if s["real_time_factor"] is None else f" (the simulator's real-time factor {s['real_time_factor']})"
     print(f"\n{s['command']} {state}: {s['sim_seconds']:.0f} simulated s in {s['wall_seconds']:.0f} wall s{rtf}")
-    print(f"pucks at home: {s['pucks_at_home']} of {s['pucks']}" if s["pucks"] else
+    print(f"pucks at home: {s['pucks_at_home']} of {s['pucks']}" if s.get("picture") else
           "pucks at home: unknown (no world snapshot reached this process)")
     for rid, info in sorted(s["learners"].items()):
         learned = info.get("learned") or {}

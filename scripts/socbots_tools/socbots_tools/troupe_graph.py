@@ -110,10 +110,10 @@ def run_troupe(cfg: TrialConfig, quiet: bool = False) -> dict | None:
         graph.start()
         try:
             state = wait_graph(graph, instructor, g.timeout_s or 900.0, interrupts=interrupts)
-        except KeyboardInterrupt:  # a second signal
+        except KeyboardInterrupt:  # from a caller's own handler (Interrupts off the main thread)
             state = "interrupted"
         finally:
-            graph.stop()
+            graph.stop(forced=lambda: interrupts.forced)  # a second signal: at once
     if not result_file.exists():
         print(f"socbots troupe: no result ({state}); instructor log:\n{instructor.tail()}", file=sys.stderr)
         return None
