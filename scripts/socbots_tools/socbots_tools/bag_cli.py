@@ -80,7 +80,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"wall seconds between creating the publishers and the first message, for discovery "
                    f"(default {DEFAULT_REPLAY_DELAY_S:g})")
     p.add_argument("--wait-for-subscriber", action="append", default=[], metavar="TOPIC",
-                   help="before playing, wait until TOPIC has a subscriber (repeatable)")
+                   help="before playing, wait until TOPIC has a subscriber that the replay's publisher has matched "
+                        "(repeatable)")
     p.add_argument("--wait-timeout", type=WAIT, default=DEFAULT_WAIT_TIMEOUT_S, metavar="S",
                    help=f"seconds to wait for those subscribers (default {DEFAULT_WAIT_TIMEOUT_S:g})")
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout at the end")

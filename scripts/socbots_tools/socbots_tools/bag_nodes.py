@@ -327,9 +327,13 @@ def replay(bag: B.Bag, topics: list[str], rate: float, start_ns: int | None, sto
                 durability=DurabilityPolicy.VOLATILE))
         deadline = time.monotonic() + wait_timeout_s
         for t in wait_for:
-            while not stop and node.count_subscribers(t) < 1:
+            # the graph seeing a subscriber is not enough: until this topic's publisher has matched it, what is
+            # published (and wait_for_all_acked below) does not wait for it, and a replay of one message could end
+            # before the subscriber had it (a `socbots echo` then waited out its timeout)
+            while not stop and (node.count_subscribers(t) < 1 or (t in pubs and pubs[t].get_subscription_count() < 1)):
                 if time.monotonic() > deadline:
-                    raise B.BagError(f"no subscriber on {t} within {wait_timeout_s:g} s")
+                    raise B.BagError(f"no subscriber on {t} (matched by the replay's publisher) within "
+                                     f"{wait_timeout_s:g} s")
                 ex.spin_once(timeout_sec=0.05)
         end = time.monotonic() + delay_s
         while not stop and time.monotonic() < end:
