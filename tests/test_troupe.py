@@ -120,11 +120,16 @@ def test_two_member_troupe_converges_in_the_graph_tick_exact_and_the_same_seed_r
     # nothing was answered or sent without waiting for what it needed
     sim = json.loads((tmp_path / "a" / "sim_summary.json").read_text())
     assert res["unacknowledged"] == 0 and not sim["instructor_counts"], (res["unacknowledged"], sim["instructor_counts"])
+    # each robot's last counters: from its log (a short run can end before its 1 Hz /diagnostics has matched this
+    # test's subscriber), and every status that did arrive says the same
     last = {s.name: {kv.key: kv.value for kv in s.values} for m in ros.got("/diagnostics") for s in m.status}
     for rid in (1, 2):
+        log = (tmp_path / "a" / "logs" / f"robot_{rid}.log").read_text()
+        final = [json.loads(ln.split("final counters ", 1)[1]) for ln in log.splitlines() if "final counters " in ln]
+        assert final, f"robot_{rid} logged no final counters:\n{log[-1500:]}"
+        assert final[-1]["deliveries_missing"] == 0 and final[-1]["radio_unacknowledged"] == 0, final[-1]
         vals = last.get(f"robot_{rid}: behaviour")
-        assert vals is not None, f"no /diagnostics from robot_{rid}'s behaviour node: {sorted(last)}"
-        assert vals["deliveries_missing"] == "0" and vals["radio_unacknowledged"] == "0", vals
+        assert vals is None or (vals["deliveries_missing"] == "0" and vals["radio_unacknowledged"] == "0"), vals
     dialect = res["dialect"]
     assert sorted(dialect) == ["0", "1"] and sorted(dialect.values()) == [0, 1], f"not a one-to-one dialect: {dialect}"
     # the instructor judged, from the robots' motion alone, exactly the actions they performed, each starting a

@@ -18,6 +18,8 @@ with the learner's unacknowledged radio packets).
 from __future__ import annotations
 
 import dataclasses
+import json
+import sys
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -81,11 +83,22 @@ class TroupeBehaviourNode(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.EVENT)
         self.create_timer(1.0, self.publish_diagnostics)  # simulated seconds
 
-    def publish_diagnostics(self) -> None:
+    def counters(self) -> dict:
         vals = {"rejected": self.rejected, "deliveries_missing": self.hold.released,
                 "unstampable_stamps": self.answer.unstampable, **self.clock_guard.counts}
         if self.learner is not None:
             vals["radio_unacknowledged"] = self.learner.unacked
+        return vals
+
+    def destroy_node(self):
+        # the last counters in the process's log as well: a short run can end before /diagnostics (1 Hz) has
+        # matched a late subscriber (stderr, not the logger: the context may be down by now)
+        print(f"[INFO] [robot_{self.robot_id}.behaviour]: final counters {json.dumps(self.counters(), sort_keys=True)}",
+              file=sys.stderr, flush=True)
+        return super().destroy_node()
+
+    def publish_diagnostics(self) -> None:
+        vals = self.counters()
         bad = self.hold.released or vals.get("radio_unacknowledged", 0)
         self.diag_pub.publish(diagnostics(self.t, [(
             f"robot_{self.robot_id}: behaviour", DiagnosticStatus.WARN if bad else DiagnosticStatus.OK,
