@@ -37,6 +37,9 @@ def test_a_signalled_run_stops_its_processes_and_writes_its_summary(sig, inherit
     s = json.loads(summary.read_text())
     assert s["state"] == "interrupted" and rc == 1, f"after {sig.name}: state {s['state']!r}, exit {rc}"
     assert all(c is not None for c in s["exit_codes"].values()), f"a process was left running: {s['exit_codes']}"
+    if times == 2:  # what robots killed by the forced stop left in /dev/shm, before the next test's graph
+        from msgs_json.rosenv import clean_stale_fastdds_shm
+        clean_stale_fastdds_shm()
     if times == 1:  # (a second signal may kill a robot before its final save)
         assert (out / "learner_1.json").exists() and (out / "learner_2.json").exists(), "a robot kept no checkpoint"
 
