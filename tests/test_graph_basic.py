@@ -63,3 +63,20 @@ def test_topics_sees_rosout_of_other_processes(procs):
         return {r["name"]: r for r in json.loads(out.stdout)["topics"]}.get("/rosout")
     row = wait_until(rosout_type, 40, "/rosout in `socbots topics`")
     assert row["type"] == "rcl_interfaces/msg/Log" and row["publishers"] >= 1, row
+
+
+def test_an_echo_stuck_past_its_timeout_prints_its_stacks_and_exits(spawns):
+    """Stuck (here: a set-up that never returns), `socbots echo --timeout T` exits 1 ECHO_STUCK_S after T with
+    every thread's stack on stderr, instead of hanging."""
+    import time
+    code = ("import argparse, time, socbots_tools.graph_tools as g\n"
+            "g.ECHO_STUCK_S = 1.0\n"
+            "def stuck_setup(args):\n"
+            "    time.sleep(600)\n"
+            "g._echo = stuck_setup\n"
+            "g.cmd_echo(argparse.Namespace(timeout=0.5))\n")
+    t0 = time.monotonic()
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, env=child_env())
+    took = time.monotonic() - t0
+    assert out.returncode == 1 and took < 20, f"exit {out.returncode} after {took:.1f} s\n{out.stderr[-2000:]}"
+    assert "Timeout" in out.stderr and "stuck_setup" in out.stderr, out.stderr[-2000:]

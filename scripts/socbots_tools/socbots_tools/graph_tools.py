@@ -20,6 +20,8 @@ DEFAULT_TIMEOUT_S = 10.0
 DEFAULT_TRUNCATE_LENGTH = 128  # as ros2 topic echo (msgs_json.rosyaml)
 #: `socbots topics`: the longest it waits for discovery to settle after --wait, s
 SETTLE_LIMIT_S = 10.0
+#: `socbots echo`: still running this long after --timeout without a message (or after its last one, stopping): stuck
+ECHO_STUCK_S = 15.0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -113,6 +115,20 @@ def _wait_for_type(node, executor, topic: str, deadline: float):
 
 
 def cmd_echo(args) -> int:
+    """``--timeout`` is a hard bound: an echo still without a message ``ECHO_STUCK_S`` after it (stuck in DDS: its
+    set-up or a wait), or still stopping that long after its last message, prints every thread's stack on stderr
+    and exits 1 (faulthandler's watchdog runs without the GIL) instead of hanging."""
+    import faulthandler
+    faulthandler.dump_traceback_later(args.timeout + ECHO_STUCK_S, exit=True)
+    try:
+        return _echo(args)
+    finally:
+        faulthandler.cancel_dump_traceback_later()
+
+
+def _echo(args) -> int:
+    import faulthandler
+
     from msgs_json.rosutil import RosSession, message_class, qos_for_subscribing
     from msgs_json.rosyaml import echo_text, select_field
     import rclpy
@@ -154,6 +170,8 @@ def cmd_echo(args) -> int:
             nonlocal received
             if limit and received >= limit:
                 return
+            if received == 0:
+                faulthandler.cancel_dump_traceback_later()  # messages flow: run on (--count 0: until Ctrl-C)
             received += 1
             value = msg if args.field is None else select_field(msg, args.field)
             if args.json:
@@ -169,6 +187,7 @@ def cmd_echo(args) -> int:
             if received == 0 and time.monotonic() > deadline:
                 print(f"socbots echo: no message on {topic} ({type_name}) within {args.timeout:g} s", file=sys.stderr)
                 return 1
+        faulthandler.dump_traceback_later(ECHO_STUCK_S, exit=True)  # the teardown, after the last message
     return 0
 
 
