@@ -54,11 +54,12 @@ def test_a_run_whose_recording_folder_exists_is_refused_before_anything_starts(t
     assert not out.exists(), "the run made its output folder (and so started) before refusing the recording"
 
 
-def test_too_many_robots_for_a_run_is_one_line_naming_the_command():
+def test_too_many_robots_for_a_run_is_one_line_naming_the_command(tmp_path):
     from socbots_tools.cli import main
     with pytest.raises(SystemExit) as exc:
-        main(["run", "--robots", "16"])
+        main(["run", "--robots", "16", "--output", str(tmp_path / "run")])
     assert str(exc.value).startswith("socbots run: --robots must be 1..15, got 16"), exc.value
+    assert not (tmp_path / "run").exists(), "the refused run made its output folder"
 
 
 @pytest.mark.parametrize("argv, usage", [(["sim", "--bogus"], "usage: socbots sim"),

@@ -69,10 +69,10 @@ def test_an_echo_stuck_past_its_timeout_prints_its_stacks_and_exits(spawns):
     """Stuck (here: a set-up that never returns), `socbots echo --timeout T` exits 1 ECHO_STUCK_S after T with
     every thread's stack on stderr, instead of hanging."""
     import time
-    code = ("import argparse, time, socbots_tools.graph_tools as g\n"
+    code = ("import argparse, threading, socbots_tools.graph_tools as g\n"
             "g.ECHO_STUCK_S = 1.0\n"
             "def stuck_setup(args):\n"
-            "    time.sleep(600)\n"
+            "    threading.Event().wait()  # never set: blocked for good\n"
             "g._echo = stuck_setup\n"
             "g.cmd_echo(argparse.Namespace(timeout=0.5))\n")
     t0 = time.monotonic()

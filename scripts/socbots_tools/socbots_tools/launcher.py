@@ -131,11 +131,13 @@ def startup_subscribers(*topics: str) -> dict:
 
 
 def sim_argv(robots: int, seed: int, rtf: str, lockstep: bool, duration: float, summary_file: Path,
-             config: str = "", extra_params: dict | None = None) -> list[str]:
+             config: str = "", extra_params: dict | None = None, prog: str = "socbots") -> list[str]:
+    """The simulator's argv; a robot count the graph cannot run is refused here, in one line starting with
+    ``prog`` (the command that asked), before any process starts."""
     from msgs_json.arena import graph_robot_count_problem
     problem = graph_robot_count_problem(robots, config or None)
-    if problem:  # said up front, in one line, before any process starts
-        raise SystemExit(f"socbots: {problem}")
+    if problem:
+        raise SystemExit(f"{prog}: {problem}")
     argv = socbots_argv("sim", "--robots", str(robots), "--seed", str(seed), "--rtf", str(rtf),
                         "--duration", str(duration))
     if lockstep:

@@ -37,24 +37,20 @@ def graph_trial(cfg: TrialConfig, quiet: bool = False) -> tuple[dict, object]:
     from socbots_tools.launcher import Graph, Interrupts, sim_argv, socbots_argv, startup_subscribers, wait_graph
     from msgs_json.seeding import world_seed
 
-    from msgs_json.arena import graph_robot_count_problem
     g = cfg.graph or GraphOptions()
-    problem = graph_robot_count_problem(cfg.n_robots)
-    if problem:
-        raise SystemExit(f"socbots {g.command}: {problem}")
     if g.record and Path(g.record).exists():  # before anything starts (the recorder would refuse it after)
         raise SystemExit(f"socbots {g.command}: --record {g.record} already exists: a recording needs a new folder")
     duration = float(cfg.minutes) * 60.0
     out = Path(g.output or f"runs/{g.command}-{time.strftime('%Y%m%d-%H%M%S')}")
-    out.mkdir(parents=True, exist_ok=True)
     summary_file = out / "sim_summary.json"
     graph = Graph(out / "logs", ros_args=list(g.ros_args))
     place, host_env = _placement(g.hosts)
     # the world gets the same derived seed as in a headless trial with this master seed
     # the simulator starts once this process's monitor listens too (it follows /sim/world)
     sim = graph.add("sim", place("sim", sim_argv(cfg.n_robots, world_seed(cfg.seed), g.rtf, g.lockstep, duration,
-                                                 summary_file,
+                                                 summary_file, prog=f"socbots {g.command}",
                                                  extra_params=startup_subscribers("/sim/world", *g.wait_for_subscriber))))
+    out.mkdir(parents=True, exist_ok=True)  # (after sim_argv, which refuses a robot count the graph cannot run)
     for rid in range(1, cfg.n_robots + 1):
         argv = socbots_argv("robot", "--id", str(rid), "--learner", cfg.mode, "--seed", str(cfg.seed),
                             "--checkpoint", str(out / f"learner_{rid}.json"))

@@ -88,7 +88,7 @@ def run_troupe(cfg: TrialConfig, quiet: bool = False) -> dict | None:
     if g.lockstep:
         params["lockstep_instructor"] = "true"
     graph.add("sim", sim_argv(cfg.n_robots, cfg.seed, g.rtf, g.lockstep, 0.0, out / "sim_summary.json",
-                              config=troupe_config(), extra_params=params))
+                              config=troupe_config(), extra_params=params, prog="socbots troupe"))
     for rid in range(1, cfg.n_robots + 1):
         role = "leader" if rid == 1 else "follower"
         waits = ["--join-on-announcement"] if boot and rid > tr.pairs_first else []
