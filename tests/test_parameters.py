@@ -4,6 +4,7 @@ params files, code defaults losing to the command line, and one-line errors."""
 import subprocess
 import sys
 
+import pytest
 import yaml
 from rcl_interfaces.msg import ParameterType
 
@@ -97,6 +98,21 @@ def test_installed_sim_executable_takes_socbots_sim_options_and_refuses_unknown_
     assert got == {"robots": 3}, f"ros2 run sim_bridge sim --robots 3 gave {got}"
 
 
+@pytest.mark.parametrize("yaml_file", [FORAGER_YAML, TROUPE_YAML], ids=["forager", "troupe"])
+def test_a_robots_params_file_given_to_a_whole_run_leaves_the_simulator_on_its_own_clock(yaml_file, ros, procs):
+    """`socbots run --ros-args --params-file forager.yaml` passes it to the simulator too (the README's example):
+    the simulator owns /clock, so the file must not switch use_sim_time on there."""
+    data = yaml.safe_load(yaml_file.read_text())
+    assert "/**" not in data, f"{yaml_file.name} has a /** section, which reaches the simulator: {data['/**']}"
+    sim = procs.start([SOCBOTS, "sim", "--robots", "1", "--ros-args", "-p", "startup_timeout_s:=0.0",
+                       "--params-file", str(yaml_file)], name="sim")
+    try:
+        got = ros.get_parameters("/sim", ["use_sim_time"])
+    except AssertionError as exc:
+        raise AssertionError(f"{exc}\n{sim.describe()}") from None
+    assert got == {"use_sim_time": False}, f"the simulator with {yaml_file.name}: {got}"
+
+
 def test_command_line_beats_code_defaults_for_use_sim_time_and_troupe_size(ros, procs):
     bot = procs.start([SOCBOTS, "robot", "--id", "1", "--role", "leader", "--size", "3", "--checkpoint", "",
                        "--ros-args", "-p", "size:=4", "-p", "use_sim_time:=false", "-p", "checkpoint:=/tmp/x.json",
@@ -106,7 +122,7 @@ def test_command_line_beats_code_defaults_for_use_sim_time_and_troupe_size(ros, 
         behaviour = ros.get_parameters("/robot_1/behaviour", ["use_sim_time", "act_s"])
     except AssertionError as exc:
         raise AssertionError(f"{exc}\n{bot.describe()}") from None
-    # troupe.yaml comes last and sets use_sim_time: true for every node, as its comment says
+    # troupe.yaml comes last and sets use_sim_time: true for both robot nodes, as its comment says
     assert learner == {"size": 4, "use_sim_time": True, "checkpoint": "/tmp/x.json", "z": 1.0}, learner
     assert behaviour == {"use_sim_time": True, "act_s": 2.0}, behaviour
     bot.stop()
@@ -121,8 +137,8 @@ def test_command_line_beats_code_defaults_for_use_sim_time_and_troupe_size(ros, 
 
 def test_forager_params_file_reaches_both_nodes_and_every_dataclass_field_is_described(ros, procs, tmp_path):
     data = yaml.safe_load(FORAGER_YAML.read_text())
-    behaviour_keys = set(data["/**/behaviour"]["ros__parameters"])
-    learner_keys = set(data["/**/learner"]["ros__parameters"])
+    behaviour_keys = set(data["/**/behaviour"]["ros__parameters"]) - {"use_sim_time"}
+    learner_keys = set(data["/**/learner"]["ros__parameters"]) - {"use_sim_time"}
     assert behaviour_keys <= set(dataclass_specs(ForagingParams)), behaviour_keys - set(dataclass_specs(ForagingParams))
     learner_all = set(dataclass_specs(SocialLearnerParams)) | {"checkpoint", "state_period_s"}
     assert learner_keys <= learner_all, learner_keys - learner_all

@@ -221,3 +221,14 @@ def test_frame_renderer_reuses_one_figure_and_keeps_the_size():
         a = fr.rgb(snapshot(0.0, moving_robots(0)))
         b = fr.rgb(snapshot(1.0, moving_robots(3)))
     assert a.shape == b.shape == (200, 300, 3) and not np.array_equal(a, b)
+
+
+def test_world_track_takes_only_snapshots_valid_against_the_world_schema(tmp_path):
+    """A snapshot with every key but a field of the wrong type (robots as a string) passed the old key check and
+    would break the drawing later; the schema refuses it, as the nodes do."""
+    from socbots_tools import bag as B
+    good = [snapshot(float(k), moving_robots(k)) for k in range(3)]
+    bad = dict(good[1], stamp=1.5, robots="robot 1 at (1, 2)")
+    write_world_bag(tmp_path / "b", [good[0], bad, good[1], good[2]], with_clock=False)
+    track = B.world_track(B.open_bag(tmp_path / "b"))
+    assert track.times == [0.0, 1.0, 2.0], f"snapshots taken: {track.times}"

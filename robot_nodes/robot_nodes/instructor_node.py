@@ -25,6 +25,10 @@ from msgs_json.conversions import yaw_of
 from msgs_json.seeding import master_seed
 
 
+#: how far ahead of the node's clock a ground truth may be stamped, s (the clock comes at most 100 Hz wall and can
+#: lag the ticks by a few at a high real-time factor)
+FUTURE_MARGIN_S = 5.0
+
 
 class InstructorNode(Node):
     def __init__(self, size: int = 2, members: int = 2, seed: int = 0, max_iterations: int = 200,
@@ -71,6 +75,7 @@ class InstructorNode(Node):
         self.next_ir = 1.0  # sim s: let every member settle first
         self.reinforced = False
         self.done = False
+        self.rejected_truth = 0  # ground truths refused (_plausible)
 
     def on_leader_radio(self, msg):
         try:
@@ -83,6 +88,8 @@ class InstructorNode(Node):
             self.signal = [int(f["direction"]), int(f["speed"])]
 
     def on_truth(self, member: int, msg: Odometry):
+        if not self._plausible(member, msg):
+            return
         self.tick = msg.header.stamp
         self._decide(member, msg)
         if self.lockstep and not self.done:
@@ -90,6 +97,19 @@ class InstructorNode(Node):
             self.latest[member] = (st.sec, st.nanosec)
             if all(self.latest.get(m) == self.latest[member] for m in self.member_ids):
                 self._answer(msg.header.stamp)
+
+    def _plausible(self, member: int, msg: Odometry) -> bool:
+        """A ground truth stamped more than :data:`FUTURE_MARGIN_S` ahead of this node's clock (/clock) is refused,
+        counted and logged (throttled): its stamp would become the iteration's time, and one forged message stamped
+        far ahead would hold the next IR and reinforcement back until the simulation got there."""
+        now = self.get_clock().now().nanoseconds * 1e-9
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if now > 0.0 and t > now + FUTURE_MARGIN_S:  # (before the first /clock there is nothing to compare with)
+            self.rejected_truth += 1
+            self.get_logger().warn(f"robot_{member}'s ground truth stamped {t:.3f} s, {t - now:.1f} s ahead of the "
+                                   f"clock: refused ({self.rejected_truth} so far)", throttle_duration_sec=5.0)
+            return False
+        return True
 
     def _answer(self, stamp, frame_id: str = "instructor") -> None:
         """This tick is handled: what went out in it first reaches the simulator (DDS orders no messages across
@@ -138,6 +158,7 @@ class InstructorNode(Node):
         c = self.core
         res = {"size": self.k, "members": len(self.member_ids), "converged": c.tracker.converged,
                "iterations": c.tracker.iterations, "executed": c.iteration, "unacknowledged": self.unacked,
+               "rejected_ground_truth": self.rejected_truth,
                "dialect": {str(i): c.dialect.get(i) for i in range(self.k)}, "history": c.history}
         if self.compose is not None:
             res["compose"] = list(self.compose)
@@ -175,14 +196,27 @@ class InstructorNode(Node):
         return {"converged": done, "iterations": its,
                 "bootstrap": {"pairs_first": plan.pairs_first, "schedule": plan.schedule, "phases": phases}}
 
+    def write_result(self, res: dict) -> None:
+        if self.summary_path:
+            with open(self.summary_path, "w") as f:
+                json.dump(res, f, indent=1)
+
+    def destroy_node(self):
+        """Stopped before the end (Ctrl-C, SIGTERM, the launcher stopping a troupe whose member failed): the
+        iterations so far are kept, as a result that did not converge and says it was stopped."""
+        if not self.done and self.summary_path:
+            try:
+                self.write_result({**self.result(), "converged": False, "stopped_early": True})
+            except OSError as exc:
+                print(f"instructor: could not write {self.summary_path}: {exc}", file=sys.stderr)
+        super().destroy_node()
+
     def finish_run(self, t: float):
         self.done = True
         if self.lockstep and self.tick is not None:  # the last reinforcement reaches the simulator, which stops waiting
             self._answer(self.tick, "instructor/done")
         res = self.result()
-        if self.summary_path:
-            with open(self.summary_path, "w") as f:
-                json.dump(res, f, indent=1)
+        self.write_result(res)
         self.get_logger().info(f"{'converged' if res['converged'] else 'stopped'} after {res['executed']} "
                                f"iterations (counted {res['iterations']}); dialect {res['dialect']}")
         self.context.try_shutdown()  # the run is over: the executor's spin returns, main() cleans up
@@ -217,15 +251,23 @@ def main(argv=None) -> int:
     import argparse
     from msgs_json.rosenv import split_ros_args
     argv, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
-    p = argparse.ArgumentParser(prog="instructor")
-    p.add_argument("--size", type=int, default=2)
-    p.add_argument("--members", type=int, default=2)
-    p.add_argument("--seed", type=master_seed, default=0)
-    p.add_argument("--max-iterations", type=int, default=200)
-    p.add_argument("--summary", default="")
+    p = argparse.ArgumentParser(prog="instructor", description="The instructor of the embodied troupe (Yanco & "
+                                "Stein): IR inputs to the leader, every member's action judged from its motion, "
+                                "+1/-1 to all. `socbots troupe` starts it with the rest of the graph.")
+    add_arguments(p)
+    return run(p.parse_args(argv), ros_args)
+
+
+def add_arguments(p) -> None:
+    """The instructor's options (``socbots instructor`` and this module's main)."""
+    p.add_argument("--size", type=int, default=2, help="language size k, 2..6 (default 2)")
+    p.add_argument("--members", type=int, default=2, help="troupe size, leader (robot_1) included (default 2)")
+    p.add_argument("--seed", type=master_seed, default=0, help="master seed (default 0)")
+    p.add_argument("--max-iterations", type=int, default=200, help="stop after this many iterations (default 200)")
+    p.add_argument("--summary", default="", help="write the run's JSON summary (dialect, iterations) here: at the "
+                   "end, or what it has when stopped (default: none)")
     add_lockstep_argument(p)
     add_bootstrap_arguments(p)
-    return run(p.parse_args(argv), ros_args)
 
 
 def add_lockstep_argument(p) -> None:

@@ -3,11 +3,9 @@
 #   socbots run --ros-args --params-file forager.yaml        # reaches every robot of the run
 # The `/**/behaviour` and `/**/learner` keys match those nodes in every robot's namespace. Every
 # parameter, its default and range: README, "Robot parameters". Values here are the defaults.
-/**:
-  ros__parameters:
-    use_sim_time: true
 /**/behaviour:
   ros__parameters:
+    use_sim_time: true  # (the robots' default; not under /**, which would reach the simulator, the clock's owner)
     v_cruise: 0.22
     sigma_observe: 1.2
     sigma_interfere: 0.6
@@ -18,6 +16,7 @@
     avoid_commit_s: 0.0   # after an avoidance turn drive straight on this long: go round a stopped robot
 /**/learner:
   ros__parameters:
+    use_sim_time: true
     state_period_s: 1.0
     p_observed: 0.30
     p_untried: 0.30

@@ -3,11 +3,9 @@
 #   socbots troupe --ros-args --params-file troupe.yaml   # reaches every process of the troupe
 #   socbots robot --id 1 --role leader --ros-args --params-file troupe.yaml
 # Values here are the defaults (README, "Robot parameters"). `size` follows --size unless set here.
-/**:
-  ros__parameters:
-    use_sim_time: true
 /**/learner:
   ros__parameters:
+    use_sim_time: true
     z: 1.0
     prior: failure
     denominator: wilson
@@ -15,4 +13,5 @@
     leader_table: joint
 /**/behaviour:
   ros__parameters:
+    use_sim_time: true  # (the robots' default; not under /**, which would reach the simulator, the clock's owner)
     act_s: 2.0

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import bisect
 import heapq
-import json
 import math
 import os
 import re
@@ -524,9 +523,6 @@ class WorldTrack:
         return float(self.snapshots[0]["stamp"]), float(self.snapshots[-1]["stamp"])
 
 
-_SNAP_KEYS = ("stamp", "arena", "robots", "pucks")
-
-
 def world_track(bag: Bag) -> WorldTrack:
     """Read every /sim/world snapshot and the radio events of ``bag``.
 
@@ -538,15 +534,13 @@ def world_track(bag: Bag) -> WorldTrack:
     if WORLD_TOPIC not in bag.topics:
         raise BagError(f"{bag.path} has no {WORLD_TOPIC} topic, so there is nothing to draw "
                        f"(it holds {', '.join(sorted(bag.topics)) or 'no topics'})")
+    from msgs_json import codec
     snaps: list[dict] = []
     logs: list[int] = []
     rejected = 0
     for _topic, type_name, t_ns, data in bag.messages([WORLD_TOPIC]):
         try:
-            snap = json.loads(decode(type_name, data).data)
-            if not isinstance(snap, dict) or any(k not in snap for k in _SNAP_KEYS):
-                raise ValueError("missing fields")
-            float(snap["stamp"])
+            snap = codec.decode("world_snapshot", decode(type_name, data).data)  # the schema, as the nodes check it
         except Exception:
             rejected += 1
             continue

@@ -2,10 +2,10 @@
 
 Used by ``socbots run``, ``socbots demo``, ``socbots forage learn --ros`` and ``socbots bench sim --ros``.
 Every child gets the same ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (unless set).
-Ctrl-C, a child that dies, or the simulator reaching its duration stops every process:
-SIGINT first, SIGKILL after a grace period. The children die with the launcher even if it is killed
-(PR_SET_PDEATHSIG: they get SIGTERM, which ends a robot with its final checkpoint), and Fast DDS
-shared-memory files left by killed graphs are removed at start.
+Ctrl-C, a child that ends by itself (dies, or stops on a signal of its own), or the simulator reaching its
+duration stops every process: SIGINT first, SIGKILL after a grace period. The children die with the launcher
+even if it is killed (PR_SET_PDEATHSIG: they get SIGTERM, which ends a robot with its final checkpoint), and
+Fast DDS shared-memory files left by killed graphs are removed at start.
 """
 from __future__ import annotations
 
@@ -84,8 +84,11 @@ class Graph:
             c.start(self.env)
         return self
 
-    def failed(self) -> list[Child]:
-        return [c for c in self.children if c.popen is not None and c.popen.poll() not in (None, 0)]
+    def ended(self, until: Child | None = None) -> list[Child]:
+        """The children other than ``until`` that have exited, whatever their exit status: every one of them is
+        meant to run until the graph is stopped, so one that ends by itself (a SIGTERM it handled, exit 0,
+        included) has stopped the run."""
+        return [c for c in self.children if c is not until and c.popen is not None and c.popen.poll() is not None]
 
     def stop(self, grace: float = 8.0, forced=lambda: False) -> dict[str, int | None]:
         """SIGINT to every child (the robots first), SIGKILL to any still running after ``grace`` s, or as soon
@@ -189,10 +192,14 @@ class Interrupts:
 
 def wait_graph(graph: Graph, until: Child, timeout_wall: float, on_poll=None, poll_s: float = 0.2,
                interrupts: Interrupts | None = None) -> str:
-    """Wait until ``until`` exits (the simulator reaching its duration, the instructor done), a child
-    fails, the wall timeout, or (with ``interrupts``) a SIGINT or SIGTERM.
+    """Wait until ``until`` exits (the simulator reaching its duration, the instructor done), another child
+    exits (with any status: see :meth:`Graph.ended`), the wall timeout, or (with ``interrupts``) a SIGINT or
+    SIGTERM.
 
     Returns 'done', 'failed:<name>', 'timeout' or 'interrupted'. ``on_poll()`` is called every ``poll_s``.
+    'done' says only that ``until`` exited with status 0; whether it got as far as it should is the caller's
+    to check (a simulator stopped by a SIGTERM exits 0 too: :func:`run_cli.graph_trial` compares its simulated
+    time with the duration).
     """
     deadline = time.monotonic() + timeout_wall
     while time.monotonic() < deadline:
@@ -200,7 +207,7 @@ def wait_graph(graph: Graph, until: Child, timeout_wall: float, on_poll=None, po
             return "interrupted"
         if until.popen.poll() is not None:
             return "done" if until.popen.returncode == 0 else f"failed:{until.name}"
-        bad = graph.failed()
+        bad = graph.ended(until)
         if bad:
             return f"failed:{bad[0].name}"
         if on_poll:

@@ -3,11 +3,10 @@ from __future__ import annotations
 
 import argparse
 
-from msgs_json.seeding import master_seed
 
-
-_ROS_ARGS = (" Anything after --ros-args goes on to every process it starts (e.g. `--ros-args -p "
-             "sigma_interfere:=0.5` or `--params-file FILE`).")
+def _ros_args(example: str) -> str:
+    return (f" Anything after --ros-args goes on to every process it starts (e.g. `--ros-args -p {example}` or "
+            "`--params-file FILE`).")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -21,33 +20,30 @@ def register(sub: argparse._SubParsersAction) -> None:
     i = sub.add_parser("instructor", help="run the troupe's instructor (IR signals, judging, reinforcement)",
                        description="Run the instructor node of the adaptive communication protocol experiment. Anything after "
                        "--ros-args goes to rclpy, as with `ros2 run robot_nodes instructor`.")
-    i.add_argument("--size", type=int, default=2, help="language size k (default 2)")
-    i.add_argument("--members", type=int, default=2, help="troupe size: leader robot_1 plus followers (default 2)")
-    i.add_argument("--seed", type=master_seed, default=0, help="master seed (default 0)")
-    i.add_argument("--max-iterations", type=int, default=200, help="stop after this many iterations (default 200)")
-    i.add_argument("--summary", default="", help="write the run's JSON summary (dialect, iterations) here")
-    from robot_nodes.instructor_node import add_bootstrap_arguments, add_lockstep_argument
-    add_lockstep_argument(i)
-    add_bootstrap_arguments(i)
+    from robot_nodes.instructor_node import add_arguments
+    add_arguments(i)
     i.set_defaults(func=lambda a: _instructor(a))
 
     from socbots_tools.troupe_graph import register_args
     tr = sub.add_parser("troupe", help="the embodied troupe (Yanco & Stein) in the node graph, to convergence",
                         description="Run the simulator, a leader, followers and the instructor as separate processes "
-                        "until the troupe converges on a language; prints iterations and dialect." + _ROS_ARGS)
+                        "until the troupe converges on a language; prints iterations and dialect."
+                        + _ros_args("z:=0.5"))
     register_args(tr)
     tr.set_defaults(func=lambda a: __import__("socbots_tools.troupe_graph", fromlist=["run"]).run(a))
 
     from socbots_tools.run_cli import add_run_arguments
     run = sub.add_parser("run", help="start the simulator and N robots as separate processes, for a trial",
                          description="Start the simulator and N robot processes (one per robot), show progress, "
-                         "stop them all at the end, on Ctrl-C or SIGTERM, and write a summary and a picture." + _ROS_ARGS)
+                         "stop them all at the end, on Ctrl-C or SIGTERM, and write a summary and a picture."
+                         + _ros_args("sigma_interfere:=0.5"))
     add_run_arguments(run, minutes=5.0)
     run.set_defaults(func=lambda a: _run(a))
 
     demo = sub.add_parser("demo", help="the README's demo: a short learning-society trial, faster than real time",
                           description="Four learning robots (A_dov) forage in lockstep, as fast as the machine "
-                          "allows, for a few simulated minutes; prints a summary and writes a picture." + _ROS_ARGS)
+                          "allows, for a few simulated minutes; prints a summary and writes a picture."
+                          + _ros_args("sigma_interfere:=0.5"))
     add_run_arguments(demo, minutes=3.0)
     demo.set_defaults(func=lambda a: _run(a))
 

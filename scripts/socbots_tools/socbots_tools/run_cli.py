@@ -98,8 +98,11 @@ def graph_trial(cfg: TrialConfig, quiet: bool = False) -> tuple[dict, object]:
                 bar.close()
     wall = time.monotonic() - wall0
     sim_summary = json.loads(summary_file.read_text()) if summary_file.exists() else {}
+    if state == "done" and sim_summary.get("sim_seconds", 0.0) + 1e-3 < duration:
+        state = "failed:sim"  # it exited 0 short of its duration (a SIGTERM of its own), or wrote no summary
     summary = {
         "command": g.command, "state": state, "robots": cfg.n_robots, "learner": cfg.mode, "seed": cfg.seed,
+        "duration_s": duration,
         "sim_seconds": sim_summary.get("sim_seconds", mon.sim_time), "wall_seconds": round(wall, 2),
         "real_time_factor": sim_summary.get("real_time_factor"),
         "pucks_at_home": sim_summary.get("pucks_at_home", mon.pucks_home()), "pucks": mon.n_pucks(),
@@ -147,15 +150,20 @@ def run_trial(args) -> int:
         if state.startswith("failed"):
             name = state.split(":", 1)[1]
             child = next(c for c in graph.children if c.name == name)
-            print(f"\nsocbots {summary['command']}: {name} failed (exit {summary['exit_codes'].get(name)}); the end "
-                  f"of its log ({child.log_path}):\n{child.tail()}", file=sys.stderr)
+            code = summary["exit_codes"].get(name)
+            what = f"failed (exit {code})" if code else f"stopped before the end of the run (exit {code})"
+            print(f"\nsocbots {summary['command']}: {name} {what}, after {summary['sim_seconds']:.0f} of "
+                  f"{summary['duration_s']:.0f} simulated s; the end of its log ({child.log_path}):\n{child.tail()}",
+                  file=sys.stderr)
     return 0 if summary["ok"] else 1
 
 
 def print_summary(s: dict) -> None:
     state = s["state"]
     if state.startswith("failed:"):
-        state = f"failed ({state.split(':', 1)[1]} stopped with exit {s['exit_codes'].get(state.split(':', 1)[1])})"
+        name = state.split(":", 1)[1]
+        how = "stopped" if s["exit_codes"].get(name) else "stopped before the end of the run"
+        state = f"failed ({name} {how}, exit {s['exit_codes'].get(name)})"
     rtf = "" if s["real_time_factor"] is None else f" (the simulator's real-time factor {s['real_time_factor']})"
     print(f"\n{s['command']} {state}: {s['sim_seconds']:.0f} simulated s in {s['wall_seconds']:.0f} wall s{rtf}")
     print(f"pucks at home: {s['pucks_at_home']} of {s['pucks']}" if s.get("picture") else

@@ -68,8 +68,12 @@ def table(rs: list[dict]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    folder = Path(argv[0] if argv else "results/scaleout")
+    import argparse
+    p = argparse.ArgumentParser(prog="python -m socbots_tools.scaleout_report",
+                                description="Print the Markdown table of the scale-out results.")
+    p.add_argument("folder", nargs="?", default="results/scaleout",
+                   help="the folder holding <condition>/learn_ros_A_dov.json (default results/scaleout)")
+    folder = Path(p.parse_args(sys.argv[1:] if argv is None else argv).folder)
     rs = rows(folder)
     if not rs:
         print(f"scaleout_report: no learn_ros_A_dov.json under {folder}/<condition>/", file=sys.stderr)

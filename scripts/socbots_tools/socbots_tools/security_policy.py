@@ -10,6 +10,7 @@ into enclave keys and signed permissions with ``ros2 security create_permission`
 """
 from __future__ import annotations
 
+import sys
 from xml.sax.saxutils import escape
 
 from msgs_json import topics as T
@@ -72,7 +73,11 @@ def policy_xml(max_robots: int = MAX_SENDER) -> str:
     return head + f'<policy version="{POLICY_VERSION}">\n  <contexts>\n{"".join(ctxs)}  </contexts>\n</policy>\n'
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+    argparse.ArgumentParser(prog="python -m socbots_tools.security_policy",
+                            description="Print the graph's SROS2 access-control policy (XML) on stdout.").parse_args(
+        sys.argv[1:] if argv is None else argv)
     print(policy_xml(), end="")
     return 0
 

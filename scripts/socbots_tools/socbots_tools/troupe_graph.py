@@ -22,6 +22,7 @@ def register_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--size", type=int, default=2, help="language size k, 2..6 (default 2)")
     p.add_argument("--members", type=int, default=2, help="troupe size, leader included (default 2)")
     p.add_argument("--max-iterations", type=COUNT, default=150, help="iteration cap (default 150)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     from robot_nodes.instructor_node import add_bootstrap_arguments
     add_bootstrap_arguments(p)  # --bootstrap, --pairs-first, --schedule: the others join once the first have converged
     from socbots_tools.launcher import add_graph_options
@@ -54,12 +55,15 @@ def run(args) -> int:
                       troupe=TroupeOptions(size=args.size, max_iterations=args.max_iterations, bootstrap=args.bootstrap,
                                            pairs_first=args.pairs_first, schedule=args.schedule,
                                            compose=args.compose or ""))
-    res = run_troupe(cfg, quiet=args.json)
+    res = run_troupe(cfg, quiet=args.json, bar=not (args.json or args.quiet))
     if res is None:
         return 1
     if args.json:
         print(json.dumps({k: v for k, v in res.items() if k != "history"}))
     else:
+        if res.get("stopped_early"):
+            print(f"socbots troupe: stopped ({res['state']}) before the end; what it had is in {res['output']} "
+                  f"(troupe.json, each member's learner_<id>.json)", file=sys.stderr)
         print(f"{'converged' if res['converged'] else 'did not converge'} after {res['executed']} iterations "
               f"(counted as the paper counts: {res['iterations']}); dialect (input -> signal) {res['dialect']}; "
               f"{res['wall_seconds']} s wall")
@@ -68,7 +72,27 @@ def run(args) -> int:
     return 0 if res["converged"] else 1
 
 
-def run_troupe(cfg: TrialConfig, quiet: bool = False) -> dict | None:
+class IterationCount:
+    """How many iterations the instructor has logged so far (its "iteration N:" lines), read as its log grows."""
+
+    def __init__(self, log_path: Path):
+        self.path, self.offset, self.count, self._rest = log_path, 0, 0, b""
+
+    def poll(self) -> int:
+        try:
+            with open(self.path, "rb") as f:
+                f.seek(self.offset)
+                chunk = f.read()
+        except OSError:
+            return self.count
+        self.offset += len(chunk)
+        lines = (self._rest + chunk).split(b"\n")
+        self._rest = lines.pop()  # an unfinished last line waits for the next poll
+        self.count += sum(b"]: iteration " in ln for ln in lines)
+        return self.count
+
+
+def run_troupe(cfg: TrialConfig, quiet: bool = False, bar: bool = False) -> dict | None:
     """One embodied troupe trial: the simulator (troupe arena), the leader and followers, and the instructor,
     which ends the run at convergence or at ``troupe.max_iterations``. Returns the instructor's result with the
     run's state, or None (said on stderr) when there is none."""
@@ -92,8 +116,11 @@ def run_troupe(cfg: TrialConfig, quiet: bool = False) -> dict | None:
     for rid in range(1, cfg.n_robots + 1):
         role = "leader" if rid == 1 else "follower"
         waits = ["--join-on-announcement"] if boot and rid > tr.pairs_first else []
+        # each member keeps its learner in a checkpoint (saved as it learns and when it stops; a fresh start each
+        # run, an older file in the folder is kept aside as .previous)
         graph.add(f"robot_{rid}", socbots_argv("robot", "--id", str(rid), "--role", role, "--size", str(tr.size),
-                                               "--seed", str(cfg.seed), *waits, *comp))
+                                               "--seed", str(cfg.seed), "--checkpoint", str(out / f"learner_{rid}.json"),
+                                               "--force-fresh", *waits, *comp))
     result_file = out / "troupe.json"
     instructor = graph.add("instructor", socbots_argv("instructor", "--size", str(tr.size), "--members",
                                                       str(cfg.n_robots), "--seed", str(cfg.seed),
@@ -105,15 +132,27 @@ def run_troupe(cfg: TrialConfig, quiet: bool = False) -> dict | None:
     if not quiet:
         print(f"socbots troupe: k={tr.size}, {cfg.n_robots} members, seed {cfg.seed}; logs in {out / 'logs'}",
               file=sys.stderr)
+    progress, on_poll = None, None
+    if bar:
+        from tqdm import tqdm
+        progress = tqdm(total=tr.max_iterations, unit="it", desc="troupe iterations", file=sys.stderr,
+                        dynamic_ncols=True, mininterval=0.5)
+        count = IterationCount(instructor.log_path)
+
+        def on_poll():
+            progress.n = min(count.poll(), tr.max_iterations)
+            progress.refresh()
     wall0 = time.monotonic()
     with Interrupts() as interrupts:  # Ctrl-C and SIGTERM: stop the troupe, then report what it has
         graph.start()
         try:
-            state = wait_graph(graph, instructor, g.timeout_s or 900.0, interrupts=interrupts)
+            state = wait_graph(graph, instructor, g.timeout_s or 900.0, on_poll=on_poll, interrupts=interrupts)
         except KeyboardInterrupt:  # from a caller's own handler (Interrupts off the main thread)
             state = "interrupted"
         finally:
             graph.stop(forced=lambda: interrupts.forced)  # a second signal: at once
+            if progress is not None:
+                progress.close()
     if not result_file.exists():
         print(f"socbots troupe: no result ({state}); instructor log:\n{instructor.tail()}", file=sys.stderr)
         return None
