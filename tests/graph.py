@@ -36,6 +36,20 @@ def wait_until(predicate, timeout: float, what: str, interval: float = 0.05):
         time.sleep(interval)  # poll
 
 
+def clock_s(m) -> float:
+    """A rosgraph_msgs/Clock message's time, s."""
+    return m.clock.sec + m.clock.nanosec * 1e-9
+
+
+def diag_values(msgs, name):
+    """The key/values of the last DiagnosticStatus called ``name`` in ``msgs`` (DiagnosticArrays), or None."""
+    for m in reversed(msgs):
+        for s in m.status:
+            if s.name == name:
+                return {kv.key: kv.value for kv in s.values}
+    return None
+
+
 class Proc:
     """A child process whose stdout+stderr go to a temp file, stopped with SIGINT then SIGKILL."""
 

@@ -166,6 +166,22 @@ def _sim_rejects(node, r):
     return sum(c[k] for k in ("rejected_cmd_vel", "rejected_gripper", "radio_dropped"))
 
 
+CMD_VEL_ODDITIES = ("cmd_vel_wrong_frame", "cmd_vel_future_stamp", "cmd_vel_ignored_axes")
+
+
+def _sim_oddities(node, r):
+    return {k: node.counts[r][k] for k in CMD_VEL_ODDITIES}
+
+
+def _cmd_vel_oddities(r, msg, now):
+    """What a free-running simulator counts for a taken cmd_vel: a frame other than the robot's body frame (or
+    'base_link', or ''), a stamp over 1 s ahead of the simulated time, a speed a differential drive cannot do."""
+    t, tw = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, msg.twist
+    return {"cmd_vel_wrong_frame": int(msg.header.frame_id not in ("", "base_link", f"robot_{r}/base_link")),
+            "cmd_vel_future_stamp": int(t > now + 1.0),
+            "cmd_vel_ignored_axes": int(any(x != 0 for x in (tw.linear.y, tw.linear.z, tw.angular.x, tw.angular.y)))}
+
+
 @pytest.fixture(scope="module")
 def sim(context):
     from rclpy.parameter import Parameter
@@ -193,8 +209,13 @@ def test_simulator_survives_and_counts_arbitrary_messages(sim, topic, request):
     @settings(FUZZ, max_examples=fuzz_examples(request.config, N_SIM))
     def feed(msg):
         before = _sim_rejects(sim, r) if r else sum(sim.global_counts.values())
+        odd_before = _sim_oddities(sim, r) if r else {}
         _call(sub, msg)
         after = _sim_rejects(sim, r) if r else sum(sim.global_counts.values())
+        if topic.endswith("cmd_vel"):  # taken, but counted: what a differential-drive base would not mean
+            odd = {k: v - odd_before[k] for k, v in _sim_oddities(sim, r).items()}
+            expected = _cmd_vel_oddities(r, msg, sim.world.time)
+            assert odd == expected, f"cmd_vel oddities counted {odd}, expected {expected} for {msg.header}, {msg.twist}"
         if topic.endswith("cmd_vel") and not _finite(msg.twist.linear.x, msg.twist.angular.z):
             assert after == before + 1, f"non-finite cmd_vel {msg.twist.linear.x, msg.twist.angular.z} not counted"
         elif topic.endswith("gripper/command") and not valid("gripper_command", msg.data):

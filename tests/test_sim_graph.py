@@ -7,7 +7,7 @@ from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String, UInt8MultiArray
 
-from graph import SOCBOTS, wait_until
+from graph import SOCBOTS, clock_s, diag_values, wait_until
 from msgs_json import codec, qos, radio
 
 
@@ -18,18 +18,6 @@ def sim_cmd(robots, *extra):
 def pattern(rid, v=0.0, w=0.0, beacon=0.0):
     return [SOCBOTS, "robot", "--id", str(rid), "--behaviour", "pattern", "--ros-args",
             "-p", f"v:={v}", "-p", f"w:={w}", "-p", f"beacon_period_s:={beacon}"]
-
-
-def clock_s(m: Clock) -> float:
-    return m.clock.sec + m.clock.nanosec * 1e-9
-
-
-def diag_values(msgs, name):
-    for m in reversed(msgs):
-        for s in m.status:
-            if s.name == name:
-                return {kv.key: kv.value for kv in s.values}
-    return None
 
 
 def test_robot_process_drives_the_simulator_and_reads_its_sensors(ros, procs):

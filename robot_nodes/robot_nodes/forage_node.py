@@ -37,6 +37,7 @@ from msgs_json.rosutil import acknowledged
 from robot_nodes.foraging import ForagingController, ForagingParams
 from robot_nodes.bundle_hold import HOLD_TIMEOUT_S, BundleHold
 from robot_nodes.lockstep_answer import LockstepAnswer
+from robot_nodes.sensor_silence import POLL_S, SensorSilence
 from msgs_json.seeding import robot_seed_sequences
 from msgs_json.conversions import diagnostics, pose_to_fix
 
@@ -110,6 +111,8 @@ class ForageBehaviourNode(Node):
                                self.get_logger())
         self.unacked = 0  # side commands not acknowledged in time (HOLD_TIMEOUT_S each)
         self.create_timer(HOLD_TIMEOUT_S / 4, self.hold.poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.silence = SensorSilence(robot_id, self.get_logger())  # says so when no bundle comes (wall clock)
+        self.create_timer(POLL_S, self.silence.poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._watch_epochs()
         self._watch_drops()
 
@@ -149,6 +152,7 @@ class ForageBehaviourNode(Node):
     def publish_diagnostics(self) -> None:
         vals = {"rejected": self.rejected, "epochs": self.epochs, "deliveries_missing": self.hold.released,
                 "side_commands_unacknowledged": self.unacked, "unstampable_stamps": self.answer.unstampable,
+                "sensor_silences": self.silence.silences,
                 **self.clock_guard.counts,
                 **{f"{s}_dropped": self.gaps.dropped[s] for s in ("sensors", "position", "radio_rx")}}
         t = self.get_clock().now().nanoseconds * 1e-9
@@ -172,10 +176,13 @@ class ForageBehaviourNode(Node):
         self.sim_epoch = e
 
     def new_epoch(self, t: float, cause: str) -> None:
-        """Restart the controller's timers, rate limits and windows on the new clock; the learning is kept."""
+        """Restart the controller's timers, rate limits and windows on the new clock; the learning is kept.
+        Counted (``epochs``) and published as an event each time; logged at most once a second (a flood of forged
+        bundles would otherwise log every one)."""
         self.epochs += 1
         restart_controller(self.controller, t)
-        self.get_logger().warn(f"new epoch at t={t:.2f} s ({cause}): timers and rate limits restart, learning kept")
+        self.get_logger().warn(f"new epoch at t={t:.2f} s ({cause}): timers and rate limits restart, learning kept "
+                               f"({self.epochs} epochs so far)", throttle_duration_sec=1.0)
         ev = {"stamp": max(0.0, t), "robot": self.robot_id, "event": "new_epoch", "detail": {"cause": cause}}
         self.events.publish(String(data=codec.encode("experiment_event", ev)))
 
@@ -186,6 +193,7 @@ class ForageBehaviourNode(Node):
             self._bad(f"{exc}; stopping (answered with the last stamp: the simulator drops it)")
             self.answer.send(Twist())
             return
+        self.silence.heard()
         # a new /sim/epoch made the answer forget the old simulator's last bundle (on_sim_epoch), so the new one's
         # first bundle is never taken for a repeat, and its own repeats are
         self.hold.receive(bundle, self.answer)

@@ -5,6 +5,7 @@ benchmark (every robot answers every sensor message) and the integration tests u
 """
 from __future__ import annotations
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from geometry_msgs.msg import Twist, TwistStamped
 from std_msgs.msg import String, UInt8MultiArray
@@ -15,6 +16,7 @@ from msgs_json.epoch import JumpDetector
 from msgs_json.codec import PayloadError
 from msgs_json.params import Param, declare_params
 from robot_nodes.lockstep_answer import LockstepAnswer
+from robot_nodes.sensor_silence import POLL_S, SensorSilence
 
 PARAMETERS = {
     "v": Param(0.0, "forward speed to command, m/s", min=-1.0, max=1.0, live=True),
@@ -40,6 +42,8 @@ class PatternNode(Node):
         self.rejected = 0
         self.clock_guard = ClockGuard(self)  # refuses /clock stamps rclpy cannot hold
         self.stamp_jumps = JumpDetector()  # a restarted simulator: the beacon timer restarts
+        self.silence = SensorSilence(robot_id, self.get_logger())  # says so when no bundle comes (wall clock)
+        self.create_timer(POLL_S, self.silence.poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _set_twist(self):
         self.twist = Twist()
@@ -55,6 +59,7 @@ class PatternNode(Node):
                                    throttle_duration_sec=1.0)
             self.answer.send(self.twist)
             return
+        self.silence.heard()
         if self.answer.is_repeat(bundle["seq"], bundle["stamp"]):  # the same tick again (lockstep start-up)
             self.answer.repeat()
             return

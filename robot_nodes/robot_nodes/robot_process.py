@@ -64,7 +64,7 @@ def make_nodes(args, **kw):
 
 def run(args, ros_args: list[str]) -> int:
     from msgs_json.rosutil import spin_node
-    from msgs_json.arena import MAX_ROBOTS
+    from msgs_json.arena import MAX_ROBOTS, ConfigError
     if args.id < 1 or args.id > MAX_ROBOTS:
         print(f"socbots robot: --id must be 1..{MAX_ROBOTS}: the radio header's sender field has 4 bits, and the "
               f"simulator takes at most {MAX_ROBOTS} robots", file=sys.stderr)
@@ -77,7 +77,8 @@ def run(args, ros_args: list[str]) -> int:
         (nodes[0] if isinstance(nodes, list) else nodes).get_logger().info(
             f"robot_{args.id} up ({what}); it acts on the simulator's /robot_{args.id}/sensors (Ctrl-C to stop)")
         return nodes
-    return spin_node(build, ros_args, defaults=PROCESS_DEFAULTS, prog="socbots robot")
+    # a bad parameter or --config: one line, exit 2 (as socbots sim)
+    return spin_node(build, ros_args, defaults=PROCESS_DEFAULTS, prog="socbots robot", errors=(ConfigError,))
 
 
 def main(argv: list[str] | None = None) -> int:

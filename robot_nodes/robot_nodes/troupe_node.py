@@ -36,6 +36,7 @@ from msgs_json.codec import PayloadError
 from msgs_json.params import Param, declare_params
 from robot_nodes.bundle_hold import HOLD_TIMEOUT_S, BundleHold
 from robot_nodes.lockstep_answer import LockstepAnswer
+from robot_nodes.sensor_silence import POLL_S, SensorSilence
 from robot_nodes.troupe import MotionPlan
 
 PARAMETERS = {
@@ -80,12 +81,15 @@ class TroupeBehaviourNode(Node):
         # a bundle waiting for its learner; hold.released: answered before the learner had handled its deliveries
         self.hold = BundleHold(self._missing, self._step, self.get_logger())
         self.create_timer(HOLD_TIMEOUT_S / 4, self.hold.poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.silence = SensorSilence(robot_id, self.get_logger())  # says so when no bundle comes (wall clock)
+        self.create_timer(POLL_S, self.silence.poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.EVENT)
         self.create_timer(1.0, self.publish_diagnostics)  # simulated seconds
 
     def counters(self) -> dict:
         vals = {"rejected": self.rejected, "deliveries_missing": self.hold.released,
-                "unstampable_stamps": self.answer.unstampable, **self.clock_guard.counts}
+                "unstampable_stamps": self.answer.unstampable, "sensor_silences": self.silence.silences,
+                "epochs": self.stamp_jumps.epochs, **self.clock_guard.counts}
         if self.learner is not None:
             vals["radio_unacknowledged"] = self.learner.unacked
         return vals
@@ -136,6 +140,7 @@ class TroupeBehaviourNode(Node):
             self.get_logger().warn(f"{exc}; going on with the last time", throttle_duration_sec=1.0)
             self._answer(None)
             return
+        self.silence.heard()
         self.hold.receive(bundle, self.answer)
 
     def _step(self, bundle: dict) -> None:
@@ -147,7 +152,7 @@ class TroupeBehaviourNode(Node):
             self.plan.action = None
             self.pending = None
             self.get_logger().warn(f"new epoch at t={self.t:.2f} s (sensor time jumped): the motion under way is "
-                                   "dropped")
+                                   f"dropped ({self.stamp_jumps.epochs} epochs so far)", throttle_duration_sec=1.0)
         if self.pending is not None and tick is not None:
             self._begin(self.pending)
             self.pending = None

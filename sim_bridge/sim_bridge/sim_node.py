@@ -10,7 +10,8 @@ Loop (one control tick = ``world.control_dt`` of simulated time, 0.1 s by defaul
 2. in lockstep, wait until every present robot has answered the previous tick's
    sensors with a cmd_vel (a TwistStamped stamped with that tick: other stamps are stale,
    second answers duplicates, both counted and dropped), or ``lockstep_timeout_s`` of wall
-   time (counted; that robot is then not waited for until it answers again);
+   time (counted; that robot is then not waited for until it answers the current tick or, late,
+   the one before: any other stale stamp, however many, is only counted);
 3. step the world one tick; publish sensors, fixes, radio/IR deliveries, ground truth;
    /clock at most ``clock_rate_hz`` per wall second; /sim/world, /sim/day_phase and
    /diagnostics at their rates;
@@ -19,6 +20,7 @@ A run with a duration ends with the tick that reaches it; in lockstep, once that
 """
 from __future__ import annotations
 
+import json
 import math
 import os
 import sys
@@ -38,8 +40,9 @@ from visualization_msgs.msg import MarkerArray
 
 from msgs_json import codec, qos, topics
 from msgs_json.codec import PayloadError
+from msgs_json.conversions import base_frame
 from msgs_json.drops import GapCounter
-from msgs_json.params import Param, declare_params
+from msgs_json.params import Param, ParameterError, declare_params
 from msgs_json.publisher_gid import participant, want_publisher_gid
 from msgs_json.rosutil import quiet_events
 from msgs_json import conversions as shared_conv
@@ -117,12 +120,86 @@ def robot_level(silent_s: float, answer_timeout_s: float, watchdog_stopped: bool
 
 LISTENERS_PERIOD_S = 0.5
 
+# cmd_vel that is taken but not as a ROS user would mean it: counted (these /diagnostics keys) and warned about
+FUTURE_STAMP_TOLERANCE_S = 1.0  # free-running: a stamp further ahead of the simulated time than this is counted
+CMD_VEL_ODDITIES = ("cmd_vel_wrong_frame", "cmd_vel_future_stamp", "cmd_vel_ignored_axes")
+
+
+def cmd_vel_oddities(r: int, msg, now: float, lockstep: bool) -> list[tuple[str, str]]:
+    """(cause, detail) for each way a taken cmd_vel of robot ``r`` is not what it claims to be (no ROS).
+
+    - ``header.frame_id`` other than the robot's body frame (``robot_<r>/base_link``, or ``base_link`` or ``''``
+      as nav2 and teleop tools send it): it is still taken as a body-frame velocity;
+    - free-running, a stamp more than FUTURE_STAMP_TOLERANCE_S ahead of the simulated time (a wall-clock stamp,
+      from a publisher without use_sim_time); in lockstep a stamp other than the tick's is a stale answer anyway;
+    - a non-zero ``linear.y``, ``linear.z``, ``angular.x`` or ``angular.y``: a differential-drive base cannot
+      do them and ignores them (only ``linear.x`` and ``angular.z`` are used).
+    """
+    out = []
+    frame = msg.header.frame_id
+    if frame not in ("", "base_link", base_frame(r)):
+        out.append(("cmd_vel_wrong_frame", f"cmd_vel frame_id {frame[:80]!r} is not {base_frame(r)!r} (nor "
+                    "'base_link' or ''); taken as the robot's body frame anyway"))
+    if not lockstep:
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if t > now + FUTURE_STAMP_TOLERANCE_S:
+            out.append(("cmd_vel_future_stamp", f"cmd_vel stamped {t:.3f} s, ahead of the simulated time {now:.3f} s "
+                        "(a wall-clock stamp? is its publisher on use_sim_time?); taken anyway"))
+    tw = msg.twist
+    extra = {k: v for k, v in (("linear.y", tw.linear.y), ("linear.z", tw.linear.z), ("angular.x", tw.angular.x),
+                               ("angular.y", tw.angular.y)) if v != 0.0}
+    if extra:
+        out.append(("cmd_vel_ignored_axes", f"cmd_vel with {', '.join(f'{k}={v:g}' for k, v in extra.items())}: a "
+                    "differential-drive base ignores them (only linear.x and angular.z are used)"))
+    return out
+
+
+def summary_file_problem(path: str) -> str | None:
+    """Why a summary cannot be written to ``path`` (None: it can; missing folders are made when it is written).
+
+    No ROS: the nearest folder of ``path`` that exists must be a folder this process may write in."""
+    if not path:
+        return None
+    target = os.path.abspath(path)
+    if os.path.isdir(target):
+        return f"{path} is a folder, not a file"
+    folder = os.path.dirname(target)
+    while not os.path.exists(folder):
+        folder = os.path.dirname(folder)
+    if not os.path.isdir(folder):
+        return f"{folder} is not a folder, so {path} cannot be made"
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return f"no permission to write in {folder}"
+    return None
+
+
+def write_summary(path: str, summary: dict, logger=None) -> bool:
+    """Write the JSON summary to ``path``, making missing folders (as the checkpoints do). On an OSError: one
+    line naming the file and the error, and the summary on stderr instead, so that it is not lost."""
+    try:
+        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+        with open(path, "w") as f:
+            json.dump(summary, f, indent=1)
+        return True
+    except OSError as exc:
+        line = f"cannot write the summary to {path} ({exc}); here it is on stderr instead"
+        if logger is not None:
+            logger.error(line)
+        else:  # after Ctrl-C the context is down: the logger would print an rcl error about /rosout as well
+            print(f"[ERROR] [sim]: {line}", file=sys.stderr, flush=True)
+        print(json.dumps(summary, indent=1), file=sys.stderr, flush=True)
+        return False
+
 
 class SimNode(Node):
     def __init__(self, **kwargs):
         super().__init__("sim", **kwargs)
         p = declare_params(self, PARAMETERS, on_change=self.on_parameter_change)
         self.p = p
+        problem = summary_file_problem(p["summary_file"])
+        if problem:
+            raise ParameterError(f"parameter summary_file: {problem}")
+        self.add_on_set_parameters_callback(self._check_summary_file)
         self._pace_anchor = None  # (wall, sim) that pacing at rtf counts from; reset when rtf changes
         from sim_bridge.world import World
         from msgs_json.arena import ConfigError, graph_robot_count_problem
@@ -136,7 +213,8 @@ class SimNode(Node):
         self.last_cmd_t = {r: 0.0 for r in self.ids}
         self.answered = {r: False for r in self.ids}
         self.lockstep = bool(p["lockstep"])
-        self.tick_stamp = (0, 0)  # (sec, nanosec) of the last tick published: the stamp its answers carry
+        self.tick_stamp = None  # (sec, nanosec) of the last tick published: the stamp its answers carry
+        self.prev_tick_stamp = None  # the tick before it: a late answer to it brings an absent robot back
         self.stale_since_answer = {r: 0 for r in self.ids}
         self.absent: set[int] = set()  # not answering in lockstep: not waited for until they answer
         # the lockstep instructor (lockstep_instructor): due at a tick that published ground truth, answered once
@@ -144,6 +222,7 @@ class SimNode(Node):
         self.instructor_due = self.instructor_answered = self.instructor_absent = False
         self._last_truths: list = []  # the last ground truth published: the handshake repeats it for the instructor
         self.watchdog_stopped: set[int] = set()
+        self._noted: dict[str, float] = {}  # cause -> wall time of its last warning (_note)
         self._reported_timeouts = {r: 0 for r in self.ids}  # lockstep timeouts up to the last /diagnostics
         self.pub: dict[tuple[int, str], object] = {}
         self._events = quiet_events()
@@ -236,6 +315,25 @@ class SimNode(Node):
             self.counts[r][_QUEUE_DROPS[what]] += gap
         return True
 
+    def _check_summary_file(self, params):
+        """Refuses, with the reason, a summary_file that could not be written (``ros2 param set /sim summary_file``)."""
+        from rcl_interfaces.msg import SetParametersResult
+        for prm in params:
+            if prm.name == "summary_file" and isinstance(prm.value, str):
+                problem = summary_file_problem(prm.value)
+                if problem:
+                    return SetParametersResult(successful=False, reason=f"parameter summary_file: {problem}")
+        return SetParametersResult(successful=True)
+
+    def _note(self, r: int, cause: str, detail: str) -> None:
+        """A taken command that is odd (CMD_VEL_ODDITIES): counted, and warned about at most once a second for
+        each cause (one flood does not hide another cause)."""
+        self.counts[r][cause] += 1
+        now = time.monotonic()
+        if now - self._noted.get(cause, -math.inf) >= 1.0:
+            self._noted[cause] = now
+            self.get_logger().warn(f"robot_{r}: {cause}: {detail} ({self.counts[r][cause]} so far)")
+
     def _reject(self, r: int | None, cause: str, detail: str):
         if r is None:
             self.global_counts[cause] += 1
@@ -255,11 +353,16 @@ class SimNode(Node):
             if (st.sec, st.nanosec) != self.tick_stamp:
                 self.counts[r]["stale_answers"] += 1
                 self.stale_since_answer[r] += 1
-                self.absent.discard(r)  # a late robot is waited for again from the next tick
+                if (st.sec, st.nanosec) == self.prev_tick_stamp:
+                    self.absent.discard(r)  # a late robot is waited for again from the next tick
+                # any other stamp (a stale flood, stamped 0, for a robot with no process) never re-arms the wait:
+                # each one would cost the world a lockstep_timeout_s
                 return
             if self.answered[r]:
                 self.counts[r]["duplicate_answers"] += 1
                 return
+        for cause, detail in cmd_vel_oddities(r, msg, self.world.time, self.lockstep):
+            self._note(r, cause, detail)
         v, w = conv.twist_to_cmd(msg.twist)
         self.last_cmd_t[r] = self.world.time
         self.counts[r]["cmd_vel_received"] += 1
@@ -444,6 +547,8 @@ class SimNode(Node):
         """
         t = tick.time
         st = conv.stamp(t)
+        if (st.sec, st.nanosec) != self.tick_stamp:  # (the handshake republishes the same tick)
+            self.prev_tick_stamp = self.tick_stamp
         self.tick_stamp = (st.sec, st.nanosec)
         wall = time.monotonic()
         if wall - self._last_clock_wall >= 1.0 / float(self.p["clock_rate_hz"]):
@@ -599,7 +704,8 @@ class SimNode(Node):
             for k, v in (stats.get(r) or {}).items():
                 vals[f"world_{k}"] = v
             for k in ("rejected_cmd_vel", "rejected_gripper", "radio_dropped", "foreign_publisher", "lockstep_timeouts",
-                      "stale_answers", "duplicate_answers", "watchdog_stops", *_QUEUE_DROPS.values()):
+                      "stale_answers", "duplicate_answers", "watchdog_stops", *_QUEUE_DROPS.values(),
+                      *CMD_VEL_ODDITIES):
                 vals.setdefault(k, 0)
             timeouts = self.counts[r].get("lockstep_timeouts", 0)
             level, message = robot_level(self.world.time - self.last_cmd_t[r], float(self.p["answer_timeout_s"]),
@@ -632,10 +738,8 @@ def run_sim(ros_args=None) -> int:
                 node.get_logger().info(stopped)
             else:  # after Ctrl-C the context is down: the logger would print an rcl error about /rosout as well
                 print(f"[INFO] [{node.get_name()}]: {stopped}", file=sys.stderr, flush=True)
-            if node.p["summary_file"]:
-                import json
-                with open(node.p["summary_file"], "w") as f:
-                    json.dump(node.summary(), f, indent=1)
+            if node.p["summary_file"]:  # never raises: a summary that cannot be written goes to stderr
+                write_summary(node.p["summary_file"], node.summary(), node.get_logger() if node.context.ok() else None)
 
     # a bad parameter, more robots than the arena parks: one line, exit 2
     return spin_node(SimNode, ros_args, prog="sim", executor=GidExecutor, spin=spin, errors=(ConfigError,))
