@@ -210,3 +210,35 @@ def test_a_summary_that_cannot_be_written_at_the_stop_goes_to_stderr_and_the_sim
     start = out.index("{", out.index(lines[0]))
     summary, _ = json.JSONDecoder().raw_decode(out[start:])
     assert summary["sim_seconds"] > 1.0 and "counts" in summary, f"the summary on stderr is not whole: {summary}"
+
+
+# ---- the clock owner on its own clock; the world's warnings through the node's logger --------------------------
+def test_the_simulator_refuses_use_sim_time_at_start_in_one_line(spawns):
+    rc, out = _sim_run("use_sim_time:=true")
+    assert rc == 2 and len(out.splitlines()) == 1 and "use_sim_time" in out and "/clock" in out, \
+        f"exit {rc}, {len(out.splitlines())} lines:\n{out}"
+
+
+def test_setting_use_sim_time_on_the_simulator_is_refused_and_a_clock_rate_over_100_hz_too(ros, procs):
+    sim = procs.start([SOCBOTS, "sim", "--robots", "1", "--rtf", "1", "--ros-args", "-p", "startup_timeout_s:=0.0"],
+                      name="sim")
+    res = ros.set_parameter("/sim", "use_sim_time", True)
+    assert not res.successful and "/clock" in res.reason, f"use_sim_time true was not refused: {res}"
+    res = ros.set_parameter("/sim", "clock_rate_hz", 200.0)
+    assert not res.successful, "a /clock rate of 200 Hz was taken (ROS asks for at most 100)"
+    assert ros.get_parameters("/sim", ["use_sim_time", "clock_rate_hz"]) == {"use_sim_time": False,
+                                                                             "clock_rate_hz": 100.0}, sim.describe()
+
+
+def test_the_worlds_warnings_come_out_through_the_nodes_rclpy_logger(context, capfd):
+    import logging
+    sim = _sim(context, robots=1)
+    try:
+        logging.getLogger("sim_bridge.world").warning("robot %d lost puck %d", 1, 10)
+        err = capfd.readouterr().err
+        line = next((ln for ln in err.splitlines() if "robot 1 lost puck 10" in ln), "")
+        assert "[WARN]" in line and "[sim]" in line, f"not through the node's logger: {line!r}\n{err[-2000:]}"
+        assert err.count("robot 1 lost puck 10") == 1, f"printed more than once:\n{err[-2000:]}"
+    finally:
+        sim.destroy_node()
+    assert not logging.getLogger("sim_bridge.world").handlers, "the bridge outlived its node"

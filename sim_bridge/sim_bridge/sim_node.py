@@ -21,6 +21,7 @@ A run with a duration ends with the tick that reaches it; in lockstep, once that
 from __future__ import annotations
 
 import json
+import logging
 import math
 import os
 import sys
@@ -69,7 +70,8 @@ PARAMETERS = {
                                  "(e.g. a monitor's /sim/world), within startup_timeout_s"),
     "watchdog_timeout_s": Param(0.5, "simulated seconds without cmd_vel after which a robot is stopped",
                                 min=0.05, max=3600.0, live=True),
-    "clock_rate_hz": Param(100.0, "maximum /clock publish rate, per wall second", min=0.1, max=10000.0, live=True),
+    "clock_rate_hz": Param(100.0, "maximum /clock publish rate, per wall second (at most 100, as ROS asks of /clock)",
+                           min=0.1, max=100.0, live=True),
     "world_rate_hz": Param(2.0, "/sim/world snapshot (and arena marker) rate, per simulated second", min=0.01,
                            max=100.0, live=True),
     "mirror_rate_hz": Param(10.0, "rate of the standard sensor mirrors (ir/scan, battery, motor_current, "
@@ -191,6 +193,39 @@ def write_summary(path: str, summary: dict, logger=None) -> bool:
         return False
 
 
+SIM_TIME_REFUSED = "the simulator publishes /clock and runs on wall time; it cannot follow /clock itself"
+
+
+class WorldLogBridge(logging.Handler):
+    """The headless world's Python warnings (``sim_bridge.world``, throttled there) through the node's rclpy
+    logger, so that they carry its name and reach /rosout and rqt_console like every other line of the node."""
+
+    def __init__(self, rcl_logger):
+        super().__init__()
+        self.rcl = rcl_logger
+        self.log = logging.getLogger("sim_bridge.world")
+        self.log.addHandler(self)
+        self.log.propagate = False  # (else Python's last-resort handler prints them a second time)
+
+    def emit(self, record) -> None:
+        try:
+            msg = record.getMessage()
+        except Exception:  # noqa: BLE001 - a bad format string must not stop the simulator
+            msg = str(record.msg)
+        if record.levelno >= logging.ERROR:
+            self.rcl.error(msg)
+        elif record.levelno >= logging.WARNING:
+            self.rcl.warn(msg)
+        else:
+            self.rcl.info(msg)
+
+    def close(self) -> None:
+        self.log.removeHandler(self)
+        if not self.log.handlers:
+            self.log.propagate = True
+        super().close()
+
+
 class SimNode(Node):
     def __init__(self, **kwargs):
         super().__init__("sim", **kwargs)
@@ -199,7 +234,10 @@ class SimNode(Node):
         problem = summary_file_problem(p["summary_file"])
         if problem:
             raise ParameterError(f"parameter summary_file: {problem}")
-        self.add_on_set_parameters_callback(self._check_summary_file)
+        if self.get_parameter("use_sim_time").value:
+            raise ParameterError(f"parameter use_sim_time: {SIM_TIME_REFUSED}")
+        self.add_on_set_parameters_callback(self._check_set)
+        self._world_log = WorldLogBridge(self.get_logger())  # the world's warnings reach /rosout as the node's
         self._pace_anchor = None  # (wall, sim) that pacing at rtf counts from; reset when rtf changes
         from sim_bridge.world import World
         from msgs_json.arena import ConfigError, graph_robot_count_problem
@@ -315,15 +353,22 @@ class SimNode(Node):
             self.counts[r][_QUEUE_DROPS[what]] += gap
         return True
 
-    def _check_summary_file(self, params):
-        """Refuses, with the reason, a summary_file that could not be written (``ros2 param set /sim summary_file``)."""
+    def _check_set(self, params):
+        """Refuses, with the reason, a summary_file that could not be written (``ros2 param set /sim summary_file``)
+        and use_sim_time true (the simulator owns /clock)."""
         from rcl_interfaces.msg import SetParametersResult
         for prm in params:
             if prm.name == "summary_file" and isinstance(prm.value, str):
                 problem = summary_file_problem(prm.value)
                 if problem:
                     return SetParametersResult(successful=False, reason=f"parameter summary_file: {problem}")
+            if prm.name == "use_sim_time" and prm.value is True:
+                return SetParametersResult(successful=False, reason=f"parameter use_sim_time: {SIM_TIME_REFUSED}")
         return SetParametersResult(successful=True)
+
+    def destroy_node(self):
+        self._world_log.close()
+        return super().destroy_node()
 
     def _note(self, r: int, cause: str, detail: str) -> None:
         """A taken command that is odd (CMD_VEL_ODDITIES): counted, and warned about at most once a second for
