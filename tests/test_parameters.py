@@ -157,6 +157,8 @@ def test_forager_params_file_reaches_both_nodes_and_every_dataclass_field_is_des
     for name, spec in dataclass_specs(ForagingParams).items():
         assert desc[name].description == spec.description and desc[name].description, name
         assert desc[name].read_only, f"{name} is read at start only, so it must be read-only"
+    res = ros.set_parameter("/robot_2/behaviour", "use_sim_time", False)  # its clock is fixed while it runs
+    assert not res.successful and "read-only" in res.reason, f"use_sim_time changed on a running robot: {res}"
 
 
 def test_socbots_run_passes_ros_args_to_every_process(ros, procs, tmp_path):
@@ -186,3 +188,21 @@ def processes_mentioning(text: str) -> list[str]:
         if text in cmd:
             found.append(f"{d.name}: {cmd[:120]}")
     return found
+
+
+def test_the_instructors_options_are_read_only_parameters_that_the_command_line_overrides(ros, procs):
+    inst = procs.start([SOCBOTS, "instructor", "--size", "3", "--max-iterations", "9", "--ros-args",
+                        "-p", "max_iterations:=7"], name="instructor")
+    try:
+        got = ros.get_parameters("/instructor", ["size", "members", "max_iterations", "lockstep"])
+        desc = ros.describe_parameters("/instructor", ["size", "max_iterations"])
+    except AssertionError as exc:
+        raise AssertionError(f"{exc}\n{inst.describe()}") from None
+    assert got == {"size": 3, "members": 2, "max_iterations": 7, "lockstep": False}, got
+    size = desc["size"]
+    assert size.read_only and size.integer_range and (size.integer_range[0].from_value,
+                                                      size.integer_range[0].to_value) == (2, 6), size
+    out = subprocess.run([SOCBOTS, "instructor", "--ros-args", "-p", "size:=9"], capture_output=True, text=True,
+                         timeout=60)
+    err = out.stderr.strip()
+    assert out.returncode == 2 and len(err.splitlines()) == 1 and "size" in err, f"exit {out.returncode}:\n{err}"

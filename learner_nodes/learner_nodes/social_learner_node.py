@@ -10,17 +10,27 @@ learner resumes where it stopped. Every SocialLearnerParams field is a ROS param
 Every stop saves: ``destroy_node`` (reached on Ctrl-C, SIGTERM and the launcher's stop) writes the final
 checkpoint before it touches anything that needs a live ROS context. A checkpoint of another robot,
 algorithm or shape is refused and kept aside (:mod:`learner_nodes.checkpoint`); ``force_fresh`` starts over.
+
+Periodic checkpoints keep being written whatever the clock does (:mod:`learner_nodes.epoch_clock`): a clock jump
+(the /clock guard's, or a reading that goes back) or a change of clock is a new epoch that saves at once (at most
+every ``MIN_SAVE_GAP_S``), and a steady-clock timer saves at least every ``max(10 s, 2 checkpoint periods)``.
+"clock jumped" warnings are throttled (one a second, with the count held back); ``use_sim_time`` cannot change
+while the node runs (read-only: :func:`msgs_json.node_clock.pin_use_sim_time`). The counts are in the state's
+``detail.clock``.
 """
 from __future__ import annotations
 
 import dataclasses
 
 import numpy as np
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import String
 
 from learner_nodes import checkpoint
 from learner_nodes.checkpoint import Writer, params_hash
+from learner_nodes.epoch_clock import LearnerClock, Throttle
+from msgs_json.node_clock import clock_kind, now_s, pin_use_sim_time
 from learner_nodes.social import SocialLearner, SocialLearnerParams, greedy_policy, social_policy
 from msgs_json import codec, qos, topics
 from msgs_json.params import Param, declare_dataclass, declare_params
@@ -35,6 +45,7 @@ PARAMETERS = {
     "force_fresh": Param(False, "start over even if the checkpoint holds this robot's learner (the old file is kept "
                          "aside)"),
 }
+STEADY_TICK_S = 0.25  # wall s between two looks at the checkpoint schedule on the steady clock
 
 
 class ForageLearnerNode(Node):
@@ -54,7 +65,10 @@ class ForageLearnerNode(Node):
             "checkpoint_period_s": dataclasses.replace(period, default=self.state_period)})["checkpoint_period_s"])
         self.force_fresh = bool(p["force_fresh"])
         self.writer = Writer(self.checkpoint, self.get_logger())
-        self._saved_t = 0.0
+        self.time_base = LearnerClock(self.checkpoint_period)
+        self._jump_warnings = Throttle()
+        self.clock_counts = self.time_base.counts
+        pin_use_sim_time(self)
         self._final_saved = False
         self.state_pub = self.create_publisher(String, topics.LEARNER_STATE, qos.LATCHED)
         self.event_pub = self.create_publisher(String, topics.LEARNER_EVENTS, qos.EVENT)
@@ -67,10 +81,16 @@ class ForageLearnerNode(Node):
             self.params_hash = params_hash(params)
             self.learner = self._resume(params) or SocialLearner(robot_id, params, rng)
             self.policy = self.learner
-        self.t = 0.0
         self._watch_clock()
         self.create_timer(self.state_period, self.publish_state)  # simulated seconds (use_sim_time)
+        # the periodic save, also on a clock no /clock message moves
+        self.create_timer(STEADY_TICK_S, self._steady_tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.publish_state()
+
+    @property
+    def t(self) -> float:
+        """The learner's time (s, this epoch's clock)."""
+        return self.time_base.t
 
     def _resume(self, params) -> SocialLearner | None:
         state, note = checkpoint.load(self.checkpoint, self.robot_id, self.kind, self.params_hash, self.force_fresh)
@@ -95,43 +115,67 @@ class ForageLearnerNode(Node):
         self.clock_guard = ClockGuard(self, on_jump=self.new_epoch)
 
     def new_epoch(self, kind: str, old: float | None, t: float) -> None:
-        """The clock jumped (a restarted simulator, a forged /clock): the learner's time base restarts at ``t``;
-        its matrix is kept."""
-        self.t = self._saved_t = t  # the periodic checkpoint restarts on the new clock too
+        """The clock jumped (a restarted simulator, a forged /clock; the /clock guard's callback): the learner's
+        time base restarts at ``t``, its matrix is kept, and the checkpoint is written at once."""
+        self.time_base.new_epoch(t)
+        self._epoch_started(f"clock jumped {kind}", old, t)
+        self._save_if_due()
+
+    def _epoch_started(self, cause: str, old: float | None, t: float) -> None:
         if self.learner is not None:
             self.learner.stamp = t
-        self.get_logger().warn(f"clock jumped {kind} from {old:.2f} s to {t:.2f} s: new epoch, learner time "
-                               "restarts, matrix kept")
+        held = self._jump_warnings.ready()
+        if held is not None:
+            more = f"; {held} more since the last warning" if held else ""
+            self.get_logger().warn(f"{cause} from {old if old is not None else float('nan'):.2f} s to {t:.2f} s: "
+                                   f"new epoch, learner time restarts, matrix kept ({self.time_base.counts['epochs']} "
+                                   f"epochs in all{more})")
         ev = {"stamp": max(0.0, t), "robot": self.robot_id, "event": "new_epoch",
-              "detail": {"cause": f"clock jumped {kind}", "from": old, "to": t}}
+              "detail": {"cause": cause, "from": old, "to": t}}
         self.event_pub.publish(String(data=codec.encode("experiment_event", ev)))
 
+    def _observe_clock(self) -> None:
+        """Read the node's clock; a reading that goes back, or from another kind of clock, is a new epoch."""
+        now = now_s(self)
+        jump = self.time_base.observe(now, clock_kind(self))
+        if jump is not None:
+            self._epoch_started(jump[0], jump[1], now)
+
+    def _save_if_due(self, s: dict | None = None) -> None:
+        why = self.time_base.due()
+        if why is not None:
+            self.save_checkpoint(s, why)
+
+    def _steady_tick(self) -> None:
+        self._observe_clock()
+        self._save_if_due()
+
     def state(self) -> dict:
+        clock = dict(self.clock_counts, epoch_warnings_held=self._jump_warnings.held_total)
         if self.learner is None:
             return {"robot": self.robot_id, "stamp": self.t, "algorithm": self.kind, "matrix": [],
-                    "detail": {"policy": getattr(self.policy, "mapping", {})}}
-        return self.learner.state_dict(max(self.t, self.learner.stamp))
+                    "detail": {"policy": getattr(self.policy, "mapping", {}), "clock": clock}}
+        s = self.learner.state_dict(max(self.t, self.learner.stamp))
+        s["detail"]["clock"] = clock
+        return s
 
     def publish_state(self):
-        now = self.get_clock().now().nanoseconds * 1e-9
-        self.t = max(self.t, now)
+        self._observe_clock()
         if self.learner is not None:
             for ev in self.learner.drain_events():
                 self.event_pub.publish(String(data=codec.encode("experiment_event", ev)))
         s = self.state()
         self.state_pub.publish(String(data=codec.encode("learner_state", s)))
-        if self.checkpoint_period > 0 and self.t - self._saved_t >= self.checkpoint_period - 1e-9:
-            self.save_checkpoint(s)
+        self._save_if_due(s)
 
-    def save_checkpoint(self, s: dict | None = None) -> bool:
+    def save_checkpoint(self, s: dict | None = None, why: str | None = None) -> bool:
         """Write the checkpoint now (never raises; see checkpoint.Writer)."""
         if not self.checkpoint or self.learner is None:
             return False
         s = s or self.state()
-        if self.writer.save(checkpoint.stamped(s, self.robot_id, self.kind, self.params_hash)):
-            self._saved_t = self.t
-            return True
-        return False
+        ok = self.writer.save(checkpoint.stamped(s, self.robot_id, self.kind, self.params_hash))
+        self.time_base.saved(ok, why)
+        return ok
 
     def final_save(self) -> None:
         """The last checkpoint, stamped with the last known time; needs no live ROS context."""
@@ -139,7 +183,7 @@ class ForageLearnerNode(Node):
             return
         self._final_saved = True
         try:
-            self.t = max(self.t, self.get_clock().now().nanoseconds * 1e-9)
+            self.time_base.observe(now_s(self), clock_kind(self))
         except Exception:  # noqa: BLE001 - a clock on a dead context: keep the last time seen
             pass
         self.save_checkpoint()

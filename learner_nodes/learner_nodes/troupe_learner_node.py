@@ -8,6 +8,9 @@ objects the headless experiments use. This node only converts messages:
 - follower: ``radio/rx`` ``signal`` packet -> ``Follower.choose`` -> ``troupe/action``;
 - both: ``reinforcement`` (Int8, +1 / -1) -> ``reinforce`` (reward 1 / 0) of the last choice,
   then ``learner/state`` (latched) and ``learner/events``.
+
+It checkpoints after every update (so no clock can stop its saves) and on every stop; ``use_sim_time`` cannot
+change while it runs (read-only: :func:`msgs_json.node_clock.pin_use_sim_time`).
 """
 from __future__ import annotations
 
@@ -21,6 +24,7 @@ from std_msgs.msg import Int8, String, UInt8, UInt8MultiArray
 from learner_nodes import checkpoint
 from learner_nodes.interval_estimation import DENOMINATORS, TIE_RULES
 from learner_nodes.language import LEADER_KINDS, PRIORS, Config, Follower, Leader
+from msgs_json.node_clock import pin_use_sim_time
 from msgs_json import codec, qos, radio, topics
 from msgs_json.clock_guard import ClockGuard
 from msgs_json.params import Param, declare_params
@@ -121,6 +125,7 @@ class TroupeLearnerNode(Node):
                                                    **({"compose": list(self.comps)} if self.comps else {})})
         self.writer = checkpoint.Writer(p["checkpoint"], self.get_logger())
         self.clock_guard = ClockGuard(self)  # refuses /clock stamps rclpy cannot hold
+        pin_use_sim_time(self)  # read-only: a use_sim_time change would drop the guard's subscription
         self._restore()
         self.action_pub = self.create_publisher(UInt8, topics.TROUPE_ACTION, qos.COMMAND)
         self.state_pub = self.create_publisher(String, topics.LEARNER_STATE, qos.LATCHED)

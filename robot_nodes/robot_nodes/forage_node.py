@@ -29,6 +29,7 @@ from std_msgs.msg import String, UInt32, UInt8MultiArray
 from learner_nodes.social_learner_node import ForageLearnerNode
 from msgs_json import codec, qos, topics
 from msgs_json.clock_guard import ClockGuard
+from msgs_json.node_clock import pin_use_sim_time
 from msgs_json.codec import PayloadError
 from msgs_json.drops import GapCounter
 from msgs_json.epoch import JumpDetector
@@ -162,6 +163,7 @@ class ForageBehaviourNode(Node):
     # ---- epochs: a restarted simulator or a clock that jumped ------------------------------------------
     def _watch_epochs(self) -> None:
         self.clock_guard = ClockGuard(self)
+        pin_use_sim_time(self)  # fixed while it runs: a change would also drop the /clock guard
         self.stamp_jumps = JumpDetector()
         self.sim_epoch: int | None = None
         self.epoch_pending: str | None = None

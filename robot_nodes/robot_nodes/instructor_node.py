@@ -9,6 +9,7 @@ When the troupe has converged (or after ``max_iterations``) it writes its summar
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 
@@ -19,11 +20,24 @@ from std_msgs.msg import Header, Int8, String, UInt8, UInt8MultiArray
 
 from learner_nodes.language import Config, ConvergenceTracker, InputSource, Task
 from msgs_json import codec, qos, radio, topics
+from msgs_json.params import Param, declare_params
 from msgs_json.rosutil import acknowledged
 from robot_nodes.troupe import MOTIONS, InstructorCore, InstructorSchedule
 from msgs_json.conversions import yaw_of
 from msgs_json.seeding import master_seed
 
+
+#: the instructor's parameters (read-only); ``socbots instructor``'s options are their defaults, so ``-p`` and a
+#: params file win over them, as for every node (--bootstrap and --compose shape the run and stay options)
+PARAMETERS = {
+    "size": Param(2, "language size k (inputs = signals = actions)", min=2, max=6),
+    "members": Param(2, "troupe size, the leader robot_1 included", min=2, max=4),
+    "seed": Param(0, "master seed of the inputs", min=0),
+    "max_iterations": Param(200, "stop after this many iterations", min=1),
+    "summary": Param("", "write the result here as JSON: at the end, or what it has when stopped ('' = none)"),
+    "lockstep": Param(False, "answer every tick on /instructor/tick, for a lockstep simulator with "
+                      "lockstep_instructor"),
+}
 
 #: how far ahead of the node's clock a ground truth may be stamped, s (the clock comes at most 100 Hz wall and can
 #: lag the ticks by a few at a high real-time factor)
@@ -35,6 +49,11 @@ class InstructorNode(Node):
                  summary: str = "", bootstrap=None, compose: tuple[int, int] | None = None, lockstep: bool = False,
                  **kwargs):
         super().__init__("instructor", **kwargs)
+        given = {"size": size, "members": members, "seed": seed, "max_iterations": max_iterations,
+                 "summary": summary, "lockstep": bool(lockstep)}
+        p = declare_params(self, {k: dataclasses.replace(spec, default=given[k]) for k, spec in PARAMETERS.items()})
+        size, members, seed, max_iterations = p["size"], p["members"], p["seed"], p["max_iterations"]
+        summary, lockstep = p["summary"], p["lockstep"]
         cfg = Config()
         self.compose = compose  # (D, S): inputs and actions are the D*S (direction, speed band) combinations
         self.names = [m[0] for m in MOTIONS]

@@ -12,6 +12,7 @@ from std_msgs.msg import String, UInt8MultiArray
 
 from msgs_json import codec, qos, radio, topics
 from msgs_json.clock_guard import ClockGuard
+from msgs_json.node_clock import pin_use_sim_time
 from msgs_json.epoch import JumpDetector
 from msgs_json.codec import PayloadError
 from msgs_json.params import Param, declare_params
@@ -41,6 +42,7 @@ class PatternNode(Node):
         self.next_beacon = 0.0
         self.rejected = 0
         self.clock_guard = ClockGuard(self)  # refuses /clock stamps rclpy cannot hold
+        pin_use_sim_time(self)  # fixed while it runs: a change would also drop the /clock guard
         self.stamp_jumps = JumpDetector()  # a restarted simulator: the beacon timer restarts
         self.silence = SensorSilence(robot_id, self.get_logger())  # says so when no bundle comes (wall clock)
         self.create_timer(POLL_S, self.silence.poll, clock=Clock(clock_type=ClockType.STEADY_TIME))

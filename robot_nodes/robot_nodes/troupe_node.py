@@ -30,6 +30,7 @@ from std_msgs.msg import String, UInt8
 from learner_nodes.troupe_learner_node import TroupeLearnerNode, parse_compose
 from msgs_json import codec, qos, topics
 from msgs_json.clock_guard import ClockGuard
+from msgs_json.node_clock import pin_use_sim_time
 from msgs_json.conversions import diagnostics
 from msgs_json.epoch import JumpDetector
 from msgs_json.codec import PayloadError
@@ -64,6 +65,7 @@ class TroupeBehaviourNode(Node):
         self.t = 0.0
         self.rejected = 0
         self.clock_guard = ClockGuard(self)  # refuses /clock stamps rclpy cannot hold
+        pin_use_sim_time(self)  # fixed while it runs: a change would also drop the /clock guard
         self.stamp_jumps = JumpDetector()  # a restarted simulator: the motion under way is dropped
         self.cmd = self.create_publisher(TwistStamped, topics.CMD_VEL, qos.COMMAND)
         self.answer = LockstepAnswer(self.cmd, robot_id)  # each cmd_vel stamped with the tick it answers

@@ -4,6 +4,12 @@ Each trial is a whole graph (the simulator and four robot processes, lockstep, a
 machine allows), run one after another. Per trial the learners' states, as the robots published
 them, give the same measures as a headless trial (``forage_run.group_learning``): whether the
 team converged, the policy fraction over time, and when each rule was learned.
+
+A trial that fails (its graph did not run to the end, or its learners' states are unusable: a robot without a
+state, one missing what the measures need, see ``monitor.learner_state_problem``) is reported on stderr with its
+reason and its logs, listed under ``failed_trials`` in the result, and left out of the measures; the other trials
+still run (unless the command was interrupted). The command then exits 1, after writing
+``learn_ros_<function>.json`` for every function with a trial that succeeded.
 """
 from __future__ import annotations
 
@@ -44,8 +50,11 @@ def _run(args, hosts: str) -> int:
     out_dir = Path(trials_dir(args))
     results = {}
     w0 = time.perf_counter()
+    failed_any = interrupted = False
     for fn in fns:
-        trials, graph_counts = [], []
+        if interrupted:
+            break
+        trials, graph_counts, failed = [], [], []
         for i in range(args.trials):
             seed = args.seed + i
             trial_dir = out_dir / f"{fn}_seed{seed}"
@@ -56,34 +65,75 @@ def _run(args, hosts: str) -> int:
                                                  quiet=args.quiet, ros_args=tuple(getattr(args, "ros_args", None) or ()),
                                                  hosts=hosts))
             summ, _ = graph_trial(cfg, quiet=args.quiet)
-            if not summ["ok"]:
-                print(f"forage learn --ros: trial {fn} seed {seed} failed ({summ['state']}); logs in "
-                      f"{summ['output']}/logs", file=sys.stderr)
-                return 1
-            states = summ["learner_states"]
-            learned = {rid: st["learned"] for rid, st in states.items()}
-            fractions = {rid: st["detail"]["policy_fraction"] for rid, st in states.items()}
-            curve = learning_curve(states, summ["sim_seconds"], args.record_every)
-            trial = {"mode": fn, "seed": seed, "minutes": args.minutes, "sim_s": summ["sim_seconds"],
-                     "wall_s": summ["wall_seconds"], "real_time_factor": summ["real_time_factor"],
-                     "pucks_home": summ["pucks_at_home"], "n_pucks": summ["pucks"],
-                     "curve": curve,
-                     "robots": {rid: {"learned": learned[rid], "policy_fraction": fractions[rid],
-                                      "matrix": states[rid]["matrix"]} for rid in states},
-                     **group_learning(learned, fractions)}
+            why = (f"its graph did not run to the end ({summ['state']})" if not summ["ok"]
+                   else unusable_states(summ.get("learner_states") or {}, cfg.n_robots))
+            trial = None
+            if why is None:
+                try:
+                    trial = _trial(fn, seed, args, summ, group_learning)
+                except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+                    why = f"its learners' states are unusable ({type(exc).__name__}: {exc})"
+            if trial is None:
+                failed_any = True
+                failed.append({"seed": seed, "reason": why, "output": summ.get("output")})
+                print(f"forage learn --ros: trial {fn} seed {seed} failed: {why}; left out of the measures; logs "
+                      f"in {summ.get('output')}/logs", file=sys.stderr)
+                if summ.get("state") == "interrupted":  # Ctrl-C / SIGTERM: no further trial
+                    interrupted = True
+                    break
+                continue
             trials.append(trial)
             graph_counts.append(_graph_counts(summ, seed))
             if not args.quiet:
                 print(f"{fn} seed {seed}: converged {trial['converged']}, policy fraction "
                       f"{trial['policy_fraction']:.2f}, {trial['wall_s']:.0f} s wall", file=sys.stderr)
+        if not trials:
+            print(f"forage learn --ros: no trial of {fn} succeeded ({len(failed)} failed); no learn_ros_{fn}.json",
+                  file=sys.stderr)
+            continue
         res = learn_result(fn, trials, args, ros=True)
         res["graph"] = {"hosts": args.hosts if hosts else 0, "link": _link(args) if hosts else None,
                         "trials": graph_counts}
+        if failed:
+            res["failed_trials"] = failed
         results[fn] = res
         if args.out:
             Path(args.out).mkdir(parents=True, exist_ok=True)
             (Path(args.out) / f"learn_ros_{fn}.json").write_text(json.dumps(res, indent=1))
-    return emit_learn(results, fns, args.json, round(time.perf_counter() - w0, 1), ros=True)
+    done = [fn for fn in fns if fn in results]
+    rc = emit_learn(results, done, args.json, round(time.perf_counter() - w0, 1), ros=True) if done else 1
+    return 1 if failed_any else rc
+
+
+def unusable_states(states: dict, n_robots: int) -> str | None:
+    """Why a trial's learner states (``robot_<id>`` -> state) cannot give its measures, or None."""
+    from learner_nodes.social import ALGORITHM
+    from socbots_tools.monitor import learner_state_problem
+    problems = []
+    for rid in range(1, n_robots + 1):
+        st = states.get(f"robot_{rid}")
+        why = "no learner state" if st is None else learner_state_problem(st, rid, ALGORITHM)
+        if why:
+            problems.append(f"robot_{rid}: {why}")
+    extra = sorted(set(states) - {f"robot_{rid}" for rid in range(1, n_robots + 1)})
+    if extra:
+        problems.append(f"states of robots not in the trial: {', '.join(extra)}")
+    return f"its learners' states are unusable ({'; '.join(problems)})" if problems else None
+
+
+def _trial(fn: str, seed: int, args, summ: dict, group_learning) -> dict:
+    """One trial's measures from its summary (raises on states that lack what they need)."""
+    states = summ["learner_states"]
+    learned = {rid: st["learned"] for rid, st in states.items()}
+    fractions = {rid: st["detail"]["policy_fraction"] for rid, st in states.items()}
+    curve = learning_curve(states, summ["sim_seconds"], args.record_every)
+    return {"mode": fn, "seed": seed, "minutes": args.minutes, "sim_s": summ["sim_seconds"],
+            "wall_s": summ["wall_seconds"], "real_time_factor": summ["real_time_factor"],
+            "pucks_home": summ["pucks_at_home"], "n_pucks": summ["pucks"],
+            "curve": curve,
+            "robots": {rid: {"learned": learned[rid], "policy_fraction": fractions[rid],
+                             "matrix": states[rid]["matrix"]} for rid in states},
+            **group_learning(learned, fractions)}
 
 
 def trials_dir(args) -> str:

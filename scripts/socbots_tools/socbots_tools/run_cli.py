@@ -66,8 +66,8 @@ def graph_trial(cfg: TrialConfig, quiet: bool = False) -> tuple[dict, object]:
               f"{cfg.minutes:g} simulated minutes, {'lockstep' if g.lockstep else 'free-running'}, "
               f"rtf {g.rtf}; logs in {out / 'logs'}", file=sys.stderr)
 
-    from socbots_tools.monitor import Monitor
-    mon = Monitor(cfg.n_robots)
+    from socbots_tools.monitor import Monitor, expected_algorithm
+    mon = Monitor(cfg.n_robots, algorithm=expected_algorithm(cfg.mode))
     bar = None
     if not quiet and not g.quiet:
         from tqdm import tqdm
@@ -106,7 +106,8 @@ def graph_trial(cfg: TrialConfig, quiet: bool = False) -> tuple[dict, object]:
         "sim_seconds": sim_summary.get("sim_seconds", mon.sim_time), "wall_seconds": round(wall, 2),
         "real_time_factor": sim_summary.get("real_time_factor"),
         "pucks_at_home": sim_summary.get("pucks_at_home", mon.pucks_home()), "pucks": mon.n_pucks(),
-        "learners": mon.learner_summary(), "learner_states": mon.learners, "exit_codes": codes, "output": str(out),
+        "learners": mon.learner_summary(), "learner_states": mon.learners,
+        "rejected_learner_states": dict(mon.rejected_learner_states), "exit_codes": codes, "output": str(out),
     }
     picture = None
     if mon.world is not None:
