@@ -57,4 +57,13 @@ CLOCK = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 
-__all__ = ["SENSOR_PUBLISH", "SENSOR", "TF", "COMMAND", "EVENT", "LATCHED", "CLOCK", "qos_profile_sensor_data"]
+# socbots replay's /clock: RELIABLE as the simulator's, deeper than its depth 1 so that a fast replay loses none
+CLOCK_REPLAY = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+__all__ = ["SENSOR_PUBLISH", "SENSOR", "TF", "COMMAND", "EVENT", "LATCHED", "CLOCK", "CLOCK_REPLAY",
+           "qos_profile_sensor_data"]

@@ -321,10 +321,8 @@ def replay(bag: B.Bag, topics: list[str], rate: float, start_ns: int | None, sto
         clock_pub = None
         if clock:
             from rosgraph_msgs.msg import Clock
-            # RELIABLE as the simulator's /clock; deeper than its depth 1 so a fast replay loses none
-            clock_pub = node.create_publisher(Clock, B.CLOCK_TOPIC, QoSProfile(
-                history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                durability=DurabilityPolicy.VOLATILE))
+            from msgs_json import qos
+            clock_pub = node.create_publisher(Clock, B.CLOCK_TOPIC, qos.CLOCK_REPLAY)
         deadline = time.monotonic() + wait_timeout_s
         for t in wait_for:
             # the graph seeing a subscriber is not enough: until this topic's publisher has matched it, what is
