@@ -247,3 +247,19 @@ def test_a_forged_clock_flood_over_dds_leaves_periodic_checkpoints_and_throttled
     assert 1 <= jumped <= elapsed + 3, f"{jumped} 'clock jumped' warnings in {elapsed:.1f} s of a flood"
     assert clock_counts()["epoch_warnings_held"] > 0, clock_counts()
     assert bot.alive() and "Traceback" not in bot.output(), bot.describe()
+
+
+def test_a_troupe_learner_ignores_a_reinforcement_of_zero_and_the_next_real_one_still_counts(context):
+    """The instructor's channel carries +1 or -1; a 0 (forged, or a bug) used to count as a failure."""
+    from std_msgs.msg import Int8
+    from learner_nodes.troupe_learner_node import TroupeLearnerNode
+    node = TroupeLearnerNode(2, "follower", context=context)
+    try:
+        node.last = (0, 1)  # a choice waiting for its reinforcement (signal 0 -> action 1)
+        node.on_reinforcement(Int8(data=0))
+        assert node.rejected == 1 and node.updates == 0 and node.last == (0, 1), \
+            f"a 0 was taken: rejected {node.rejected}, updates {node.updates}, last {node.last}"
+        node.on_reinforcement(Int8(data=1))
+        assert node.updates == 1 and node.last is None, "the real reinforcement after it was not applied"
+    finally:
+        node.destroy_node()

@@ -210,6 +210,8 @@ class TroupeLearnerNode(Node):
 
     @_counts_as("reinforcement")
     def on_reinforcement(self, msg: Int8):
+        if int(msg.data) == 0:  # the channel carries +1 or -1: a 0 says neither (the last choice waits for one that does)
+            return self._bad("reinforcement 0 is neither success (+1) nor failure (-1); ignored")
         if self.last is None:
             return  # nothing chosen since the last reinforcement (e.g. the signal was lost)
         reward = 1 if int(msg.data) > 0 else 0
