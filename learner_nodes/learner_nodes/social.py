@@ -32,7 +32,7 @@ All times are simulated seconds.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, field, fields
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -71,26 +71,40 @@ class Policy(Protocol):
     def observe(self, condition: str, behaviour: str, t: float) -> None: ...
 
 
+def ranged(default, lo: float | None, hi: float | None = None):
+    """A dataclass field with the allowed range [lo, hi] (None: an open end) that its ROS parameter declares
+    (:func:`msgs_json.params.dataclass_specs`); the dataclass itself does not check it."""
+    return field(default=default, metadata={"range": (lo, hi)})
+
+
+def one_of(default: str, choices: tuple[str, ...]):
+    """A string field that takes one of ``choices``: its ROS parameter's choices and ``__post_init__``'s check."""
+    return field(default=default, metadata={"choices": choices})
+
+
 @dataclass
 class SocialLearnerParams:
-    """Every constant of the learner. Magnitudes are integer matrix units."""
+    """Every constant of the learner. Magnitudes are integer matrix units.
 
-    reinforcement: str = "A_dov"          # reinforcement function: A_d, A_do or A_dov
-    m: int = 10                           # direct reward for progress (> 0)
-    n: int = -10                          # direct punishment for regress (< 0)
-    o: int = 10                           # observational reward (> 0)
-    v: int = 10                           # vicarious reward (> 0)
-    w: int = -10                          # vicarious punishment (< 0)
-    alpha: float | None = None            # weight of D; None: DEFAULT_WEIGHTS[reinforcement]
-    beta: float | None = None             # weight of O
-    gamma: float | None = None            # weight of V
-    p_observed: float = 0.30              # selection: recently observed behaviour
-    p_untried: float = 0.30               # selection: untried behaviour
-    p_best: float = 0.35                  # selection: best behaviour
-    p_random: float = 0.05                # selection: random behaviour
-    observation_expiry_s: float = 60.0    # an observation older than this is forgotten, s
-    self_recent_s: float = 60.0           # no O if the robot did b under c this recently, s
-    stability_window_s: float = 120.0     # a rule is learned once correct for this long, s
+    Each number's allowed range and the function's choices are in its field's metadata: the ROS parameter refuses
+    anything else at start; ``__post_init__`` checks what ties fields together (the weights, the probabilities)."""
+
+    reinforcement: str = one_of("A_dov", REINFORCEMENT_FUNCTIONS)  # reinforcement function: A_d, A_do or A_dov
+    m: int = ranged(10, 1)                # direct reward for progress (> 0)
+    n: int = ranged(-10, None, -1)        # direct punishment for regress (< 0)
+    o: int = ranged(10, 1)                # observational reward (> 0)
+    v: int = ranged(10, 1)                # vicarious reward (> 0)
+    w: int = ranged(-10, None, -1)        # vicarious punishment (< 0)
+    alpha: float | None = ranged(None, 0.0, 1.0)  # weight of D; None: DEFAULT_WEIGHTS[reinforcement]
+    beta: float | None = ranged(None, 0.0, 1.0)   # weight of O
+    gamma: float | None = ranged(None, 0.0, 1.0)  # weight of V
+    p_observed: float = ranged(0.30, 0.0, 1.0)  # selection: recently observed behaviour
+    p_untried: float = ranged(0.30, 0.0, 1.0)   # selection: untried behaviour
+    p_best: float = ranged(0.35, 0.0, 1.0)      # selection: best behaviour
+    p_random: float = ranged(0.05, 0.0, 1.0)    # selection: random behaviour
+    observation_expiry_s: float = ranged(60.0, 0.0)  # an observation older than this is forgotten, s
+    self_recent_s: float = ranged(60.0, 0.0)    # no O if the robot did b under c this recently, s
+    stability_window_s: float = ranged(120.0, 0.0)  # a rule is learned once correct for this long, s
 
     def __post_init__(self):
         if self.reinforcement not in REINFORCEMENT_FUNCTIONS:

@@ -46,12 +46,12 @@ shrinks by more than ``progress_eps_m``, - when it grows by more).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from enum import StrEnum
 
 import numpy as np
 
-from learner_nodes.social import CONDITIONS, Policy
+from learner_nodes.social import CONDITIONS, Policy, one_of, ranged
 from msgs_json.radio import RadioPacketError
 from msgs_json import forage_radio as sr
 from msgs_json.geometry import wrap_angle
@@ -74,111 +74,135 @@ class State(StrEnum):
     SLEEP = "sleep"
 
 
+#: the values each string option of :class:`ForagingParams` takes (its parameter's choices and its own check)
+YIELD_UNTIL = ("range", "interfere")
+BROADCAST_LOCATION = ("own", "food")
+STORE_RECORDS = ("chosen", "heard")
+STORE_LOCATIONS = ("puck", "any")
+VICARIOUS_TARGET = ("interaction", "peer", "own")
+#: "> 0" for a quantity that zero or less makes meaningless (a speed, a turn rate, a gain, a length the controller
+#: divides by, the day): parameter ranges are closed, so its range starts here, 1e-3 of the unit (1 mm, 1 mm/s, ...)
+MIN_POSITIVE = 1e-3
+RADIO_MIN_PERIOD_S = 1.0  # the R2 radio: at most 1 packet/s
+
+
+def nonneg(default: float):
+    """A field in [0, inf): a duration, a distance or a threshold (0: off or at once), a gain."""
+    return ranged(default, 0.0)
+
+
+def positive(default: float):
+    """A field that must be > 0: in [MIN_POSITIVE, inf)."""
+    return ranged(default, MIN_POSITIVE)
+
+
 @dataclass
 class ForagingParams:
-    """Every constant of the controller, SI units. Arena facts the robot is told at start come first."""
+    """Every constant of the controller, SI units. Arena facts the robot is told at start come first.
+
+    Each number's allowed range and each option's choices are in its field's metadata: the ROS parameter refuses
+    anything else at start (README, "Robot parameters")."""
 
     home: tuple[float, float, float, float] = (0.0, 0.0, 1.2, 1.2)  # home region x0, y0, x1, y1, m
     arena: tuple[float, float] = (4.5, 3.6)   # arena width, height, m (for clamping targets)
-    day_length_s: float = 300.0               # day length, s (told at start; the robot uses its clock)
-    night_length_s: float = 60.0              # night length, s (0: always day)
-    wheel_base_m: float = 0.26                # for odometry between fixes, m
-    robot_radius_m: float = 0.15              # base radius, m
+    day_length_s: float = positive(300.0)     # day length, s (told at start; the robot uses its clock)
+    night_length_s: float = nonneg(60.0)      # night length, s (0: always day)
+    wheel_base_m: float = positive(0.26)      # for odometry between fixes, m
+    robot_radius_m: float = positive(0.15)    # base radius, m
     # motion
-    v_cruise: float = 0.22                    # wandering/homing speed, m/s
-    v_slow: float = 0.06                      # approach/avoid speed, m/s
-    w_max: float = 1.4                        # turn rate limit, rad/s
-    k_heading: float = 2.0                    # heading gain, rad/s per rad
-    wander_turn: float = 0.6                  # max random turn rate while wandering, rad/s
-    wander_change_s: float = 2.0              # how often the wander turn is redrawn, s
-    ir_avoid_m: float = 0.22                  # top-IR range that triggers avoidance, m
-    ir_slow_m: float = 0.32                   # top-IR range that slows the robot, m
-    bump_backoff_s: float = 0.8               # backing up after a bump (unless bump_backoff_m), a failed grasp, 2x a stall, s
-    bump_backoff_m: float = 0.0               # if > 0: a front bump backs the robot up this far instead, m
+    v_cruise: float = positive(0.22)          # wandering/homing speed, m/s
+    v_slow: float = positive(0.06)            # approach/avoid speed, m/s
+    w_max: float = positive(1.4)              # turn rate limit, rad/s
+    k_heading: float = positive(2.0)          # heading gain, rad/s per rad
+    wander_turn: float = nonneg(0.6)          # max random turn rate while wandering, rad/s
+    wander_change_s: float = nonneg(2.0)      # how often the wander turn is redrawn, s
+    ir_avoid_m: float = nonneg(0.22)          # top-IR range that triggers avoidance, m
+    ir_slow_m: float = nonneg(0.32)           # top-IR range that slows the robot, m
+    bump_backoff_s: float = nonneg(0.8)       # backing up after a bump (unless bump_backoff_m), a failed grasp, 2x a stall, s
+    bump_backoff_m: float = nonneg(0.0)       # if > 0: a front bump backs the robot up this far instead, m
     #                                           (0.22, clearing the IR avoid range, was measured: no gain; README)
-    stuck_s: float = 6.0                      # no displacement for this long while driving: escape, s
-    avoid_commit_s: float = 0.0               # after an IR avoidance turn, drive straight on this long (go round), s
+    stuck_s: float = nonneg(6.0)              # no displacement for this long while driving: escape, s
+    avoid_commit_s: float = nonneg(0.0)       # after an IR avoidance turn, drive straight on this long (go round), s
     #                                           (0: the goal or the wander steers the robot back at once; preset
     #                                           "interference": 1.5)
-    ir_latency_s: float = 0.0                 # reaction latency: IR avoidance acts on the top ring as read this long ago, s
+    ir_latency_s: float = nonneg(0.0)         # reaction latency: IR avoidance acts on the top ring as read this long ago, s
     #                                           (IR sampling + control loop of the R2; the paper gives no figure;
     #                                           preset "interference": 0.3)
     # pucks
-    puck_detect_m: float = 0.16               # tip-IR range that signals a puck ahead, m
-    finger_length_m: float = 0.11             # gripper tips ahead of the base front (top IR ring), m
-    puck_margin_m: float = 0.08               # top IR must be clear this much beyond the tip reading, m
-    approach_cooldown_s: float = 3.0          # no new approach for this long after a failed one, s
-    pickup_timeout_s: float = 3.0             # give up a grasp after, s
-    approach_timeout_s: float = 6.0           # give up an approach after, s
-    hold_force_n: float = 1.0                 # finger force above which a puck is held, N
-    drop_backoff_s: float = 2.0               # reverse after a drop, s
-    drop_timeout_s: float = 4.0               # give up a drop that the gripper does not confirm after, s
-    backoff_speed_factor: float = 1.5         # reverse at this times v_slow while backing off (drop, bump)
-    drop_turn_s: float = 2.0                  # turn after backing off, s
-    home_margin_m: float = 0.25               # drop/sleep this far inside the home region, m
-    goto_radius_m: float = 0.35               # a stored location is reached within this, m
-    goto_timeout_s: float = 40.0              # give up a stored location after, s
-    local_search_s: float = 30.0              # search around a reached stored location for, s
-    local_search_radius_m: float = 0.6        # ... staying within this of it, m
-    local_search_turn_gain: float = 2.0       # ... with the wander turn rate times this
-    local_search_speed: float = 0.6           # ... at this fraction of the cruise speed
+    puck_detect_m: float = nonneg(0.16)       # tip-IR range that signals a puck ahead, m
+    finger_length_m: float = nonneg(0.11)     # gripper tips ahead of the base front (top IR ring), m
+    puck_margin_m: float = nonneg(0.08)       # top IR must be clear this much beyond the tip reading, m
+    approach_cooldown_s: float = nonneg(3.0)  # no new approach for this long after a failed one, s
+    pickup_timeout_s: float = nonneg(3.0)     # give up a grasp after, s
+    approach_timeout_s: float = nonneg(6.0)   # give up an approach after, s
+    hold_force_n: float = nonneg(1.0)         # finger force above which a puck is held, N
+    drop_backoff_s: float = nonneg(2.0)       # reverse after a drop, s
+    drop_timeout_s: float = nonneg(4.0)       # give up a drop that the gripper does not confirm after, s
+    backoff_speed_factor: float = positive(1.5)  # reverse at this times v_slow while backing off (drop, bump)
+    drop_turn_s: float = nonneg(2.0)          # turn after backing off, s
+    home_margin_m: float = nonneg(0.25)       # drop/sleep this far inside the home region, m
+    goto_radius_m: float = nonneg(0.35)       # a stored location is reached within this, m
+    goto_timeout_s: float = nonneg(40.0)      # give up a stored location after, s
+    local_search_s: float = nonneg(30.0)      # search around a reached stored location for, s
+    local_search_radius_m: float = nonneg(0.6)  # ... staying within this of it, m
+    local_search_turn_gain: float = nonneg(2.0)  # ... with the wander turn rate times this
+    local_search_speed: float = ranged(0.6, MIN_POSITIVE, 1.0)  # ... at this fraction of the cruise speed
     local_search_on_goto_approach: bool = True  # a puck met on the way to a stored location starts the local search too
     # social conditions
-    sigma_observe: float = 1.2                # observing range (centre distance), m
-    sigma_interfere: float = 0.6              # interference range (centre distance), m
-    moving_speed: float = 0.04                # "moving" flag threshold on the speed, m/s
+    sigma_observe: float = positive(1.2)      # observing range (centre distance), m
+    sigma_interfere: float = positive(0.6)    # interference range (centre distance), m
+    moving_speed: float = nonneg(0.04)        # "moving" flag threshold on the speed, m/s
     moving_toward: bool = False               # conditions: a peer is "moving" only while it comes toward me at > moving_speed
     #                                           (its displacement between its last two radio positions, projected on
     #                                           the line to me; a peer moving away or across counts as stopped: it is
     #                                           not coming into my path. Measured: no gain, analysis.md)
-    peer_timeout_s: float = 3.0               # forget a peer not heard from for, s
-    condition_refractory_s: float = 8.0       # same condition with the same peer not re-fired within, s
+    peer_timeout_s: float = nonneg(3.0)       # forget a peer not heard from for, s
+    condition_refractory_s: float = nonneg(8.0)  # same condition with the same peer not re-fired within, s
     social_at_night: bool = False             # social conditions while going home / asleep at night
     # social behaviours and credit
-    yield_max_s: float = 5.0                  # longest yield, s
-    yield_min_s: float = 2.0                  # a yield stops the robot at least this long (no peer involved: this long), s
-    yield_until: str = "range"                # yield until the peer leaves the "range" it fired in, or "interfere" range
-    act_s: float = 5.0                        # proceed/broadcast/store: dispersion suppressed for, s
-    credit_window_s: float = 10.0             # direct reinforcement goes to the last social behaviour for, s
-    progress_period_s: float = 1.0            # distance-progress estimator period, s
-    progress_eps_m: float = 0.05              # distance change counted as progress/regress, m
+    yield_max_s: float = nonneg(5.0)          # longest yield, s
+    yield_min_s: float = nonneg(2.0)          # a yield stops the robot at least this long (no peer involved: this long), s
+    yield_until: str = one_of("range", YIELD_UNTIL)  # yield until the peer leaves the "range" it fired in, or "interfere" range
+    act_s: float = nonneg(5.0)                # proceed/broadcast/store: dispersion suppressed for, s
+    credit_window_s: float = nonneg(10.0)     # direct reinforcement goes to the last social behaviour for, s
+    progress_period_s: float = nonneg(1.0)    # distance-progress estimator period, s
+    progress_eps_m: float = nonneg(0.05)      # distance change counted as progress/regress, m
     bump_regress: bool = True                 # a bump is a regress signal
-    food_memory_s: float = 120.0              # broadcast_location "food": how long a found puck location is worth sending, s
-    broadcast_location: str = "own"           # what broadcast sends: "own" position estimate, or "food" last found (else own)
-    store_records: str = "chosen"             # observations for imitation: only when store is "chosen", or every report "heard"
+    food_memory_s: float = nonneg(120.0)      # broadcast_location "food": how long a found puck location is worth sending, s
+    broadcast_location: str = one_of(  # what broadcast sends: "own" position estimate, or "food" last found (else own)
+        "own", BROADCAST_LOCATION)
+    store_records: str = one_of(  # observations for imitation: only when store is "chosen", or every report "heard"
+        "chosen", STORE_RECORDS)
     store_without_peer: bool = True           # store with no peer involved keeps the latest message heard from anyone
-    message_memory_s: float = 30.0            # store keeps a peer's puck message only if it was heard this recently, s
+    message_memory_s: float = nonneg(30.0)    # store keeps a peer's puck message only if it was heard this recently, s
     store_dedup: bool = True                  # a puck message stored once is not stored (and credited) again
-    store_locations: str = "puck"             # what a store keeps as the next trip's goal: a "puck" message's location
+    store_locations: str = one_of(  # what a store keeps as the next trip's goal: a "puck" message's location
+        "puck", STORE_LOCATIONS)
     #                                           only, or "any" message's (a beacon's: where its sender was)
-    vicarious_target: str = "interaction"     # V: "interaction" (a peer's progress/regress while I interact with it, to my
+    vicarious_target: str = one_of(  # V: "interaction" (a peer's progress/regress while I interact with it, to my
+        "interaction", VICARIOUS_TARGET)
     #                                           own behaviour), "peer" (a peer's episode report, to A(peer's c, peer's b)),
     #                                           "own" (a peer's episode report, to my own behaviour with that peer)
-    vicarious_window_s: float = 20.0          # "interaction"/"own": my episode with that peer must have begun this recently, s
-    vicarious_after_s: float = 5.0            # "interaction": a peer's signals still count this long after the episode, s
+    vicarious_window_s: float = nonneg(20.0)  # "interaction"/"own": my episode with that peer must have begun this recently, s
+    vicarious_after_s: float = nonneg(5.0)    # "interaction": a peer's signals still count this long after the episode, s
     info_credit: bool = True                  # a used stored location credits store (D) and its broadcaster (V, by radio)
     imitation_credit: bool = True             # an imitated behaviour's net outcome credits the store that recorded it (D)
-    imitation_window_s: float = 60.0          # a recorded observation can earn that credit for this long, s
+    imitation_window_s: float = nonneg(60.0)  # a recorded observation can earn that credit for this long, s
     # radio
-    radio_period_s: float = 1.0               # at most one packet per this, s (the world enforces 1 Hz)
-    radio_margin_s: float = 0.001             # slack against float time, s
+    radio_period_s: float = ranged(1.0, RADIO_MIN_PERIOD_S)  # at most one packet per this, s (the world enforces 1 Hz)
+    radio_margin_s: float = nonneg(0.001)     # slack against float time, s
 
     def __post_init__(self):
-        if self.vicarious_target not in ("interaction", "peer", "own"):
-            raise ValueError(f"vicarious_target must be 'interaction', 'peer' or 'own', got {self.vicarious_target!r}")
-        if self.broadcast_location not in ("own", "food"):
-            raise ValueError(f"broadcast_location must be 'own' or 'food', got {self.broadcast_location!r}")
-        if self.yield_until not in ("range", "interfere"):
-            raise ValueError(f"yield_until must be 'range' or 'interfere', got {self.yield_until!r}")
-        if self.store_locations not in ("puck", "any"):
-            raise ValueError(f"store_locations must be 'puck' or 'any', got {self.store_locations!r}")
-        if self.store_records not in ("chosen", "heard"):
-            raise ValueError(f"store_records must be 'chosen' or 'heard', got {self.store_records!r}")
+        for f in fields(self):  # the string options: the choices their parameters declare
+            choices = f.metadata.get("choices")
+            if choices and getattr(self, f.name) not in choices:
+                said = " or ".join((", ".join(map(repr, choices[:-1])), repr(choices[-1])))
+                raise ValueError(f"{f.name} must be {said}, got {getattr(self, f.name)!r}")
         if not 0 <= self.yield_min_s <= self.yield_max_s:
             raise ValueError("need 0 <= yield_min_s <= yield_max_s")
         if not 0 < self.sigma_interfere < self.sigma_observe:
             raise ValueError("need 0 < sigma_interfere < sigma_observe")
-        if self.radio_period_s < 1.0:
+        if self.radio_period_s < RADIO_MIN_PERIOD_S:
             raise ValueError("the R2 radio allows at most 1 packet/s: radio_period_s >= 1")
 
     @classmethod
