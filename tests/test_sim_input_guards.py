@@ -241,4 +241,22 @@ def test_the_worlds_warnings_come_out_through_the_nodes_rclpy_logger(context, ca
         assert err.count("robot 1 lost puck 10") == 1, f"printed more than once:\n{err[-2000:]}"
     finally:
         sim.destroy_node()
-    assert not logging.getLogger("sim_bridge.world").handlers, "the bridge outlived its node"
+    _assert_no_bridge_left("after destroy_node")
+
+
+def _assert_no_bridge_left(when: str):
+    """No WorldLogBridge on the world's logger and the logger propagates again (other handlers, such as pytest's
+    capture of non-propagating loggers, are not the bridge's)."""
+    import logging
+    from sim_bridge.sim_node import WorldLogBridge
+    log = logging.getLogger("sim_bridge.world")
+    left = [h for h in log.handlers if isinstance(h, WorldLogBridge)]
+    assert not left and not WorldLogBridge._open, f"{when}: the bridge outlived its node: {left or WorldLogBridge._open}"
+    assert log.propagate, f"{when}: sim_bridge.world no longer propagates: its warnings would reach no handler"
+
+
+def test_a_refused_start_leaves_no_log_bridge(context):
+    from msgs_json.arena import ConfigError
+    with pytest.raises(ConfigError, match="parks 15 robots"):
+        _sim(context, robots=15)  # the default home parks fewer: refused after the node declared its parameters
+    _assert_no_bridge_left("after a refused start")

@@ -98,12 +98,35 @@ def test_motion_plan_acts_then_undoes():
         p.begin(len(MOTIONS), 0.0)
 
 
-def _run_troupe(out_dir):
-    out = subprocess.run([SOCBOTS, "troupe", "--size", "2", "--members", "2", "--seed", "1", "--max-iterations", "80",
-                          "--output", str(out_dir), "--json", "--rtf", "max",
-                          "--wait-for-subscriber", "/robot_1/behaviour/events",
-                          "--wait-for-subscriber", "/robot_2/behaviour/events"],
-                         capture_output=True, text=True, timeout=600, env=child_env())
+#: the simulator's first tick waits for a subscriber on this topic, which the test creates once its own
+#: subscriptions to both robots' events have matched the robots' publishers (see _run_troupe)
+EVENTS_MATCHED = "/socbots_test/events_matched"
+
+
+def _run_troupe(out_dir, ros=None):
+    """Run the two-member troupe to convergence; (its --json result, troupe.json's history).
+
+    With ``ros``, the run's first tick waits until the test's subscriptions to /robot_<id>/behaviour/events have
+    matched both robots' publishers: the events are volatile and a lockstep troupe at rtf max converges in a few
+    wall seconds, so a test that only had its subscription in the graph (what the simulator can see) could miss
+    most of them while discovery was still under way on a loaded machine."""
+    import concurrent.futures
+    argv = [SOCBOTS, "troupe", "--size", "2", "--members", "2", "--seed", "1", "--max-iterations", "80",
+            "--output", str(out_dir), "--json", "--rtf", "max"]
+    if ros is not None:
+        argv += ["--wait-for-subscriber", EVENTS_MATCHED]
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        run = pool.submit(subprocess.run, argv, capture_output=True, text=True, timeout=600, env=child_env())
+        if ros is not None:
+            from graph import wait_until
+            events = [f"/robot_{rid}/behaviour/events" for rid in (1, 2)]
+            try:  # a publisher in the test's own graph: its subscription has matched that writer
+                wait_until(lambda: all(ros.node.count_publishers(t) for t in events) or run.done(), 60,
+                           f"publishers on {events} seen by the test's subscriptions")
+            except AssertionError as exc:
+                raise AssertionError(f"{exc}: the troupe's robots did not come up") from None
+            ros.subscribe(EVENTS_MATCHED, String)  # the simulator may start
+        out = run.result()
     logs = "\n".join(f"--- {p.name}\n{p.read_text()[-1500:]}" for p in sorted((out_dir / "logs").glob("*.log")))
     assert out.returncode == 0, f"troupe did not converge:\n{out.stdout}\n{out.stderr}\n{logs}"
     return json.loads(out.stdout), json.loads((out_dir / "troupe.json").read_text())["history"]
@@ -115,7 +138,7 @@ def test_two_member_troupe_converges_in_the_graph_tick_exact_and_the_same_seed_r
     for rid in (1, 2):
         ros.subscribe(f"/robot_{rid}/behaviour/events", String)
     ros.subscribe("/diagnostics", DiagnosticArray, qos.EVENT)
-    res, history = _run_troupe(tmp_path / "a")
+    res, history = _run_troupe(tmp_path / "a", ros)
     assert res["converged"] and res["iterations"] <= 80, res
     # nothing was answered or sent without waiting for what it needed
     sim = json.loads((tmp_path / "a" / "sim_summary.json").read_text())

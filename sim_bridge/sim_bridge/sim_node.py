@@ -200,10 +200,15 @@ class WorldLogBridge(logging.Handler):
     """The headless world's Python warnings (``sim_bridge.world``, throttled there) through the node's rclpy
     logger, so that they carry its name and reach /rosout and rqt_console like every other line of the node."""
 
+    _open: list = []  # the bridges alive in this process; the logger's own propagate flag while none is
+
     def __init__(self, rcl_logger):
         super().__init__()
         self.rcl = rcl_logger
         self.log = logging.getLogger("sim_bridge.world")
+        if not WorldLogBridge._open:
+            WorldLogBridge._propagate = self.log.propagate
+        WorldLogBridge._open.append(self)
         self.log.addHandler(self)
         self.log.propagate = False  # (else Python's last-resort handler prints them a second time)
 
@@ -220,9 +225,13 @@ class WorldLogBridge(logging.Handler):
             self.rcl.info(msg)
 
     def close(self) -> None:
+        """Detach; the last bridge gives the logger back its propagate flag (other handlers, such as pytest's
+        capture, may still be attached: they do not decide it)."""
         self.log.removeHandler(self)
-        if not self.log.handlers:
-            self.log.propagate = True
+        if self in WorldLogBridge._open:
+            WorldLogBridge._open.remove(self)
+            if not WorldLogBridge._open:
+                self.log.propagate = WorldLogBridge._propagate
         super().close()
 
 
@@ -237,7 +246,6 @@ class SimNode(Node):
         if self.get_parameter("use_sim_time").value:
             raise ParameterError(f"parameter use_sim_time: {SIM_TIME_REFUSED}")
         self.add_on_set_parameters_callback(self._check_set)
-        self._world_log = WorldLogBridge(self.get_logger())  # the world's warnings reach /rosout as the node's
         self._pace_anchor = None  # (wall, sim) that pacing at rtf counts from; reset when rtf changes
         from sim_bridge.world import World
         from msgs_json.arena import ConfigError, graph_robot_count_problem
@@ -306,6 +314,8 @@ class SimNode(Node):
         self._next_truth_t = world.time
         self._next_day_t = world.time
         self.clock_pub.publish(conv.clock(world.time))
+        # last, so that a refused start (which never reaches destroy_node) leaves no bridge behind
+        self._world_log = WorldLogBridge(self.get_logger())  # the world's warnings reach /rosout as the node's
         self.get_logger().info(
             f"simulating {len(self.ids)} robots, seed {p['seed']}, "
             + ("lockstep" if p["lockstep"] else ("rtf max" if p["rtf"] <= 0 else f"rtf {p['rtf']:g}")))
