@@ -462,6 +462,20 @@ class World:
         reach = float(np.hypot(self._ray_off[:, 0], self._ray_off[:, 1]).max()) + max(rng) + max(R, cfg["pucks"]["radius"])
         self._reach2 = (reach + 0.01) ** 2
 
+    def __deepcopy__(self, memo):
+        """A deep copy that steps its own bodies: the kernel tables hold raw addresses of this Space's Chipmunk
+        structs, so a plain copy of them would step (and sense) the original's. Used to branch a trial from one
+        state (a counterfactual at a decision point). Copies of one state step identically; a copy and its original
+        do not quite (about 3e-5 m after one step: pymunk copies bodies, shapes and joints but not the solver's
+        warm-start impulses and contact caches), so branches compare copies with copies."""
+        import copy
+        new = self.__class__.__new__(self.__class__)
+        memo[id(self)] = new
+        for k, v in self.__dict__.items():
+            setattr(new, k, copy.deepcopy(v, memo))
+        new._build_kernel_tables()
+        return new
+
     def _build_kernel_tables(self) -> None:
         """Struct addresses and constant arrays for :mod:`sim_bridge.world_kernel` (compiled stepping and sensing).
 
