@@ -176,6 +176,22 @@ def test_too_near_moving_peer_yield_stops_until_clear():
     assert acts[-1].v > 0
 
 
+@pytest.mark.parametrize("reflex", [False, True], ids=["stands-still", "bump-reflex"])
+def test_a_yielder_that_is_bumped_backs_off_only_with_yield_bump_reflex(reflex):
+    c = mk(social_policy(), yield_bump_reflex=reflex)
+    t, _ = run(c, 0.0, 2, sensors(), fix(2.0, 2.0))
+    t, acts = run(c, t, 1, sensors(), rx=[beacon(2, 2.4, 2.0, moving=True)])
+    assert c.episode["b"] == "yield" and (acts[0].v, acts[0].w) == (0.0, 0.0)
+    front_left = [True, True] + [False] * 6  # the peer's body presses the front-left of the strip
+    t, acts = run(c, t, 1, sensors(bump=front_left))
+    if reflex:
+        assert acts[0].v < 0 and acts[0].w < 0, f"a bumped yielder did not back off turning right: {acts[0]}"
+    else:
+        assert (acts[0].v, acts[0].w) == (0.0, 0.0), f"the yielder moved although the reflex is off: {acts[0]}"
+    t, acts = run(c, t, 15, sensors())  # the back-off over, the yield holds again while the peer stays near
+    assert (acts[-1].v, acts[-1].w) == (0.0, 0.0) and c.episode["b"] == "yield", acts[-1]
+
+
 def test_too_near_stopped_peer_social_proceeds_and_greedy_disperses():
     for pol, expect_ep in ((social_policy(), "proceed"), (greedy_policy(), None)):
         c = mk(pol)

@@ -163,6 +163,9 @@ class ForagingParams:
     yield_max_s: float = nonneg(5.0)          # longest yield, s
     yield_min_s: float = nonneg(2.0)          # a yield stops the robot at least this long (no peer involved: this long), s
     yield_until: str = one_of("range", YIELD_UNTIL)  # yield until the peer leaves the "range" it fired in, or "interfere" range
+    yield_bump_reflex: bool = False           # a yielder that is bumped backs off / turns away (the bump reflex)
+    #                                           as the R2's bump strip would make it; off: it stands still while it
+    #                                           is pushed, as in every committed result
     act_s: float = nonneg(5.0)                # proceed/broadcast/store: dispersion suppressed for, s
     credit_window_s: float = nonneg(10.0)     # direct reinforcement goes to the last social behaviour for, s
     progress_period_s: float = nonneg(1.0)    # distance-progress estimator period, s
@@ -758,6 +761,8 @@ class ForagingController:
         self._day_and_night(t, night)
         held = self._hold_for_yield(t)
         if held is not None:
+            if self.p.yield_bump_reflex:  # a yielder that is hit still backs off from the robot that hit it
+                return self._bump_reflex(t, s, bump) or held
             return held
         step = self._STEPS.get(self.state)
         if step is None:
@@ -925,8 +930,9 @@ class ForagingController:
         # finger_length further back) does not see at the same place is a puck, not a wall or a robot
         return min(ir[0], ir[1], ir[7]) > min(tips) + self.p.finger_length_m + self.p.puck_margin_m
 
-    def _avoid(self, t: float, s: dict, bump: bool) -> tuple[float, float] | None:
-        """IR avoidance and bump escape; None when nothing is near."""
+    def _bump_reflex(self, t: float, s: dict, bump: bool) -> tuple[float, float] | None:
+        """The bump strip's reflex: a front bump backs the robot off (turning away from the side that was hit), a
+        bump from the side or back sets the turn only; the back-off command while it lasts, else None."""
         p = self.p
         if bump:
             b = s.get("bump")
@@ -939,6 +945,14 @@ class ForagingController:
         if t < self.backoff_until:
             self._imode = "backoff"
             return -p.v_slow * p.backoff_speed_factor, self.backoff_w * 0.5
+        return None
+
+    def _avoid(self, t: float, s: dict, bump: bool) -> tuple[float, float] | None:
+        """IR avoidance and bump escape; None when nothing is near."""
+        p = self.p
+        reflex = self._bump_reflex(t, s, bump)
+        if reflex is not None:
+            return reflex
         ir = self._ir_seen or s.get("ir") or [9.0] * 8
         front = min(ir[0], ir[1], ir[7])
         if front < p.ir_avoid_m:
