@@ -82,6 +82,18 @@ def one_of(default: str, choices: tuple[str, ...]):
     return field(default=default, metadata={"choices": choices})
 
 
+def signal_delta(p: "SocialLearnerParams", source: str, sign: int) -> int:
+    """What one direct ('direct') or vicarious ('vicarious') signal of ``sign`` adds to a cell of A under ``p``'s
+    function and weights (0 for sign 0, and for V when gamma is 0)."""
+    if sign == 0:
+        return 0
+    if source not in ("direct", "vicarious"):
+        raise ValueError(f"source must be 'direct' or 'vicarious', got {source!r}")
+    if source == "direct":
+        return round(p.alpha * (p.m if sign > 0 else p.n))
+    return round(p.gamma * (p.v if sign > 0 else p.w)) if p.gamma else 0
+
+
 @dataclass
 class SocialLearnerParams:
     """Every constant of the learner. Magnitudes are integer matrix units.
@@ -202,17 +214,9 @@ class SocialLearner:
         reinforcement function ignores that source or sign is 0).
         """
         ci, bi = self._ci(condition), self._bi(behaviour)
-        p = self.params
-        if sign == 0:
+        delta = signal_delta(self.params, source, sign)
+        if sign == 0 or (source == "vicarious" and self.params.gamma == 0):  # ignored: A does not change
             return 0
-        if source == "direct":
-            delta = round(p.alpha * (p.m if sign > 0 else p.n))
-        elif source == "vicarious":
-            if p.gamma == 0:
-                return 0
-            delta = round(p.gamma * (p.v if sign > 0 else p.w))
-        else:
-            raise ValueError(f"source must be 'direct' or 'vicarious', got {source!r}")
         self._apply(ci, bi, delta, source, t)
         self._touch(t)
         return delta

@@ -9,6 +9,7 @@
 * ``signals``: the learning premise: the reinforcement each social choice earns, by source.
 * ``encounters``: the physical premise: what a choice does to the two robots that meet.
 * ``crossings``: the same in two-robot crossings: both going on against one yielding.
+* ``branches``: one decision at a time: from the same state, the desired choice against each alternative.
 * ``sweep``: any of learn, signals or crossings for every variant of a grid.
 * ``report``: rebuild results/forage/report.md and the figures from the JSON files.
 
@@ -133,6 +134,19 @@ def register(subparsers) -> None:
     en.add_argument("--joint", default="too_near_moving", help="condition whose joint-choice table is printed "
                     "(default too_near_moving)")
     en.set_defaults(func=_encounters)
+
+    br = _cached_parser(sub, "branches", "the premise, one decision at a time: from one state, the desired choice "
+                        "against each alternative", "socbots_tools.forage_branches")
+    from socbots_tools.forage_branches import condition_list
+    br.add_argument("--seeds", type=COUNT, default=6, help="main-line trials, seeds --seed .. --seed + N - 1 (default 6)")
+    br.add_argument("--minutes", type=POSITIVE, default=10.0, help="simulated minutes per main-line trial (default 10)")
+    br.add_argument("--conditions", type=condition_list, default=None,
+                    help="comma-separated conditions whose onsets are branched (default: all six)")
+    br.add_argument("--max-onsets", type=COUNT, default=20, help="onsets branched per trial and condition, at most; "
+                    "evenly spaced over that trial's onsets of the condition (default 20)")
+    br.add_argument("--window", type=number(0.1), default=20.0, help="seconds each branch runs from the onset, at "
+                    "least 0.1 (one control tick; default 20)")
+    br.set_defaults(func=_branches)
 
     cr = _cached_parser(sub, "crossings", "the physical premise, two robots: where a yield lets the other pass",
                         "socbots_tools.forage_crossings")
@@ -283,6 +297,8 @@ _UNUSED_LEARNER = {
     "signals": (("p_observed", "p_untried", "p_best", "p_random"), "chooses every behaviour at random"),
     "encounters": ("*", "chooses at random and measures progress, which no learner value changes"),
     "crossings": ("*", "runs fixed rules, no learner"),
+    "branches": (("p_observed", "p_untried", "p_best", "p_random", "stability_window_s"),
+                 "runs the fixed desired policy (learner values only weigh the reinforcement it counts)"),
 }
 
 
@@ -486,6 +502,32 @@ def _encounters(args) -> int:
         print(format_joint(res, args.joint))
         print(f"the desired behaviour gives the pair the most progress in {res['desired_best_for_pair_in']}/4 "
               f"conditions with a peer, the robot itself in {res['desired_best_for_me_in']}/4")
+    return 0
+
+
+def _branches(args) -> int:
+    from socbots_tools.forage_branches import CONDITIONS, format_table, run_branches
+    forage, learner, cfg = _overrides(args)
+    out_dir, cache = _out_and_cache(args, "branches")
+    from socbots_tools.executor import executor_from_args
+    with executor_from_args(args, args.workers) as ex:
+        res = run_branches(args.seeds, seed0=args.seed, minutes=args.minutes, conditions=args.conditions or CONDITIONS,
+                           max_onsets=args.max_onsets, window_s=args.window, workers=args.workers,
+                           progress=_progress(args), cache_dir=cache, forage=forage, learner=learner,
+                           config=args.config, config_overrides=cfg, executor=ex)
+    res = {"experiment": "branches", "command": " ".join(["socbots"] + sys.argv[1:]),
+           "params": {"forage": forage, "learner": learner, "config": cfg}, **res}
+    _write(out_dir, "branches.json", res)
+    if args.json:
+        print(json.dumps({k: v for k, v in res.items() if k != "onsets"}))
+        return 0
+    print(format_table(res))
+    print(f"rules whose desired behaviour is ahead of every alternative by >= 2 SE: on group progress "
+          f"{res['rules_holding_on_group_progress']}/{res['rules_measured']}, on the learner's reinforcement "
+          f"{res['rules_holding_on_reinforcement']}/{res['rules_measured']}; onsets skipped (override not used): "
+          f"{res['onsets_skipped']}")
+    if out_dir:
+        print(f"wrote {os.path.join(out_dir, 'branches.json')}")
     return 0
 
 

@@ -66,6 +66,18 @@ def build_config(spec: TrialConfig) -> dict:
     return deep_merge(cfg, spec.config_overrides) if spec.config_overrides else cfg
 
 
+def act_on(world, rid: int, ctrl, tick) -> list[dict]:
+    """Robot ``rid``'s controller acts on ``tick`` and the world takes its commands (wheels, gripper, radio);
+    returns the controller's events."""
+    act = ctrl.step(tick.time, tick.sensors[rid], tick.positions.get(rid), tick.radio_rx.get(rid, ()))
+    world.set_cmd_vel(rid, act.v, act.w)
+    if act.gripper:
+        world.set_gripper(rid, act.gripper)
+    if act.radio_tx is not None:
+        world.radio_send(rid, act.radio_tx)
+    return act.events
+
+
 def run_trial(spec: TrialConfig | dict) -> dict:
     """Run one trial; returns a JSON-able result dict."""
     if isinstance(spec, dict):
@@ -79,13 +91,7 @@ def run_trial(spec: TrialConfig | dict) -> dict:
     while True:
         c0 = time.perf_counter()
         for rid in world.robot_ids:
-            act = ctrls[rid].step(tick.time, tick.sensors[rid], tick.positions.get(rid), tick.radio_rx.get(rid, ()))
-            world.set_cmd_vel(rid, act.v, act.w)
-            if act.gripper:
-                world.set_gripper(rid, act.gripper)
-            if act.radio_tx is not None:
-                world.radio_send(rid, act.radio_tx)
-            rec.controller_events(rid, act.events)
+            rec.controller_events(rid, act_on(world, rid, ctrls[rid], tick))
         for lrn in learners.values():
             rec.learner_events(lrn.drain_events())
         rec.ctrl_s += time.perf_counter() - c0
