@@ -192,3 +192,16 @@ def test_learner_values_that_would_be_ignored_are_refused(tmp_path):
         main(["forage", "branches", "--set", "learner.p_best=0.5", "--out", str(tmp_path / "out"), "--quiet"])
     assert "learner.p_best would be ignored: the command runs the fixed desired policy" in exc.value.code
     assert "\n" not in exc.value.code and not (tmp_path / "out").exists()
+
+
+def test_the_report_carries_the_branches_table_of_the_default_and_of_a_variant(capsys, tmp_path):
+    from socbots_tools.forage_report import build_report
+    out = tmp_path / "out"
+    _run(capsys, "--out", str(out))
+    _run(capsys, "--out", str(out / "variant_x"), "--preset", "interference")
+    summary = build_report(str(out))
+    text = (out / "report.md").read_text()
+    assert "## The premise one decision at a time" in text, text[:2000]
+    assert "Variant `variant_x/`" in text, "the variant's table is missing"
+    assert text.count("| too_near_moving | yield | proceed |") == 2, "one paired row per table expected"
+    assert set(summary["branches"]) == {"default", "variant_x"}, summary.get("branches")

@@ -17,6 +17,13 @@ nice -n 10 socbots forage crossings --seeds 5 --seed 0 --workers 2 --cache runs/
 nice -n 10 socbots forage crossings --preset stop7 --seeds 5 --seed 0 --workers 2 --cache runs/cache/forage-crossings --out $R/variant_preset_stop7 --json > $R/variant_preset_stop7/crossings_stdout.json
 mkdir -p $R/variant_preset_interference
 nice -n 10 socbots forage crossings --preset interference --seeds 5 --seed 0 --workers 2 --cache runs/cache/forage-crossings --out $R/variant_preset_interference --json > $R/variant_preset_interference/crossings_stdout.json
+# the premise one decision at a time: at onsets of each condition on the desired policy's main line, the whole
+# system copied and each behaviour taken from that same state (20 onsets per condition and trial, 20 s windows)
+nice -n 10 socbots forage branches --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-branches --out $R --json > $R/branches_stdout.json
+nice -n 10 socbots forage branches --preset interference --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-branches --out $R/variant_preset_interference --json > $R/variant_preset_interference/branches_stdout.json
+# a yielder that is bumped backs off (yield_bump_reflex; off by default): the rule it bears on, too near a moving agent
+mkdir -p $R/variant_yield_bump_reflex
+nice -n 10 socbots forage ablate --conditions too_near_moving --set forage.yield_bump_reflex=true --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-ablate --out $R/variant_yield_bump_reflex --json > $R/variant_yield_bump_reflex/ablate_stdout.json
 # Fig. 4: A_d, A_do and A_dov, 10 trials of 30 simulated minutes each
 nice -n 10 socbots forage learn --reinforcement all --trials 10 --minutes 30 --seed 0 --workers 2 --out $R --json > $R/learn_stdout.json
 # the control experiment on the paper's measure (first deliveries, censored), 10 paired seeds
