@@ -21,6 +21,9 @@ nice -n 10 socbots forage crossings --preset interference --seeds 5 --seed 0 --w
 # system copied and each behaviour taken from that same state (20 onsets per condition and trial, 20 s windows)
 nice -n 10 socbots forage branches --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-branches --out $R --json > $R/branches_stdout.json
 nice -n 10 socbots forage branches --preset interference --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-branches --out $R/variant_preset_interference --json > $R/variant_preset_interference/branches_stdout.json
+# does a longer vicarious after-window (a credit-only reading: trajectories unchanged) pass on the peer's gain?
+mkdir -p $R/variant_vicarious_after_20
+nice -n 10 socbots forage branches --conditions too_near_moving --set forage.vicarious_after_s=20 --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-branches --out $R/variant_vicarious_after_20 --json > $R/variant_vicarious_after_20/branches_stdout.json
 # a yielder that is bumped backs off (yield_bump_reflex; off by default): the rule it bears on, too near a moving agent
 mkdir -p $R/variant_yield_bump_reflex
 nice -n 10 socbots forage ablate --conditions too_near_moving --set forage.yield_bump_reflex=true --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-ablate --out $R/variant_yield_bump_reflex --json > $R/variant_yield_bump_reflex/ablate_stdout.json
