@@ -10,7 +10,7 @@ from rclpy.parameter import Parameter
 
 from graph import wait_until
 from msgs_json import publisher_gid, qos
-from sim_bridge.voice import OneVoice
+from msgs_json.voice import OneVoice
 
 
 def test_first_speaker_owns_a_robot_until_it_falls_silent():

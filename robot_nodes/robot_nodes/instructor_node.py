@@ -15,12 +15,15 @@ import sys
 
 import numpy as np
 from rclpy.node import Node
+from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from std_msgs.msg import Header, Int8, String, UInt8, UInt8MultiArray
 
 from learner_nodes.language import Config, ConvergenceTracker, InputSource, Task
 from msgs_json import codec, qos, radio, topics
 from msgs_json.params import Param, declare_params
+from msgs_json.publisher_gid import participant, want_publisher_gid
+from msgs_json.voice import OneVoice
 from msgs_json.rosutil import acknowledged
 from robot_nodes.troupe import MOTIONS, InstructorCore, InstructorSchedule
 from msgs_json.conversions import yaw_of
@@ -87,8 +90,17 @@ class InstructorNode(Node):
         for m in self.member_ids:
             self.create_subscription(Odometry, topics.robot_topic(m, topics.GROUND_TRUTH),
                                      lambda msg, m=m: self.on_truth(m, msg), qos.COMMAND if lockstep else qos.SENSOR)
-        self.create_subscription(UInt8MultiArray, topics.robot_topic(1, topics.RADIO_TX), self.on_leader_radio,
-                                 qos.COMMAND)
+        # the leader's radio, from its voice only, by the simulator's rule (the first process to speak for robot_1
+        # owns it until silent for a second; its cmd_vel, every tick, keeps it the owner between its sparse
+        # packets): a second process's packets are refused. GidExecutor gives these two-argument callbacks the
+        # publisher's GID.
+        self.voice = OneVoice()
+        self.rejected_radio = {"malformed": 0, "foreign": 0}
+        self._radio_noted: dict[str, float] = {}  # cause -> wall time of its last warning
+        want_publisher_gid(self.create_subscription(UInt8MultiArray, topics.robot_topic(1, topics.RADIO_TX),
+                                                    self.on_leader_radio, qos.COMMAND))
+        want_publisher_gid(self.create_subscription(TwistStamped, topics.robot_topic(1, topics.CMD_VEL),
+                                                    self.on_leader_cmd, qos.COMMAND))
         self.signal: int | None = None
         self.tick = None  # the stamp of the ground truth being handled
         self.next_ir = 1.0  # sim s: let every member settle first
@@ -96,15 +108,40 @@ class InstructorNode(Node):
         self.done = False
         self.rejected_truth = 0  # ground truths refused (_plausible)
 
-    def on_leader_radio(self, msg):
+    def _sim_now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def on_leader_cmd(self, msg, info=None):
+        """robot_1's cmd_vel: only who sent it matters here (it keeps the leader's voice; the simulator reports a
+        second sender)."""
+        self.voice.admit(1, participant(info), self._sim_now())
+
+    def on_leader_radio(self, msg, info=None):
+        """The leader's packet: its signal (or words) for this iteration. A packet from a second process speaking
+        for robot_1, or one that is not a radio packet, is refused, counted and logged (throttled)."""
+        sender = participant(info)
+        if self.voice.admit(1, sender, self._sim_now()) == "foreign":
+            self._refuse_radio("foreign", f"a second process (participant {sender.hex()}) speaking for robot_1")
+            return
         try:
             name, _, f = radio.unpack(bytes(msg.data))
-        except radio.RadioPacketError:
+        except radio.RadioPacketError as exc:
+            self._refuse_radio("malformed", str(exc))
             return
         if name == "signal":
             self.signal = int(f["signal"])
         elif name == "words":  # the compositional troupe's utterance: [direction word, speed word]
             self.signal = [int(f["direction"]), int(f["speed"])]
+
+    def _refuse_radio(self, cause: str, detail: str) -> None:
+        """Counted; logged at most every 5 s per cause (one flood does not hide the other cause)."""
+        import time
+        self.rejected_radio[cause] += 1
+        now = time.monotonic()
+        if now - self._radio_noted.get(cause, -1e9) >= 5.0:
+            self._radio_noted[cause] = now
+            self.get_logger().warn(f"/robot_1/radio/tx: {detail}: refused ({self.rejected_radio[cause]} {cause} so "
+                                   "far)")
 
     def on_truth(self, member: int, msg: Odometry):
         if not self._plausible(member, msg):
@@ -177,7 +214,7 @@ class InstructorNode(Node):
         c = self.core
         res = {"size": self.k, "members": len(self.member_ids), "converged": c.tracker.converged,
                "iterations": c.tracker.iterations, "executed": c.iteration, "unacknowledged": self.unacked,
-               "rejected_ground_truth": self.rejected_truth,
+               "rejected_ground_truth": self.rejected_truth, "rejected_leader_radio": dict(self.rejected_radio),
                "dialect": {str(i): c.dialect.get(i) for i in range(self.k)}, "history": c.history}
         if self.compose is not None:
             res["compose"] = list(self.compose)
@@ -242,6 +279,7 @@ class InstructorNode(Node):
 
 
 def run(args, ros_args) -> int:
+    from msgs_json.publisher_gid import GidExecutor
     from msgs_json.rosutil import spin_node
     if not 2 <= args.size <= 6:
         print("socbots instructor: the embodied troupe supports language sizes 2..6", file=sys.stderr)
@@ -262,7 +300,7 @@ def run(args, ros_args) -> int:
         return 2
     return spin_node(lambda: InstructorNode(args.size, args.members, args.seed, args.max_iterations, args.summary,
                                             plan, compose, lockstep=bool(getattr(args, "lockstep", False))),
-                     ros_args, defaults={"use_sim_time": True},
+                     ros_args, defaults={"use_sim_time": True}, executor=GidExecutor,
                      prog="socbots instructor")
 
 

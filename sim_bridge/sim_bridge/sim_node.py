@@ -48,7 +48,7 @@ from msgs_json.publisher_gid import participant, want_publisher_gid
 from msgs_json.rosutil import quiet_events
 from msgs_json import conversions as shared_conv
 from sim_bridge import conversions as conv
-from sim_bridge.voice import OneVoice
+from msgs_json.voice import OneVoice
 
 PARAMETERS = {
     # the README's parameter table is generated from this; live ones may change while the simulator runs

@@ -1,6 +1,7 @@
 """One voice per robot: the simulator takes a robot's commands from one process at a time. No ROS.
 
-The first process to send a robot cmd_vel, gripper or radio becomes its voice; what any other sends for
+The first process to send a robot cmd_vel, gripper or radio becomes its voice (for the simulator; the
+instructor holds the leader's radio to the same rule); what any other sends for
 that robot is refused (counted, never a lockstep answer) until the voice has been silent for
 ``handover_s`` simulated seconds (a robot sends cmd_vel every tick, so only a robot that stopped or died
 falls silent), when the next process to speak takes over (a restarted robot).
