@@ -159,8 +159,11 @@ def test_max_onsets_is_honoured_and_the_cache_makes_a_rerun_compute_nothing(caps
     out = tmp_path / "out"
     first = _run(capsys, "--out", str(out), "--max-onsets", "2")
     saved = json.loads((out / "branches.json").read_text())
+    records = [json.loads(line) for line in (out / "branches_onsets.jsonl").read_text().splitlines()]
+    assert "onsets" not in saved and records and all(r["seed"] == 0 and set(r["branches"]) == set(BEHAVIOURS)
+                                                      for r in records), "the per-onset records go to the .jsonl"
     for c in ("finding_food", "too_near_moving"):
-        kept = [o for o in saved["onsets"]["0"] if o["condition"] == c]
+        kept = [o for o in records if o["condition"] == c]
         assert len(kept) == min(2, saved["conditions"][c]["onsets_seen"]) == first["conditions"][c]["onsets"]
     assert len(list((out / "trials").glob("*.json"))) == 1
 

@@ -517,9 +517,15 @@ def _branches(args) -> int:
                            config=args.config, config_overrides=cfg, executor=ex)
     res = {"experiment": "branches", "command": " ".join(["socbots"] + sys.argv[1:]),
            "params": {"forage": forage, "learner": learner, "config": cfg}, **res}
+    onsets = res.pop("onsets")
     _write(out_dir, "branches.json", res)
+    if out_dir:  # the per-onset records, one JSON object a line (seed, onset, every branch's measures)
+        with open(os.path.join(out_dir, "branches_onsets.jsonl"), "w") as f:
+            for seed, recs in onsets.items():
+                for r in recs:
+                    f.write(json.dumps({"seed": int(seed), **r}, separators=(",", ":")) + "\n")
     if args.json:
-        print(json.dumps({k: v for k, v in res.items() if k != "onsets"}))
+        print(json.dumps(res))
         return 0
     print(format_table(res))
     print(f"rules whose desired behaviour is ahead of every alternative by >= 2 SE: on group progress "
