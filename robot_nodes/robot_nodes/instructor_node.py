@@ -23,6 +23,7 @@ from learner_nodes.language import Config, ConvergenceTracker, InputSource, Task
 from msgs_json import codec, qos, radio, topics
 from msgs_json.params import Param, declare_params
 from msgs_json.publisher_gid import participant, want_publisher_gid
+from msgs_json.throttle import PerCause
 from msgs_json.voice import OneVoice
 from msgs_json.rosutil import acknowledged
 from robot_nodes.troupe import MOTIONS, InstructorCore, InstructorSchedule
@@ -96,7 +97,7 @@ class InstructorNode(Node):
         # publisher's GID.
         self.voice = OneVoice()
         self.rejected_radio = {"malformed": 0, "foreign": 0}
-        self._radio_noted: dict[str, float] = {}  # cause -> wall time of its last warning
+        self._radio_noted = PerCause(5.0)  # the refusals' warnings: at most every 5 s per cause
         want_publisher_gid(self.create_subscription(UInt8MultiArray, topics.robot_topic(1, topics.RADIO_TX),
                                                     self.on_leader_radio, qos.COMMAND))
         want_publisher_gid(self.create_subscription(TwistStamped, topics.robot_topic(1, topics.CMD_VEL),
@@ -135,11 +136,8 @@ class InstructorNode(Node):
 
     def _refuse_radio(self, cause: str, detail: str) -> None:
         """Counted; logged at most every 5 s per cause (one flood does not hide the other cause)."""
-        import time
         self.rejected_radio[cause] += 1
-        now = time.monotonic()
-        if now - self._radio_noted.get(cause, -1e9) >= 5.0:
-            self._radio_noted[cause] = now
+        if self._radio_noted.ready(cause):
             self.get_logger().warn(f"/robot_1/radio/tx: {detail}: refused ({self.rejected_radio[cause]} {cause} so "
                                    "far)")
 

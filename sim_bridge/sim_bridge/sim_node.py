@@ -44,10 +44,12 @@ from msgs_json.codec import PayloadError
 from msgs_json.conversions import base_frame
 from msgs_json.drops import GapCounter
 from msgs_json.params import Param, ParameterError, declare_params
+from msgs_json.paths import file_problem
 from msgs_json.publisher_gid import participant, want_publisher_gid
 from msgs_json.rosutil import quiet_events
 from msgs_json import conversions as shared_conv
 from sim_bridge import conversions as conv
+from msgs_json.throttle import PerCause
 from msgs_json.voice import OneVoice
 
 PARAMETERS = {
@@ -156,25 +158,6 @@ def cmd_vel_oddities(r: int, msg, now: float, lockstep: bool) -> list[tuple[str,
     return out
 
 
-def summary_file_problem(path: str) -> str | None:
-    """Why a summary cannot be written to ``path`` (None: it can; missing folders are made when it is written).
-
-    No ROS: the nearest folder of ``path`` that exists must be a folder this process may write in."""
-    if not path:
-        return None
-    target = os.path.abspath(path)
-    if os.path.isdir(target):
-        return f"{path} is a folder, not a file"
-    folder = os.path.dirname(target)
-    while not os.path.exists(folder):
-        folder = os.path.dirname(folder)
-    if not os.path.isdir(folder):
-        return f"{folder} is not a folder, so {path} cannot be made"
-    if not os.access(folder, os.W_OK | os.X_OK):
-        return f"no permission to write in {folder}"
-    return None
-
-
 def write_summary(path: str, summary: dict, logger=None) -> bool:
     """Write the JSON summary to ``path``, making missing folders (as the checkpoints do). On an OSError: one
     line naming the file and the error, and the summary on stderr instead, so that it is not lost."""
@@ -240,7 +223,7 @@ class SimNode(Node):
         super().__init__("sim", **kwargs)
         p = declare_params(self, PARAMETERS, on_change=self.on_parameter_change)
         self.p = p
-        problem = summary_file_problem(p["summary_file"])
+        problem = file_problem(p["summary_file"])
         if problem:
             raise ParameterError(f"parameter summary_file: {problem}")
         if self.get_parameter("use_sim_time").value:
@@ -268,7 +251,7 @@ class SimNode(Node):
         self.instructor_due = self.instructor_answered = self.instructor_absent = False
         self._last_truths: list = []  # the last ground truth published: the handshake repeats it for the instructor
         self.watchdog_stopped: set[int] = set()
-        self._noted: dict[str, float] = {}  # cause -> wall time of its last warning (_note)
+        self._noted = PerCause(1.0)  # _note's warnings: at most once a second per cause
         self._reported_timeouts = {r: 0 for r in self.ids}  # lockstep timeouts up to the last /diagnostics
         self.pub: dict[tuple[int, str], object] = {}
         self._events = quiet_events()
@@ -369,7 +352,7 @@ class SimNode(Node):
         from rcl_interfaces.msg import SetParametersResult
         for prm in params:
             if prm.name == "summary_file" and isinstance(prm.value, str):
-                problem = summary_file_problem(prm.value)
+                problem = file_problem(prm.value)
                 if problem:
                     return SetParametersResult(successful=False, reason=f"parameter summary_file: {problem}")
             if prm.name == "use_sim_time" and prm.value is True:
@@ -384,9 +367,7 @@ class SimNode(Node):
         """A taken command that is odd (CMD_VEL_ODDITIES): counted, and warned about at most once a second for
         each cause (one flood does not hide another cause)."""
         self.counts[r][cause] += 1
-        now = time.monotonic()
-        if now - self._noted.get(cause, -math.inf) >= 1.0:
-            self._noted[cause] = now
+        if self._noted.ready(cause):
             self.get_logger().warn(f"robot_{r}: {cause}: {detail} ({self.counts[r][cause]} so far)")
 
     def _reject(self, r: int | None, cause: str, detail: str):

@@ -69,7 +69,6 @@ from __future__ import annotations
 import heapq
 import logging
 import math
-import time as _walltime
 from dataclasses import dataclass, field
 from numbers import Integral, Real
 from pathlib import Path
@@ -81,6 +80,7 @@ import pymunk
 from msgs_json.arena import ConfigError, home_cell, load_config
 from msgs_json.geometry import fix_yaw, wrap_angle
 from msgs_json.radio import RadioPacketError, check_packet
+from msgs_json.throttle import PerCause
 from sim_bridge.raycast import cast
 from sim_bridge import world_kernel as _wk  # compiled sensing and stepping (numba)
 
@@ -130,12 +130,10 @@ class _Throttle:
     """Log at most once per ``period`` wall-clock seconds per cause."""
 
     def __init__(self, logger: logging.Logger, period: float = 1.0):
-        self.logger, self.period, self.last = logger, period, {}
+        self.logger, self.gate = logger, PerCause(period)
 
     def warn(self, cause: str, msg: str, *args) -> None:
-        now = _walltime.monotonic()
-        if now - self.last.get(cause, -1e18) >= self.period:
-            self.last[cause] = now
+        if self.gate.ready(cause):
             self.logger.warning(msg, *args)
 
 

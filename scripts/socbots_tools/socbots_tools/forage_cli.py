@@ -207,30 +207,13 @@ def _out_and_cache(args, what: str) -> tuple[str, str | None]:
     are kept by default (``cache_by_default``, set by ``_common``: ablate, signals, encounters, crossings, sweep);
     learn and control keep their trials only when asked. Either one that cannot be a writable folder is refused
     before any trial runs."""
+    from msgs_json.paths import folder_problem
     out_dir = _out_dir(args, what)
     cache = args.cache or (os.path.join(out_dir, "trials") if out_dir and args.cache_by_default else None)
     for opt, path in (("--out", out_dir), ("--cache", cache)):
         if path and (why := folder_problem(path)):
             raise SystemExit(f"socbots forage: {opt} {path}: {why}")
     return out_dir, cache
-
-
-def folder_problem(path: str) -> str | None:
-    """Why ``path`` cannot be (made) a writable folder, or None: it, or the nearest part of it that exists, is a
-    file, or that part is not writable."""
-    p = os.path.abspath(path)
-    while not os.path.exists(p):
-        p = os.path.dirname(p)
-    if not os.path.isdir(p):
-        return "is a file, not a folder" if p == os.path.abspath(path) else f"{p} is a file, not a folder"
-    if not os.access(p, os.W_OK | os.X_OK):
-        return f"{p} is not writable"
-    import tempfile
-    try:  # os.access says yes to root everywhere: make (and remove) a folder there to be sure
-        os.rmdir(tempfile.mkdtemp(prefix=".socbots-probe-", dir=p))
-    except OSError as exc:
-        return f"nothing can be made in {p} ({exc.strerror})"
-    return None
 
 
 def _overrides(args) -> tuple[dict, dict, dict]:
