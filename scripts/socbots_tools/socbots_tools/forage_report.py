@@ -33,6 +33,16 @@ def _load(path: str) -> dict | None:
             raise ValueError(f"{path} is not JSON ({exc})") from None
 
 
+def _default_and_variants(out: str, name: str):
+    """(label, result) of ``out/name`` (label "default") and of each variant folder's ``out/<folder>/name`` that
+    exists, folders in sorted order."""
+    for label, path in [("default", os.path.join(out, name))] + [
+            (d, os.path.join(out, d, name)) for d in sorted(os.listdir(out))]:
+        res = _load(path) if os.path.isfile(path) else None
+        if res is not None:
+            yield label, res
+
+
 def _fmt(v, nd=1, unit=""):
     if v is None:
         return "-"
@@ -339,11 +349,7 @@ def _encounters_section(out: str, figs: list, summary: dict) -> list[str]:
     """The physical premise (``forage encounters``), for the default and each variant that measured it."""
     from socbots_tools.forage_encounters import format_joint, format_table
     L = []
-    for label, path in [("default", os.path.join(out, "encounters.json"))] + [
-            (d, os.path.join(out, d, "encounters.json")) for d in sorted(os.listdir(out))]:
-        en = _load(path) if os.path.isfile(path) else None
-        if en is None:
-            continue
+    for label, en in _default_and_variants(out, "encounters.json"):
         g = en["conditions"]["too_near_moving"]["peer_goes_on"]
         summary.setdefault("encounters", {})[label] = {
             "desired_best_for_pair_in": en["desired_best_for_pair_in"],
@@ -371,11 +377,7 @@ def _branches_section(out: str, figs: list, summary: dict) -> list[str]:
     """The premise one decision at a time (``forage branches``), for the default and each variant that ran it."""
     from socbots_tools.forage_branches import format_table
     L = []
-    for label, path in [("default", os.path.join(out, "branches.json"))] + [
-            (d, os.path.join(out, d, "branches.json")) for d in sorted(os.listdir(out))]:
-        br = _load(path) if os.path.isfile(path) else None
-        if br is None:
-            continue
+    for label, br in _default_and_variants(out, "branches.json"):
         summary.setdefault("branches", {})[label] = {
             "rules_holding_on_group_progress": br["rules_holding_on_group_progress"],
             "rules_holding_on_reinforcement": br["rules_holding_on_reinforcement"],
@@ -402,11 +404,8 @@ def _crossings_section(out: str, figs: list, summary: dict) -> list[str]:
     """The physical premise in two-robot crossings (``forage crossings``), for the default and each variant."""
     from socbots_tools.forage_crossings import format_table
     L = []
-    for label, rel in [("default", "")] + [(d, d) for d in sorted(os.listdir(out))]:
-        path = os.path.join(out, rel, "crossings.json")
-        cr = _load(path) if os.path.isfile(path) else None
-        if cr is None:
-            continue
+    for label, cr in _default_and_variants(out, "crossings.json"):
+        rel = "" if label == "default" else label
         s = cr["summary"]
         summary.setdefault("crossings", {})[label] = {k: s[k] for k in ("cells", "yield_pays_in", "yield_costs_in",
                                                                         "mean_yield_margin_s")}
@@ -463,9 +462,7 @@ def _sweep_section(out: str, summary: dict) -> list[str]:
 def _premise_rows(out: str) -> list[tuple[str, dict]]:
     """Every measured learning premise in ``out``: signals.json, the premise sweeps' rows, and the variants'."""
     rows = []
-    for path, label in [(os.path.join(out, "signals.json"), "default")] + [
-            (os.path.join(out, d, "signals.json"), d) for d in sorted(os.listdir(out))]:
-        sg = _load(path) if os.path.isfile(path) else None
+    for label, sg in _default_and_variants(out, "signals.json"):
         if sg:
             rows.append((label if label == "default" else f"variants/{label}", sg["conditions"]))
     for name in sorted(os.listdir(out)):
