@@ -21,6 +21,7 @@ from std_msgs.msg import Header, Int8, String, UInt8, UInt8MultiArray
 
 from learner_nodes.language import Config, ConvergenceTracker, InputSource, Task
 from msgs_json import codec, qos, radio, topics
+from msgs_json.node_clock import now_s
 from msgs_json.params import Param, declare_params
 from msgs_json.publisher_gid import participant, want_publisher_gid
 from msgs_json.throttle import PerCause
@@ -109,19 +110,16 @@ class InstructorNode(Node):
         self.done = False
         self.rejected_truth = 0  # ground truths refused (_plausible)
 
-    def _sim_now(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
-
     def on_leader_cmd(self, msg, info=None):
         """robot_1's cmd_vel: only who sent it matters here (it keeps the leader's voice; the simulator reports a
         second sender)."""
-        self.voice.admit(1, participant(info), self._sim_now())
+        self.voice.admit(1, participant(info), now_s(self))
 
     def on_leader_radio(self, msg, info=None):
         """The leader's packet: its signal (or words) for this iteration. A packet from a second process speaking
         for robot_1, or one that is not a radio packet, is refused, counted and logged (throttled)."""
         sender = participant(info)
-        if self.voice.admit(1, sender, self._sim_now()) == "foreign":
+        if self.voice.admit(1, sender, now_s(self)) == "foreign":
             self._refuse_radio("foreign", f"a second process (participant {sender.hex()}) speaking for robot_1")
             return
         try:
@@ -156,7 +154,7 @@ class InstructorNode(Node):
         """A ground truth stamped more than :data:`FUTURE_MARGIN_S` ahead of this node's clock (/clock) is refused,
         counted and logged (throttled): its stamp would become the iteration's time, and one forged message stamped
         far ahead would hold the next IR and reinforcement back until the simulation got there."""
-        now = self.get_clock().now().nanoseconds * 1e-9
+        now = now_s(self)
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         if now > 0.0 and t > now + FUTURE_MARGIN_S:  # (before the first /clock there is nothing to compare with)
             self.rejected_truth += 1
