@@ -152,19 +152,25 @@ def run_trial(args) -> int:
             name = state.split(":", 1)[1]
             child = next(c for c in graph.children if c.name == name)
             code = summary["exit_codes"].get(name)
-            what = f"failed (exit {code})" if code else f"stopped before the end of the run (exit {code})"
-            print(f"\nsocbots {summary['command']}: {name} {what}, after {summary['sim_seconds']:.0f} of "
-                  f"{summary['duration_s']:.0f} simulated s; the end of its log ({child.log_path}):\n{child.tail()}",
+            print(f"\nsocbots {summary['command']}: {name} {how_it_ended(code)} (exit {code}), after "
+                  f"{summary['sim_seconds']:.0f} of {summary['duration_s']:.0f} simulated s; the end of its log "
+                  f"({child.log_path}):\n{child.tail()}",
                   file=sys.stderr)
     return 0 if summary["ok"] else 1
+
+
+def how_it_ended(code: int | None) -> str:
+    """What a child that ended the run did: "failed" with an error status, else (0, or a signal it handled) it
+    "stopped before the end of the run"."""
+    return "failed" if code else "stopped before the end of the run"
 
 
 def print_summary(s: dict) -> None:
     state = s["state"]
     if state.startswith("failed:"):
         name = state.split(":", 1)[1]
-        how = "stopped" if s["exit_codes"].get(name) else "stopped before the end of the run"
-        state = f"failed ({name} {how}, exit {s['exit_codes'].get(name)})"
+        code = s["exit_codes"].get(name)
+        state = f"failed ({name} {how_it_ended(code)}, exit {code})"
     rtf = "" if s["real_time_factor"] is None else f" (the simulator's real-time factor {s['real_time_factor']})"
     print(f"\n{s['command']} {state}: {s['sim_seconds']:.0f} simulated s in {s['wall_seconds']:.0f} wall s{rtf}")
     print(f"pucks at home: {s['pucks_at_home']} of {s['pucks']}" if s.get("picture") else
