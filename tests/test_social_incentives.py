@@ -9,8 +9,8 @@ from learner_nodes.social import BEHAVIOURS, CONDITIONS, DESIRED_POLICY
 from msgs_json import forage_radio as sr
 from msgs_json.arena import load_config
 from socbots_tools.executor import code_version
-from socbots_tools.forage_ablate import summarize, variants
-from socbots_tools.forage_run import PRESETS, preset, run_many, summarize_control
+from socbots_tools.forage_ablate import METRICS, knock_context, summarize, variants
+from socbots_tools.forage_run import PRESETS, knock_record, preset, run_many, run_trial, summarize_control
 from socbots_tools.trial import TrialConfig
 from tests.test_foraging import Recorder, beacon, fix, mk, run, sensors
 from tests.test_world import R, clear_pucks, quiet_world
@@ -46,6 +46,45 @@ def test_two_robots_meeting_at_cruise_speed_knock_the_carried_puck_loose():
     assert w.stats[1]["robot_collisions"] >= 1 and w.stats[2]["robot_collisions"] >= 1
     assert w.carrying(1) is None, "a head-on collision at cruise speed left the puck in the gripper"
     assert w.stats[1]["knocked_loose"] == 1
+
+
+class _Acting:
+    """A controller seen only through what it is doing now (``acting_episode``)."""
+
+    def __init__(self, episode=None):
+        self.episode = episode
+
+    def acting_episode(self):
+        return self.episode
+
+
+def test_a_knock_is_recorded_with_the_robot_hit_the_lead_of_the_pairs_onset_and_who_yielded():
+    w = _head_on(0.22)
+    assert w.stats[1]["knocked_loose"] == 1
+    t = w.time
+    ctrls = {1: _Acting(("too_near_moving", "proceed", 2, t - 0.3)),
+             2: _Acting(("too_near_moving", "yield", 1, t - 0.4))}
+    rec = knock_record(t, 1, w, ctrls, {(1, 2): t - 0.3, (2, 1): t - 0.4, (1, 9): t - 0.1})
+    assert rec["carrier"] == 1 and rec["other"] == 2
+    assert rec["lead_s"] == pytest.approx(0.3), "the lead is from the pair's latest too-near onset"
+    assert rec["yield_s"] == {"2": pytest.approx(0.4)}, "only the robot that yielded is named"
+    late = knock_record(t, 1, w, {1: _Acting(), 2: _Acting(("too_near_moving", "yield", 1, t))}, {(2, 1): t})
+    assert late["lead_s"] is None and late["yield_s"] == {}, "what began at the knock's own tick came after it"
+
+
+def test_knock_context_bins_knocks_by_the_lead_of_the_pairs_onset():
+    ks = [{"lead_s": 0.2, "yield_s": {"1": 0.2}}, {"lead_s": 3.0, "yield_s": {}}, {"lead_s": None, "yield_s": {}},
+          {"lead_s": 12.0, "yield_s": {"2": 1.0}}]
+    assert knock_context(ks) == {"knocked_loose_at_onset": 1, "knocked_loose_unwarned": 2,
+                                 "knocked_loose_yielding": 2}
+
+
+def test_a_trial_records_every_knocked_loose_puck_in_its_context():
+    tr = run_trial({"mode": "social", "seed": 0, "minutes": 3})
+    n = tr["world_stats"]["knocked_loose"]
+    assert n >= 1, "no puck was knocked loose in 3 minutes of seed 0 (the recorder was not exercised)"
+    assert len(tr["knocks"]) == n, f"{n} pucks knocked loose, {len(tr['knocks'])} recorded"
+    assert all(k["carrier"] != k["other"] and 0 < k["t"] <= 180 for k in tr["knocks"])
 
 
 def test_a_gentle_touch_keeps_the_puck():
@@ -247,8 +286,7 @@ def test_ablation_variants_swap_one_rule_at_a_time():
 
 def test_ablation_summary_is_desired_minus_alternative_paired_by_seed():
     rng = np.random.default_rng(1)
-    zero = {m: 0.0 for m in ("interference_s", "yield_s", "collisions", "knocked_loose", "direct_plus",
-                             "direct_minus", "peer_plus", "peer_minus", "pucks_delivered")}
+    zero = {m: 0.0 for m in METRICS if m != "deliveries_per_min"}
     base = [dict(zero, deliveries_per_min=2.0 + s) for s in range(5)]  # seed effects are large
     res = {"desired": base}
     for name, c, b, _ in variants()[1:]:

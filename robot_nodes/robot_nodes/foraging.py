@@ -692,6 +692,13 @@ class ForagingController:
     def _acting(self, t: float) -> bool:
         return self.episode is not None and t < self.episode["act_until"]
 
+    def acting_episode(self) -> tuple[str, str, int | None, float] | None:
+        """The social behaviour acting at the last tick: (condition, behaviour, peer, onset time), else None."""
+        ep = self.episode
+        if ep is None or not self._acting(self.t):
+            return None
+        return ep["c"], ep["b"], ep["peer"], ep["t0"]
+
     def _close_episode_if_due(self, t: float) -> None:
         if self.episode is not None and t - self.episode["t0"] >= self.p.credit_window_s:
             self._end_episode(t, "credit_window")

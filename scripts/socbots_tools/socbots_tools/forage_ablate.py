@@ -10,6 +10,9 @@ behaviour (3 x 6 = 18 variants), on the same seeds, and compares them *paired by
   bump strip pressed (``ForagingController.stats["interference_s"]``); time stopped to yield is chosen, not
   lost, and is reported apart (``yield_s``);
 * robot-robot collisions (bases touching, from the world's contact callbacks);
+* pucks knocked loose in a collision, and of them how many came within a radio period of the pair's too-near
+  onset (too late for the rule to act), with no such onset in the last credit window, and while either robot of
+  the pair yielded (``knock_context``);
 * each robot's direct signals (progress +, regress -) and the signals its peers got while they were in
   a social interaction with it (``peer_plus``/``peer_minus``, the raw material of vicarious reinforcement).
 
@@ -28,8 +31,14 @@ from learner_nodes.social import BEHAVIOURS, CONDITIONS, DESIRED_POLICY
 from socbots_tools.trial import TrialConfig
 from socbots_tools.forage_run import run_many
 
-METRICS = ("deliveries_per_min", "interference_s", "yield_s", "collisions", "knocked_loose", "direct_plus",
-           "direct_minus", "peer_plus", "peer_minus", "pucks_delivered")
+METRICS = ("deliveries_per_min", "interference_s", "yield_s", "collisions", "knocked_loose", "knocked_loose_at_onset",
+           "knocked_loose_unwarned", "knocked_loose_yielding", "direct_plus", "direct_minus", "peer_plus",
+           "peer_minus", "pucks_delivered")
+#: a knock within this of the pair's too-near onset came with the condition: one period of the 1 Hz radio that
+#: the condition is detected from, s
+KNOCK_AT_ONSET_S = 1.0
+#: a knock with no too-near onset of the pair for this long came without the condition (the credit window), s
+KNOCK_UNWARNED_S = 10.0
 #: time lost to interference: what the robots did not choose (yielding is chosen, and is counted apart)
 LOST = ("avoid", "disperse", "backoff", "contact")
 
@@ -57,11 +66,21 @@ def trial_metrics(tr: dict) -> dict:
         "interference_by_kind_s": tr["interference_s"],
         "collisions": ws.get("robot_collisions", 0) / 2.0,  # both robots count a collision
         "knocked_loose": ws.get("knocked_loose", 0),
+        **knock_context(tr.get("knocks", [])),
         "direct_plus": sum(r["stats"]["direct_plus"] for r in robots),
         "direct_minus": sum(r["stats"]["direct_minus"] for r in robots),
         "peer_plus": sum(r["stats"].get("peer_plus", 0) for r in robots),
         "peer_minus": sum(r["stats"].get("peer_minus", 0) for r in robots),
     }
+
+
+def knock_context(knocks: list[dict]) -> dict:
+    """How many knocked-loose pucks (``forage_run.knock_record``) came within ``KNOCK_AT_ONSET_S`` of the pair's
+    too-near onset, with no such onset for ``KNOCK_UNWARNED_S``, and while either robot of the pair yielded."""
+    lead = [k["lead_s"] for k in knocks]
+    return {"knocked_loose_at_onset": sum(x is not None and x < KNOCK_AT_ONSET_S for x in lead),
+            "knocked_loose_unwarned": sum(x is None or x >= KNOCK_UNWARNED_S for x in lead),
+            "knocked_loose_yielding": sum(bool(k["yield_s"]) for k in knocks)}
 
 
 def _paired(a: list[float], b: list[float]) -> tuple[float, float | None]:

@@ -301,6 +301,16 @@ def _control_section(control: dict, summary: dict) -> list[str]:
     return L
 
 
+def _knock_context(d: dict) -> str:
+    """Where the desired policy's knocked-loose pucks came, as a clause (empty for results without it)."""
+    if "knocked_loose_at_onset" not in d:
+        return ""
+    from socbots_tools.forage_ablate import KNOCK_AT_ONSET_S, KNOCK_UNWARNED_S
+    return (f": {d['knocked_loose_at_onset']:.1f} within {KNOCK_AT_ONSET_S:g} s of the pair's too-near onset, "
+            f"{d['knocked_loose_unwarned']:.1f} with no such onset in the {KNOCK_UNWARNED_S:g} s before, "
+            f"{d['knocked_loose_yielding']:.1f} while one of the two robots yielded")
+
+
 def _ablation_section(out: str, figs: list, summary: dict) -> list[str]:
     ab = _load(os.path.join(out, "ablate.json"))
     if ab is None:
@@ -321,7 +331,7 @@ def _ablation_section(out: str, figs: list, summary: dict) -> list[str]:
             "yield is not counted in it.", "",
             f"Desired policy, per run: {d['deliveries_per_min']:.2f} deliveries/min, {d['interference_s']:.0f} s of "
             f"interference, {d['yield_s']:.0f} s yielding, {d['collisions']:.1f} collisions, "
-            f"{d['knocked_loose']:.1f} pucks knocked loose.", "",
+            f"{d['knocked_loose']:.1f} pucks knocked loose" + _knock_context(d) + ".", "",
             format_table(ab), "",
             f"Rules whose desired behaviour beats every alternative: {ab['rules_holding']}/"
             f"{ab.get('rules_measured', 6)}.", ""]

@@ -12,6 +12,7 @@ from __future__ import annotations
 import copy
 import json
 import logging
+import math
 import time
 
 import numpy as np
@@ -141,6 +142,9 @@ class TrialRecorder:
         self.by_source: dict[str, dict] = {}      # source -> "c:b" -> summed matrix contribution (all robots)
         self.ctrl_s = 0.0                         # wall time in the controllers and learners
         self.encounters = None                    # the judge's encounter record (spec.encounters_s > 0)
+        self.too_near_onset: dict[tuple[int, int], float] = {}  # (robot, peer) -> its latest too-near onset, s
+        self.knocked = {rid: 0 for rid in world.robot_ids}     # knocked-loose pucks seen so far, per robot
+        self.knocks: list[dict] = []                           # each knock in its social context (knock_record)
         if spec.encounters_s > 0:
             from socbots_tools.encounter_log import EncounterLog
             self.encounters = EncounterLog(world, ctrls, spec.encounters_s, 2.0 * world.config["robot"]["radius"])
@@ -152,6 +156,9 @@ class TrialRecorder:
                 self.decisions.setdefault(rid, []).append(decision(ev))
             if ev["event"] == "social_condition" and self.encounters is not None:
                 self.encounters.onset(ev["stamp"], rid, ev)
+            if (ev["event"] == "social_condition" and str(ev.get("condition")).startswith("too_near")
+                    and (ev.get("detail") or {}).get("peer") is not None):
+                self.too_near_onset[(rid, int(ev["detail"]["peer"]))] = float(ev["stamp"])
             if ev["event"] == "social_episode_end":
                 _acc(self.episode_stats, f"{ev['condition']}:{ev['behaviour']}", ev["reinforcement"])
 
@@ -167,6 +174,12 @@ class TrialRecorder:
         spec, world = self.spec, self.world
         if self.encounters is not None:
             self.encounters.tick(t)
+        stats = world.stats
+        for rid in world.robot_ids:
+            n = stats[rid]["knocked_loose"]
+            if n > self.knocked[rid]:
+                self.knocked[rid] = n
+                self.knocks.append(knock_record(t, rid, world, self.ctrls, self.too_near_onset))
         home = world.pucks_at_home()
         if self.t80 is None and home >= 0.8 * self.n_pucks:
             self.t80 = t
@@ -208,6 +221,7 @@ class TrialRecorder:
             "matrix_by_source": self.by_source,
             "robots": {str(rid): {"stats": c.stats, "delivered": c.delivered} for rid, c in ctrls.items()},
             "world_stats": _sum_stats(world.stats),
+            "knocks": self.knocks,
         }
         if self.learners:
             res["curve"]["policy_fraction"] = self.curve_frac
@@ -240,6 +254,27 @@ class TrialRecorder:
                 with open(os.path.join(spec.checkpoint_dir, f"{spec.mode}_seed{spec.seed}_robot{rid}.json"), "w") as f:
                     json.dump(st, f)
         return group_learning(learned, {rid: lrn.policy_fraction(t) for rid, lrn in self.learners.items()})
+
+
+def knock_record(t: float, rid: int, world, ctrls: dict, too_near_onset: dict) -> dict:
+    """A puck knocked out of robot ``rid``'s gripper in the world step that ended at ``t``, in its social context.
+
+    The robot it collided with is the nearest one (ground truth). ``lead_s``: how long before the knock the
+    pair's latest too-near onset came (either robot's, with the other; None if there was none). ``yield_s``:
+    per robot of the pair that was yielding at the knock, how long its yield had lasted. Only what began
+    before ``t`` counts: the controllers acting on the tick that ends at ``t`` already sensed the knock."""
+    me = world.ground_truth(rid)
+    other = min((o for o in world.robot_ids if o != rid),
+                key=lambda o: math.hypot(world.ground_truth(o)["x"] - me["x"], world.ground_truth(o)["y"] - me["y"]))
+    onsets = [too_near_onset.get(k) for k in ((rid, other), (other, rid))]
+    onsets = [x for x in onsets if x is not None and x < t]
+    yielding = {}
+    for r in (rid, other):
+        ep = ctrls[r].acting_episode()
+        if ep is not None and ep[1] == "yield" and ep[3] < t:
+            yielding[str(r)] = round(t - ep[3], 3)
+    return {"t": round(t, 3), "carrier": rid, "other": other,
+            "lead_s": round(t - max(onsets), 3) if onsets else None, "yield_s": yielding}
 
 
 def decision(ev: dict) -> dict:
