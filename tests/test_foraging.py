@@ -244,6 +244,25 @@ def test_moving_toward_counts_a_peer_as_moving_only_while_it_comes_toward_me():
     assert [x[1] for x in plain.calls if x[0] == "choose"] == ["too_near_moving"]
 
 
+@pytest.mark.parametrize("extrapolate", [False, True])
+def test_peer_extrapolate_carries_a_peer_on_at_its_radio_velocity_between_packets(extrapolate):
+    """forage.peer_extrapolate: a peer heard 1.0 m away, then 0.7 m a second later (0.3 m/s toward me), is inside
+    sigma_interfere (0.6 m) 0.5 s after the second packet only if carried on, for peer_extrapolate_max_s at most."""
+    pol = Recorder()
+    c = mk(pol, peer_extrapolate=extrapolate, peer_extrapolate_max_s=1.5)
+    t, _ = run(c, 0.0, 1, sensors(), fix(2.0, 2.0))
+    t, _ = run(c, t, 1, sensors(), rx=[beacon(2, 3.0, 2.0)])
+    t, _ = run(c, t, 9, sensors())
+    t, _ = run(c, t, 1, sensors(), rx=[beacon(2, 2.7, 2.0)])
+    assert [x[1] for x in pol.calls if x[0] == "choose"] == ["near_moving"]
+    t, _ = run(c, t, 5, sensors())  # 0.5 s after the second packet, no packet since
+    assert c._dist_to(c.peers[2]) == pytest.approx(0.55 if extrapolate else 0.7, abs=0.02)
+    fired = [x[1] for x in pol.calls if x[0] == "choose"]
+    assert fired == (["near_moving", "too_near_moving"] if extrapolate else ["near_moving"]), fired
+    t, _ = run(c, t, 15, sensors())  # 2.0 s after it: carried on for 1.5 s, no further
+    assert c._dist_to(c.peers[2]) == pytest.approx(0.25 if extrapolate else 0.7, abs=0.02)
+
+
 def test_observe_range_conditions_and_refractory():
     pol = Recorder({"near_moving": "store", "near_stopped": "proceed"})
     c = mk(pol, sigma_observe=1.2, sigma_interfere=0.6, condition_refractory_s=8.0)

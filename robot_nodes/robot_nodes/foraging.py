@@ -167,6 +167,10 @@ class ForagingParams:
     #                                           the line to me; a peer moving away or across counts as stopped: it is
     #                                           not coming into my path. Measured: no gain, analysis.md)
     peer_timeout_s: float = nonneg(3.0)       # forget a peer not heard from for, s
+    peer_extrapolate: bool = False            # a peer is where its last radio position, moved on at its radio velocity, puts it
+    #                                           (the velocity from its last two packets; off: where its last packet
+    #                                           said, up to a radio period old, as in every committed result)
+    peer_extrapolate_max_s: float = nonneg(1.5)  # ... carried on for at most this long after the packet, s
     condition_refractory_s: float = nonneg(8.0)  # same condition with the same peer not re-fired within, s
     social_at_night: bool = False             # social conditions while going home / asleep at night
     # social behaviours and credit
@@ -460,7 +464,9 @@ class ForagingController:
             return
         st = sr.decode_state(int(f["state"]))
         st.update(x=float(f["x"]), y=float(f["y"]), t=t)
-        st["toward"] = self._approach_speed(self.peers.get(snd), st)
+        before = self.peers.get(snd)
+        st["toward"] = self._approach_speed(before, st)
+        st["vel"] = self._peer_velocity(before, st)
         self.peers[snd] = st
         if name == sr.PUCK:
             self.last_heard[snd] = (True, (float(f["puck_x"]), float(f["puck_y"])), t)
@@ -511,6 +517,23 @@ class ForagingController:
         if d <= 0:
             return None
         return ((now["x"] - before["x"]) * dx + (now["y"] - before["y"]) * dy) / d / (now["t"] - before["t"])
+
+    def _peer_velocity(self, before: dict | None, now: dict) -> tuple[float, float] | None:
+        """A peer's velocity from its last two radio positions, m/s (None: not known, or they are too far apart
+        in time to say how it moves now)."""
+        if before is None or not 0 < now["t"] - before["t"] <= 2.5 * self.p.radio_period_s:
+            return None
+        dt = now["t"] - before["t"]
+        return (now["x"] - before["x"]) / dt, (now["y"] - before["y"]) / dt
+
+    def _peer_xy(self, peer: dict) -> tuple[float, float]:
+        """Where I believe a peer is now: its last radio position, or with ``peer_extrapolate`` that position
+        carried on at its radio velocity for the time since (at most ``peer_extrapolate_max_s``)."""
+        vel = peer.get("vel")
+        if not self.p.peer_extrapolate or vel is None:
+            return peer["x"], peer["y"]
+        lag = min(max(self.t - peer["t"], 0.0), self.p.peer_extrapolate_max_s)
+        return peer["x"] + vel[0] * lag, peer["y"] + vel[1] * lag
 
     def _peer_moving(self, peer: dict) -> bool:
         """The peer is "moving" for the social conditions (its own flag; with ``moving_toward``, also toward me)."""
@@ -568,7 +591,8 @@ class ForagingController:
     def _dist_to(self, peer: dict) -> float | None:
         if not self.has_pose:
             return None
-        return math.hypot(peer["x"] - self.x, peer["y"] - self.y)
+        px, py = self._peer_xy(peer)
+        return math.hypot(px - self.x, py - self.y)
 
     def _detect_conditions(self, t: float) -> None:
         if not self.has_pose:
@@ -1033,7 +1057,8 @@ class ForagingController:
                 best = (d, peer)
         if best is None:
             return None
-        away = math.atan2(self.y - best[1]["y"], self.x - best[1]["x"])
+        px, py = self._peer_xy(best[1])
+        away = math.atan2(self.y - py, self.x - px)
         err = wrap_angle(away - self.th)
         if abs(err) > math.pi / 2:
             self._imode = "disperse"
