@@ -93,8 +93,8 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 class SignalHold:
-    """Takes note of SIGINT and SIGTERM from its making until ``release()``, which then installs rclpy's signal
-    handlers and delivers the first signal noted, through them, as if it had come just then.
+    """Takes note of SIGINT and SIGTERM from its making until ``release()``, and with ``stop_in_main_thread``
+    after it as well: the process's own main thread then acts on them (:func:`spin_node`'s stop timer).
 
     A process's nodes are in the ROS graph as soon as each is made, so a supervisor can see a robot's learner
     and stop it while its factory is still building the rest. Had the stop come then, rclpy's handler had shut
@@ -103,11 +103,21 @@ class SignalHold:
     comes once every node is in the session, whose close() destroys them. A signal mask cannot do this: threads
     made before it (numpy's) would take the signal, and Python raises the KeyboardInterrupt in the main thread
     anyway. Builds do not wait for anything (waits belong in the spin), so a stop is held for a moment only.
-    Outside the main thread, where Python cannot set signal handlers, it holds nothing.
+
+    After ``release()`` a stop goes one of two ways. With ``stop_in_main_thread`` the handlers stay Python's,
+    which run in the main thread between two bytecodes and only take note; the session shuts its context down
+    from a timer callback of its own executor, in that same thread, and then destroys its nodes. rclpy's
+    handlers instead shut every context down from a thread of their own, at once, while the main thread goes on
+    (it wakes, leaves the spin and destroys the nodes): a troupe leader stopped that way once died of a
+    segmentation fault in another thread while its nodes were being destroyed, under a loaded machine. A handler
+    that took the context's lock itself could deadlock the thread it interrupted (rclpy's Context.ok() holds
+    that lock), so it only takes note. Outside the main thread, where Python cannot set signal handlers, it
+    holds nothing, and rclpy's handlers are installed.
     """
 
     def __init__(self, signals=STOP_SIGNALS):
         self.noted: list[int] = []
+        self._signals = tuple(signals)
         self._old: dict = {}
         self._released = False
         if threading.current_thread() is threading.main_thread():
@@ -116,12 +126,15 @@ class SignalHold:
     def _note(self, signum, frame):
         self.noted.append(signum)
 
-    def release(self, rclpy_handlers: bool = True) -> None:
-        """Put the handlers back, install rclpy's (``rclpy_handlers``), and deliver the first signal noted.
-        Only the first call does anything."""
+    def release(self, rclpy_handlers: bool = True, stop_in_main_thread: bool = False) -> None:
+        """End the hold. ``stop_in_main_thread`` (main thread only): keep taking note, for the caller to act on
+        ``noted``. Else put the handlers back, install rclpy's (``rclpy_handlers``), and deliver the first signal
+        noted through them, as if it had come just then. Only the first call does anything."""
         if self._released:
             return
         self._released = True
+        if stop_in_main_thread and self._old:
+            return  # the handlers stay _note
         for s, h in self._old.items():
             signal.signal(s, h)
         if rclpy_handlers:
@@ -129,6 +142,12 @@ class SignalHold:
             install_signal_handlers(SignalHandlerOptions.ALL)  # what rclpy.init installs, as it installs it
         if self.noted:
             signal.raise_signal(self.noted[0])
+
+    def restore(self) -> None:
+        """The handlers the process had before the hold, back (after a session that stopped in its main thread)."""
+        for s, h in self._old.items():
+            signal.signal(s, h)
+        self._old = {}
 
 
 def acknowledged(pub, timeout_s: float, logger) -> bool:
@@ -143,12 +162,13 @@ def acknowledged(pub, timeout_s: float, logger) -> bool:
 
 
 def stopped_by_signal(context=None) -> bool:
-    """Whether a RuntimeError out of an executor means only that a signal stopped the process: rclpy's
-    deferred signal handler shuts the context down from another thread, and an executor that is making its
-    wait set at that moment raises RCLError (a RuntimeError) instead of ExternalShutdownException
+    """Whether a RuntimeError out of an executor means only that the process was stopped: a context shut down
+    from another thread (rclpy's signal handlers, where a process uses them; any other thread) while an executor
+    makes its wait set makes it raise RCLError (a RuntimeError) instead of ExternalShutdownException
     (ros2/rclpy#398, ros2/ros2cli#854). Then the context is no longer ok. A wait set made just *before* that
-    shutdown waits forever (the handler's wake-up came earlier), so spin_node also runs a wall-clock timer
-    every WAKE_PERIOD_S: the executor then finds the context shut down and stops."""
+    shutdown waits forever (the wake-up came earlier), so spin_node also runs a wall-clock timer every
+    WAKE_PERIOD_S: the executor then finds the context shut down and stops. spin_node's own stop (SignalHold)
+    shuts the context down from that timer, in the executor's thread."""
     return not rclpy.ok(context=context)
 
 
@@ -229,22 +249,36 @@ def spin_node(factory: Callable[..., Any], args: Sequence[str] | None = None, de
     from msgs_json.params import ParameterError
     held = SignalHold()  # a stop while rclpy starts and the nodes are built comes once they are in the session
     try:
-        with RosSession(args, defaults, executor=executor, signals=False) as session:  # held.release() installs them
+        with RosSession(args, defaults, executor=executor, signals=False) as session:  # no rclpy handlers: see below
             try:
                 session.add(factory())
             except (ParameterError, *errors) as exc:
                 print(f"{prog or sys.argv[0]}: {exc}", file=sys.stderr)
                 return 2
             finally:
-                held.release()
+                held.release(stop_in_main_thread=True)
+            if session.nodes:
+                # a stop (SIGINT, SIGTERM) is acted on here, in the main thread (SignalHold): this wall-clock timer
+                # shuts the context down from the executor, and the spin returns. Held in the build, it is
+                # acted on at once. The timer also wakes a wait set made just before the context went down
+                # (stopped_by_signal).
+                from rclpy.clock import Clock, ClockType
+                stop = _stop_on_signal(held, session)
+                session.nodes[0].create_timer(WAKE_PERIOD_S, stop, clock=Clock(clock_type=ClockType.STEADY_TIME))
+                stop()
             if spin is not None:
                 spin(session)
             else:
-                if session.nodes:  # a wall-clock wake-up: see stopped_by_signal
-                    from rclpy.clock import Clock, ClockType
-                    session.nodes[0].create_timer(WAKE_PERIOD_S, lambda: None,
-                                                  clock=Clock(clock_type=ClockType.STEADY_TIME))
                 session.executor.spin()
     finally:
         held.release(rclpy_handlers=False)  # rclpy.init failed: the process's own handlers back (else a no-op)
+        held.restore()
     return 0
+
+
+def _stop_on_signal(held: SignalHold, session: RosSession) -> Callable[[], None]:
+    """A timer callback that shuts ``session``'s context down once ``held`` has noted a stop signal."""
+    def stop() -> None:
+        if held.noted and session.ok():
+            rclpy.try_shutdown(context=session.context)
+    return stop

@@ -772,8 +772,8 @@ def run_sim(ros_args=None) -> int:
             raised = False
         finally:
             # the logger publishes to /rosout, and prints an rcl error when the context is down. It is down after
-            # Ctrl-C, and may be going down in rclpy's deferred signal handler (another thread) whenever the loop
-            # ended by an exception (a signal, an external shutdown): then the lines are printed instead
+            # Ctrl-C, and may be going down whenever the loop ended by an exception (an external shutdown from
+            # another thread): then the lines are printed instead
             live = not raised and node.context.ok()
             stopped = f"stopped at t={node.world.time:.1f} s sim, rtf {node.real_time_factor():.2f}"
             if live:
