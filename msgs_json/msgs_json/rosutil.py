@@ -117,7 +117,6 @@ class SignalHold:
 
     def __init__(self, signals=STOP_SIGNALS):
         self.noted: list[int] = []
-        self._signals = tuple(signals)
         self._old: dict = {}
         self._released = False
         if threading.current_thread() is threading.main_thread():
