@@ -43,12 +43,13 @@ nice -n 10 socbots forage learn --set forage.interference_progress='"strict"' --
 # a peer's radio position carried on at its radio velocity between packets (forage.peer_extrapolate, off by default):
 # the too-near condition, which comes within a second of the knocks it could prevent, fires earlier for robots that
 # close in; the premise rule by rule, the branches of the rule it bears on (too near a moving agent), the learning
-# premise, and the learning (A_dov)
+# premise, the learning (A_dov) and the control experiment
 mkdir -p $R/variant_peer_extrapolate
 nice -n 10 socbots forage ablate --set forage.peer_extrapolate=true --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-ablate --out $R/variant_peer_extrapolate --json > $R/variant_peer_extrapolate/ablate_stdout.json
 nice -n 10 socbots forage branches --conditions too_near_moving --set forage.peer_extrapolate=true --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-branches --out $R/variant_peer_extrapolate --json > $R/variant_peer_extrapolate/branches_stdout.json
 nice -n 10 socbots forage signals --set forage.peer_extrapolate=true --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-signals --out $R/variant_peer_extrapolate --json > $R/variant_peer_extrapolate/signals_stdout.json
 nice -n 10 socbots forage learn --set forage.peer_extrapolate=true --reinforcement A_dov --trials 10 --minutes 30 --seed 0 --workers 2 --out $R/variant_peer_extrapolate --json > $R/variant_peer_extrapolate/learn_stdout.json
+nice -n 10 socbots forage control --set forage.peer_extrapolate=true --seeds 10 --minutes 30 --seed 0 --workers 2 --out $R/variant_peer_extrapolate --json > $R/variant_peer_extrapolate/control_stdout.json
 # Fig. 4: A_d, A_do and A_dov, 10 trials of 30 simulated minutes each
 nice -n 10 socbots forage learn --reinforcement all --trials 10 --minutes 30 --seed 0 --workers 2 --out $R --json > $R/learn_stdout.json
 # the control experiment on the paper's measure (first deliveries, censored), 10 paired seeds
