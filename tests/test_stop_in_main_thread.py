@@ -27,8 +27,8 @@ CHILD = textwrap.dedent("""
             self.timer.cancel()
             print("callback started", flush=True)
             end = time.monotonic() + 1.0
-            while time.monotonic() < end:
-                time.sleep(0.05)
+            while time.monotonic() < end:  # a second of work: Python runs signal handlers between its bytecodes
+                sum(range(1000))
             print(f"callback ended, context ok: {self.context.ok()}", flush=True)
 
     sys.exit(spin_node(Slow, []))

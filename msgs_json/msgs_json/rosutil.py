@@ -134,8 +134,7 @@ class SignalHold:
         self._released = True
         if stop_in_main_thread and self._old:
             return  # the handlers stay _note
-        for s, h in self._old.items():
-            signal.signal(s, h)
+        self.restore()
         if rclpy_handlers:
             from rclpy.signals import SignalHandlerOptions, install_signal_handlers
             install_signal_handlers(SignalHandlerOptions.ALL)  # what rclpy.init installs, as it installs it
@@ -143,7 +142,8 @@ class SignalHold:
             signal.raise_signal(self.noted[0])
 
     def restore(self) -> None:
-        """The handlers the process had before the hold, back (after a session that stopped in its main thread)."""
+        """The handlers the process had before the hold, back (by release(), or after a session that stopped in
+        its main thread). Only the first call does anything."""
         for s, h in self._old.items():
             signal.signal(s, h)
         self._old = {}

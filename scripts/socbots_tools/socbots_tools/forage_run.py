@@ -264,8 +264,12 @@ def knock_record(t: float, rid: int, world, ctrls: dict, too_near_onset: dict) -
     per robot of the pair that was yielding at the knock, how long its yield had lasted. Only what began
     before ``t`` counts: the controllers acting on the tick that ends at ``t`` already sensed the knock."""
     me = world.ground_truth(rid)
-    other = min((o for o in world.robot_ids if o != rid),
-                key=lambda o: math.hypot(world.ground_truth(o)["x"] - me["x"], world.ground_truth(o)["y"] - me["y"]))
+    dist = {}
+    for o in world.robot_ids:
+        if o != rid:
+            gt = world.ground_truth(o)
+            dist[o] = math.hypot(gt["x"] - me["x"], gt["y"] - me["y"])
+    other = min(dist, key=dist.get)
     onsets = [too_near_onset.get(k) for k in ((rid, other), (other, rid))]
     onsets = [x for x in onsets if x is not None and x < t]
     yielding = {}
