@@ -127,8 +127,10 @@ def test_the_instructor_refuses_a_ground_truth_stamped_far_ahead_and_goes_on(con
     """Without the check, the forged stamp became the iteration's IR time, and the next reinforcement waited for
     the simulation to reach it (a troupe stalled for good after one message)."""
     from robot_nodes.instructor_node import FUTURE_MARGIN_S, InstructorNode
+    from geometry_msgs.msg import TwistStamped
     node = InstructorNode(context=context)  # on the wall clock here: "now" is about 1.7e9 s
     try:
+        node.on_leader_cmd(TwistStamped())  # robot_1 has been heard: the first IR may go out
         now = node.get_clock().now().nanoseconds * 1e-9
         node.on_truth(1, _truth(now + 1e6))
         assert node.rejected_truth == 1 and node.core.t_ir is None, \

@@ -120,6 +120,47 @@ def test_each_bundle_names_the_position_fix_published_with_its_tick(context):
         assert all(b["deliveries"]["radio"] == b["deliveries"]["ir"] == 0 for b in bundles), "one robot: no packets"
 
 
+@pytest.mark.timeout(120)
+def test_the_handshake_repeats_the_first_bundle_until_the_lockstep_instructor_has_answered(context):
+    """A lockstep instructor answers only once it has heard the leader's cmd_vel, which the leader sends only in
+    answer to a bundle: while the instructor owes the first tick, the robots get that bundle again (here the
+    instructor answers only after the robot has seen it three times; without the repeats the start would wait
+    for startup_timeout_s and then go on without it)."""
+    from nav_msgs.msg import Odometry
+    from rclpy.executors import SingleThreadedExecutor
+    from sim_bridge.sim_node import SimNode
+    from std_msgs.msg import Header
+    sim = SimNode(context=context, parameter_overrides=[
+        Parameter("robots", value=1), Parameter("lockstep", value=True), Parameter("rtf", value=0.0),
+        Parameter("duration_s", value=0.5), Parameter("startup_timeout_s", value=5.0),
+        Parameter("lockstep_timeout_s", value=5.0), Parameter("lockstep_instructor", value=True)])
+    robot = FakeRobot(1, 0.0, context=context)
+    inst = Node("fake_instructor", context=context)
+    answered = []
+    tick = inst.create_publisher(Header, topics.INSTRUCTOR_TICK, qos.COMMAND)
+
+    def on_truth(msg):
+        if robot.stamps and robot.stamps.count(robot.stamps[0]) >= 3:
+            answered.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+            tick.publish(Header(stamp=msg.header.stamp, frame_id="instructor"))
+    inst.create_subscription(Odometry, topics.robot_topic(1, topics.GROUND_TRUTH), on_truth, qos.COMMAND)
+    ex = SingleThreadedExecutor(context=context)
+    for n in (sim, robot, inst):
+        ex.add_node(n)
+    try:
+        sim.run(ex)
+        s = sim.summary()
+    finally:
+        ex.shutdown()
+        for n in (inst, robot, sim):
+            n.destroy_node()
+    assert robot.stamps.count(robot.stamps[0]) >= 3, \
+        f"the robot saw the first bundle {robot.stamps.count(robot.stamps[0])} time(s) while the instructor owed it"
+    assert answered and answered[0] == robot.stamps[0], f"the instructor answered {answered[:3]}"
+    assert s["sim_seconds"] == pytest.approx(0.5, abs=0.11), s
+    assert s["instructor_counts"].get("instructor_lockstep_timeouts", 0) == 0, s["instructor_counts"]
+
+
 def _spin_until(ex, what, cond, timeout=20.0):
     """Spin ``ex`` until ``cond()``; fail naming ``what`` at the deadline."""
     import time

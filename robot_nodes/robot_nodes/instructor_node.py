@@ -95,7 +95,11 @@ class InstructorNode(Node):
         # the leader's radio, from its voice only, by the simulator's rule (the first process to speak for robot_1
         # owns it until silent for a second; its cmd_vel, every tick, keeps it the owner between its sparse
         # packets): a second process's packets are refused. GidExecutor gives these two-argument callbacks the
-        # publisher's GID.
+        # publisher's GID. The radio is subscribed to before cmd_vel: DDS announces this node's readers in that
+        # order, reliably and in order, so once a cmd_vel from the leader has come its radio publisher has matched
+        # this node's reader too, and the first IR waits for that (leader_heard; in lockstep no tick is answered
+        # before it): a signal sent before the match would be lost, and the run's record with it.
+        self.leader_heard = False
         self.voice = OneVoice()
         self.rejected_radio = {"malformed": 0, "foreign": 0}
         self._radio_noted = PerCause(5.0)  # the refusals' warnings: at most every 5 s per cause
@@ -113,7 +117,8 @@ class InstructorNode(Node):
     def on_leader_cmd(self, msg, info=None):
         """robot_1's cmd_vel: only who sent it matters here (it keeps the leader's voice; the simulator reports a
         second sender)."""
-        self.voice.admit(1, participant(info), now_s(self))
+        if self.voice.admit(1, participant(info), now_s(self)) != "foreign":
+            self.leader_heard = True
 
     def on_leader_radio(self, msg, info=None):
         """The leader's packet: its signal (or words) for this iteration. A packet from a second process speaking
@@ -166,7 +171,10 @@ class InstructorNode(Node):
     def _answer(self, stamp, frame_id: str = "instructor") -> None:
         """This tick is handled: what went out in it first reaches the simulator (DDS orders no messages across
         topics), then the answer. A repeat of the tick (the lockstep start-up handshake) is answered again.
-        ``instructor/done``: the run is over, do not wait for me again."""
+        ``instructor/done``: the run is over, do not wait for me again. Nothing is answered before the leader has
+        been heard (see ``leader_heard``): the simulator's handshake repeats the first tick until then."""
+        if not self.leader_heard:
+            return
         if self.sent_unacked:
             self.sent_unacked = False
             pubs = [self.ir_pub, self.reinf_pub] + ([self.members_pub] if self.plan is not None else [])
@@ -181,7 +189,10 @@ class InstructorNode(Node):
         if member != self.member_ids[0] or self.done:
             return
         c, s = self.core, self.core.schedule
-        if c.t_ir is None and t >= self.next_ir:
+        if c.t_ir is None and t >= self.next_ir and not self.leader_heard:
+            self.get_logger().warn("no cmd_vel from robot_1 yet: the first IR waits until the leader is heard",
+                                   throttle_duration_sec=5.0)
+        elif c.t_ir is None and t >= self.next_ir:
             inp = c.next_input(float(self.rng.random()))
             c.start(inp, t)
             self.signal = None

@@ -257,11 +257,16 @@ class SimNode(Node):
         self._events = quiet_events()
         self.voices = OneVoice()
         self.gaps = GapCounter()  # messages the robots' command queues dropped
+        # each robot's cmd_vel is subscribed to after its other commands (and /instructor/tick after the IR and
+        # reinforcement): DDS announces a participant's readers to the others in the order they were made, reliably
+        # and in order, so an answer that reached this node (the start-up handshake waits for one from everyone)
+        # proves the sender's gripper and radio publishers have matched this node's readers. A first side
+        # command sent before that match would otherwise be lost, whatever the publisher waits for.
         for r in self.ids:
             ns = topics.robot_ns(r)
-            self._robot_sub(TwistStamped, f"{ns}/{topics.CMD_VEL}", lambda m, i, r=r: self.on_cmd_vel(r, m, i))
-            self._robot_sub(String, f"{ns}/{topics.GRIPPER_COMMAND}", lambda m, i, r=r: self.on_gripper(r, m, i))
             self._robot_sub(UInt8MultiArray, f"{ns}/{topics.RADIO_TX}", lambda m, i, r=r: self.on_radio(r, m, i))
+            self._robot_sub(String, f"{ns}/{topics.GRIPPER_COMMAND}", lambda m, i, r=r: self.on_gripper(r, m, i))
+            self._robot_sub(TwistStamped, f"{ns}/{topics.CMD_VEL}", lambda m, i, r=r: self.on_cmd_vel(r, m, i))
             self.pub[r, "sensors"] = self._pub(String, f"{ns}/{topics.SENSORS}", qos.SENSOR_PUBLISH)
             self.pub[r, "position"] = self._pub(PoseWithCovarianceStamped, f"{ns}/{topics.POSITION}",
                                                 qos.SENSOR_PUBLISH)
@@ -686,7 +691,9 @@ class SimNode(Node):
 
     def handshake(self, executor) -> None:
         """Lockstep start: repeat the first tick's sensors until every robot has answered once, and its ground
-        truth until the lockstep instructor has (when there is one).
+        truth until the lockstep instructor has (when there is one). While the instructor has not, the sensors
+        are repeated too: it answers only once it has heard the leader's cmd_vel (see InstructorNode._answer),
+        and the leader sends one per bundle (a repeat answered again is a duplicate, dropped).
 
         A subscription can be discovered before its data path is matched, so the first
         bundles may be lost; without this they would count as lockstep timeouts.
@@ -701,8 +708,9 @@ class SimNode(Node):
             if not waiting and not warned and time.monotonic() - t0 > 5.0:
                 warned = True
                 self.get_logger().warn("lockstep_instructor: no answer on /instructor/tick yet (is the instructor "
-                                       "running with --lockstep?); waiting up to startup_timeout_s")
-            if waiting:
+                                       "running with --lockstep? it answers once it has heard robot_1's cmd_vel); "
+                                       "waiting up to startup_timeout_s")
+            if waiting or self.instructor_pending():
                 self.publish_tick(self._last_tick, periodic=False)
                 for r in self.ids:
                     if r not in waiting:
