@@ -69,11 +69,14 @@ def test_the_instructor_waits_for_the_leaders_cmd_vel_before_its_first_ir_and_an
         m.header.stamp = stamp(1.1)
         cmd.publish(m)
         _spin_until(ex, "the instructor's hearing of robot_1's cmd_vel", lambda: inst.leader_heard)
+        if answers is not None:  # the tick it held is answered at once, not at the handshake's next repeat
+            got = [(h.stamp.sec, h.stamp.nanosec) for h in answers.sent]
+            assert got == [(1, 100_000_000)], f"answers on hearing robot_1: {got} (the tick held was 1.1 s)"
         tick(1.2)
-        assert [msg.data for msg in ir.sent] and len(ir.sent) == 1, f"one IR after robot_1 was heard: {ir.sent}"
+        assert len(ir.sent) == 1, f"one IR after robot_1 was heard: {ir.sent}"
         if answers is not None:
             got = [(h.stamp.sec, h.stamp.nanosec) for h in answers.sent]
-            assert got == [(1, 200_000_000)], f"answers once robot_1 was heard: {got}"
+            assert got == [(1, 100_000_000), (1, 200_000_000)], f"answers once robot_1 was heard: {got}"
     finally:
         ex.shutdown()
         for n in (peer, inst):

@@ -125,7 +125,8 @@ def test_the_handshake_repeats_the_first_bundle_until_the_lockstep_instructor_ha
     """A lockstep instructor answers only once it has heard the leader's cmd_vel, which the leader sends only in
     answer to a bundle: while the instructor owes the first tick, the robots get that bundle again (here the
     instructor answers only after the robot has seen it three times; without the repeats the start would wait
-    for startup_timeout_s and then go on without it)."""
+    for startup_timeout_s and then go on without it). An answer to one more repeat than was needed, coming once
+    the simulator has gone on, is expected and not counted as a stale answer (here one is sent on purpose)."""
     from nav_msgs.msg import Odometry
     from rclpy.executors import SingleThreadedExecutor
     from sim_bridge.sim_node import SimNode
@@ -136,12 +137,16 @@ def test_the_handshake_repeats_the_first_bundle_until_the_lockstep_instructor_ha
         Parameter("lockstep_timeout_s", value=5.0), Parameter("lockstep_instructor", value=True)])
     robot = FakeRobot(1, 0.0, context=context)
     inst = Node("fake_instructor", context=context)
-    answered = []
+    answered, first = [], []  # the ground truths answered: their times, their stamps
     tick = inst.create_publisher(Header, topics.INSTRUCTOR_TICK, qos.COMMAND)
 
     def on_truth(msg):
         if robot.stamps and robot.stamps.count(robot.stamps[0]) >= 3:
-            answered.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+            t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            if answered and t > answered[0] and len(set(answered)) == 1:  # the first tick after the handshake's
+                tick.publish(Header(stamp=first[0], frame_id="instructor"))  # (a late extra answer)
+            answered.append(t)
+            first.append(msg.header.stamp)
             tick.publish(Header(stamp=msg.header.stamp, frame_id="instructor"))
     inst.create_subscription(Odometry, topics.robot_topic(1, topics.GROUND_TRUTH), on_truth, qos.COMMAND)
     ex = SingleThreadedExecutor(context=context)
@@ -158,7 +163,8 @@ def test_the_handshake_repeats_the_first_bundle_until_the_lockstep_instructor_ha
         f"the robot saw the first bundle {robot.stamps.count(robot.stamps[0])} time(s) while the instructor owed it"
     assert answered and answered[0] == robot.stamps[0], f"the instructor answered {answered[:3]}"
     assert s["sim_seconds"] == pytest.approx(0.5, abs=0.11), s
-    assert s["instructor_counts"].get("instructor_lockstep_timeouts", 0) == 0, s["instructor_counts"]
+    assert len(set(answered)) > 1, f"the instructor answered only {sorted(set(answered))}"
+    assert not s["instructor_counts"], f"counted against the instructor: {s['instructor_counts']}"
 
 
 def _spin_until(ex, what, cond, timeout=20.0):

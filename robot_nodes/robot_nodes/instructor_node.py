@@ -100,6 +100,7 @@ class InstructorNode(Node):
         # this node's reader too, and the first IR waits for that (leader_heard; in lockstep no tick is answered
         # before it): a signal sent before the match would be lost, and the run's record with it.
         self.leader_heard = False
+        self.held = None  # the stamp of a tick left unanswered until the leader is heard
         self.voice = OneVoice()
         self.rejected_radio = {"malformed": 0, "foreign": 0}
         self._radio_noted = PerCause(5.0)  # the refusals' warnings: at most every 5 s per cause
@@ -117,8 +118,10 @@ class InstructorNode(Node):
     def on_leader_cmd(self, msg, info=None):
         """robot_1's cmd_vel: only who sent it matters here (it keeps the leader's voice; the simulator reports a
         second sender)."""
-        if self.voice.admit(1, participant(info), now_s(self)) != "foreign":
+        if self.voice.admit(1, participant(info), now_s(self)) != "foreign" and not self.leader_heard:
             self.leader_heard = True
+            if self.held is not None:  # the tick held for it is answered now, not at the handshake's next repeat
+                self._answer(self.held)
 
     def on_leader_radio(self, msg, info=None):
         """The leader's packet: its signal (or words) for this iteration. A packet from a second process speaking
@@ -174,7 +177,9 @@ class InstructorNode(Node):
         ``instructor/done``: the run is over, do not wait for me again. Nothing is answered before the leader has
         been heard (see ``leader_heard``): the simulator's handshake repeats the first tick until then."""
         if not self.leader_heard:
+            self.held = stamp
             return
+        self.held = None
         if self.sent_unacked:
             self.sent_unacked = False
             pubs = [self.ir_pub, self.reinf_pub] + ([self.members_pub] if self.plan is not None else [])

@@ -244,6 +244,7 @@ class SimNode(Node):
         self.lockstep = bool(p["lockstep"])
         self.tick_stamp = None  # (sec, nanosec) of the last tick published: the stamp its answers carry
         self.prev_tick_stamp = None  # the tick before it: a late answer to it brings an absent robot back
+        self.handshake_stamp = None  # the tick the start-up handshake repeats
         self.stale_since_answer = {r: 0 for r in self.ids}
         self.absent: set[int] = set()  # not answering in lockstep: not waited for until they answer
         # the lockstep instructor (lockstep_instructor): due at a tick that published ground truth, answered once
@@ -461,7 +462,8 @@ class SimNode(Node):
         self.instructor_absent = False
         st = msg.stamp
         if (st.sec, st.nanosec) != self.tick_stamp or not self.instructor_due:
-            self.global_counts["instructor_stale_answers"] += 1
+            if (st.sec, st.nanosec) != self.handshake_stamp:  # (an answer to one more of the handshake's repeats
+                self.global_counts["instructor_stale_answers"] += 1  # than it needed is expected, not stale)
             return
         self.instructor_answered = True
 
@@ -701,6 +703,7 @@ class SimNode(Node):
         t0 = time.monotonic()
         deadline = t0 + float(self.p["startup_timeout_s"])
         warned = False
+        self.handshake_stamp = self.tick_stamp
         while rclpy.ok(context=self.context) and time.monotonic() < deadline:
             waiting = [r for r in self.ids if not self.answered[r]]
             if not waiting and not self.instructor_pending():
