@@ -126,7 +126,8 @@ def test_the_handshake_repeats_the_first_bundle_until_the_lockstep_instructor_ha
     answer to a bundle: while the instructor owes the first tick, the robots get that bundle again (here the
     instructor answers only after the robot has seen it three times; without the repeats the start would wait
     for startup_timeout_s and then go on without it). An answer to one more repeat than was needed, coming once
-    the simulator has gone on, is expected and not counted as a stale answer (here one is sent on purpose)."""
+    the simulator has gone on, is expected and not counted as a stale answer (here one is sent on purpose); nor
+    are the robot's answers to the repeats after its first."""
     from nav_msgs.msg import Odometry
     from rclpy.executors import SingleThreadedExecutor
     from sim_bridge.sim_node import SimNode
@@ -165,6 +166,8 @@ def test_the_handshake_repeats_the_first_bundle_until_the_lockstep_instructor_ha
     assert s["sim_seconds"] == pytest.approx(0.5, abs=0.11), s
     assert len(set(answered)) > 1, f"the instructor answered only {sorted(set(answered))}"
     assert not s["instructor_counts"], f"counted against the instructor: {s['instructor_counts']}"
+    c = s["counts"]["robot_1"]
+    assert not c.get("duplicate_answers") and not c.get("stale_answers"), f"counted against the robot: {c}"
 
 
 def _spin_until(ex, what, cond, timeout=20.0):

@@ -390,18 +390,21 @@ class SimNode(Node):
             return  # never a lockstep answer
         if self.lockstep:  # an answer counts for the tick its stamp names, once
             st = msg.header.stamp
-            # counted, not logged: a handshake repeat answered again comes as a duplicate, or as stale once the
-            # simulator has gone on; a robot that is late is logged by its lockstep timeout
+            # counted, not logged (a robot that is late is logged by its lockstep timeout); an answer to one more
+            # of the handshake's repeats than was needed is expected and not counted
+            repeat = (st.sec, st.nanosec) == self.handshake_stamp
             if (st.sec, st.nanosec) != self.tick_stamp:
-                self.counts[r]["stale_answers"] += 1
-                self.stale_since_answer[r] += 1
                 if (st.sec, st.nanosec) == self.prev_tick_stamp:
                     self.absent.discard(r)  # a late robot is waited for again from the next tick
                 # any other stamp (a stale flood, stamped 0, for a robot with no process) never re-arms the wait:
                 # each one would cost the world a lockstep_timeout_s
+                if not repeat:
+                    self.counts[r]["stale_answers"] += 1
+                    self.stale_since_answer[r] += 1
                 return
             if self.answered[r]:
-                self.counts[r]["duplicate_answers"] += 1
+                if not repeat:
+                    self.counts[r]["duplicate_answers"] += 1
                 return
         for cause, detail in cmd_vel_oddities(r, msg, self.world.time, self.lockstep):
             self._note(r, cause, detail)
@@ -695,7 +698,7 @@ class SimNode(Node):
         """Lockstep start: repeat the first tick's sensors until every robot has answered once, and its ground
         truth until the lockstep instructor has (when there is one). While the instructor has not, the sensors
         are repeated too: it answers only once it has heard the leader's cmd_vel (see InstructorNode._answer),
-        and the leader sends one per bundle (a repeat answered again is a duplicate, dropped).
+        and the leader sends one per bundle (an answer to a repeat after the first is dropped, not counted).
 
         A subscription can be discovered before its data path is matched, so the first
         bundles may be lost; without this they would count as lockstep timeouts.
