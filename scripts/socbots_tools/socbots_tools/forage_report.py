@@ -174,7 +174,7 @@ def _learning_section(learn: dict, summary: dict) -> list[str]:
             cells.append(f"{s['rule_learned_fraction'][c]:.0%} ({_fmt(mt / 60 if mt is not None else None)})")
         L.append(f"| {c} | {DESIRED_POLICY[c]} | " + " | ".join(cells) + " |")
     L += ["", "Command(s):", ""] + [f"- `{c}`" for c in dict.fromkeys(r.get("command", "") for r in learn.values())] + [""]
-    return L + _greedy_lines(learn) + _condition_signal_lines(learn)
+    return L + _greedy_lines(learn) + _concentration_lines(learn) + _condition_signal_lines(learn)
 
 
 def _greedy(robot: dict, c: str) -> str | None:
@@ -195,6 +195,41 @@ def _greedy_lines(learn: dict) -> list[str]:
         L.append(f"- **{fn}**: " + "; ".join(
             f"{c} -> " + ", ".join(f"{b} {n}" for b, n in sorted(_greedy_counts(r, c).items(), key=lambda x: -x[1]))
             for c in CONDITIONS))
+    return L + [""]
+
+
+def _concentration(robots: list[dict], c: str) -> str:
+    """Under ``c``: the median over ``robots`` of the share of a robot's choices its most-chosen behaviour took,
+    and in how many of them that behaviour is also its greedy choice at the end (a tie for most chosen: not)."""
+    from learner_nodes.social import BEHAVIOURS
+    ci, shares, same = CONDITIONS.index(c), [], 0
+    for x in robots:
+        row = x["counts"][ci]
+        if not sum(row):
+            continue
+        shares.append(max(row) / sum(row))
+        same += row.count(max(row)) == 1 and BEHAVIOURS[row.index(max(row))] == _greedy(x, c)
+    if not shares:
+        return "-"
+    shares.sort()
+    mid = len(shares) // 2
+    median = shares[mid] if len(shares) % 2 else (shares[mid - 1] + shares[mid]) / 2
+    return f"{median:.0%} ({same}/{len(shares)})"
+
+
+def _concentration_lines(learn: dict) -> list[str]:
+    """How far each robot's choices gather on one behaviour: a summed matrix whose cells all earn a positive mean
+    locks in on the cell that leads early (analysis, "Does each rule pay the learner?")."""
+    learn = {fn: r for fn, r in learn.items() if all("counts" in x for tr in r["trials"] for x in tr["robots"].values())}
+    if not learn:
+        return []
+    L = ["How far each robot's choices gather on one behaviour, per condition: the median over robot-trials of the "
+         "share of its choices its most-chosen behaviour took (in how many robot-trials that behaviour is also its "
+         "greedy choice at the end):", "",
+         "| function | " + " | ".join(CONDITIONS) + " |", "|---|" + "---|" * len(CONDITIONS)]
+    for fn, r in learn.items():
+        rob = [x for tr in r["trials"] for x in tr["robots"].values()]
+        L.append(f"| {fn} | " + " | ".join(_concentration(rob, c) for c in CONDITIONS) + " |")
     return L + [""]
 
 
