@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import statistics
 
 from learner_nodes.social import CONDITIONS, DESIRED_POLICY
 
@@ -211,10 +212,7 @@ def _concentration(robots: list[dict], c: str) -> str:
         same += row.count(max(row)) == 1 and BEHAVIOURS[row.index(max(row))] == _greedy(x, c)
     if not shares:
         return "-"
-    shares.sort()
-    mid = len(shares) // 2
-    median = shares[mid] if len(shares) % 2 else (shares[mid - 1] + shares[mid]) / 2
-    return f"{median:.0%} ({same}/{len(shares)})"
+    return f"{statistics.median(shares):.0%} ({same}/{len(shares)})"
 
 
 def _concentration_lines(learn: dict) -> list[str]:
