@@ -51,11 +51,14 @@ nice -n 10 socbots forage signals --set forage.peer_extrapolate=true --trials 6 
 nice -n 10 socbots forage learn --set forage.peer_extrapolate=true --reinforcement A_dov --trials 10 --minutes 30 --seed 0 --workers 2 --out $R/variant_peer_extrapolate --json > $R/variant_peer_extrapolate/learn_stdout.json
 nice -n 10 socbots forage control --set forage.peer_extrapolate=true --seeds 10 --minutes 30 --seed 0 --workers 2 --out $R/variant_peer_extrapolate --json > $R/variant_peer_extrapolate/control_stdout.json
 # both together: the interference mechanisms of the basis behaviours (preset interference) and the extrapolated
-# peer positions; the premise rule by rule, the branches too near a moving agent and the learning premise
+# peer positions; the premise rule by rule, the branches too near a moving agent, the learning premise, the learning
+# (A_dov) and the control experiment
 mkdir -p $R/variant_interference_extrapolate
 nice -n 10 socbots forage ablate --preset interference --set forage.peer_extrapolate=true --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-ablate --out $R/variant_interference_extrapolate --json > $R/variant_interference_extrapolate/ablate_stdout.json
 nice -n 10 socbots forage branches --conditions too_near_moving --preset interference --set forage.peer_extrapolate=true --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-branches --out $R/variant_interference_extrapolate --json > $R/variant_interference_extrapolate/branches_stdout.json
 nice -n 10 socbots forage signals --preset interference --set forage.peer_extrapolate=true --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-signals --out $R/variant_interference_extrapolate --json > $R/variant_interference_extrapolate/signals_stdout.json
+nice -n 10 socbots forage learn --preset interference --set forage.peer_extrapolate=true --reinforcement A_dov --trials 10 --minutes 30 --seed 0 --workers 2 --out $R/variant_interference_extrapolate --json > $R/variant_interference_extrapolate/learn_stdout.json
+nice -n 10 socbots forage control --preset interference --set forage.peer_extrapolate=true --seeds 10 --minutes 30 --seed 0 --workers 2 --out $R/variant_interference_extrapolate --json > $R/variant_interference_extrapolate/control_stdout.json
 # Fig. 4: A_d, A_do and A_dov, 10 trials of 30 simulated minutes each
 nice -n 10 socbots forage learn --reinforcement all --trials 10 --minutes 30 --seed 0 --workers 2 --out $R --json > $R/learn_stdout.json
 # the control experiment on the paper's measure (first deliveries, censored), 10 paired seeds
