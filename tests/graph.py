@@ -36,6 +36,15 @@ def wait_until(predicate, timeout: float, what: str, interval: float = 0.05):
         time.sleep(interval)  # poll
 
 
+def spin_until(ex, what: str, cond, timeout: float = 20.0) -> None:
+    """Spin the executor ``ex`` (nodes built in this process) until ``cond()``; fail naming ``what`` at the
+    deadline."""
+    deadline = time.monotonic() + timeout
+    while not cond():
+        assert time.monotonic() < deadline, f"no {what} within {timeout:g} s"
+        ex.spin_once(timeout_sec=0.02)
+
+
 def clock_s(m) -> float:
     """A rosgraph_msgs/Clock message's time, s."""
     return m.clock.sec + m.clock.nanosec * 1e-9

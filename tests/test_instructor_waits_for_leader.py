@@ -1,22 +1,14 @@
 """The instructor sends its first IR, and in lockstep answers its first tick, only once it has heard robot_1's
 cmd_vel: the leader's radio publisher has then matched the instructor's reader (subscribed to first), so the
 leader's first signal is not lost to discovery and the run's record of it does not depend on timing."""
-import time
-
 import pytest
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
+from graph import spin_until
 from msgs_json import qos, topics
 from msgs_json.conversions import stamp
-
-
-def _spin_until(ex, what, cond, timeout=20.0):
-    deadline = time.monotonic() + timeout
-    while not cond():
-        assert time.monotonic() < deadline, f"no {what} within {timeout:g} s"
-        ex.spin_once(timeout_sec=0.02)
 
 
 class Recorder:
@@ -50,7 +42,7 @@ def test_the_instructor_waits_for_the_leaders_cmd_vel_before_its_first_ir_and_an
     on_truth = inst.on_truth
     inst.on_truth = lambda m, msg: (on_truth(m, msg), handled.append(m))
     try:
-        _spin_until(ex, "match of the test's publishers with the instructor",
+        spin_until(ex, "match of the test's publishers with the instructor",
                     lambda: all(p.get_subscription_count() for p in (*truths.values(), cmd)))
 
         def tick(t):
@@ -60,7 +52,7 @@ def test_the_instructor_waits_for_the_leaders_cmd_vel_before_its_first_ir_and_an
                 msg.header.stamp = stamp(t)
                 msg.pose.pose.orientation.w = 1.0
                 pub.publish(msg)
-            _spin_until(ex, f"the instructor's handling of both ground truths at {t} s", lambda: len(handled) >= n + 2)
+            spin_until(ex, f"the instructor's handling of both ground truths at {t} s", lambda: len(handled) >= n + 2)
         for t in (0.0, 0.0, 1.0, 1.1):  # the first tick and a handshake repeat, then past the first IR's time
             tick(t)
         assert not ir.sent, f"an IR went out before robot_1 was heard: {ir.sent}"
@@ -68,7 +60,7 @@ def test_the_instructor_waits_for_the_leaders_cmd_vel_before_its_first_ir_and_an
         m = TwistStamped()
         m.header.stamp = stamp(1.1)
         cmd.publish(m)
-        _spin_until(ex, "the instructor's hearing of robot_1's cmd_vel", lambda: inst.leader_heard)
+        spin_until(ex, "the instructor's hearing of robot_1's cmd_vel", lambda: inst.leader_heard)
         if answers is not None:  # the tick it held is answered at once, not at the handshake's next repeat
             got = [(h.stamp.sec, h.stamp.nanosec) for h in answers.sent]
             assert got == [(1, 100_000_000)], f"answers on hearing robot_1: {got} (the tick held was 1.1 s)"

@@ -9,6 +9,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
+from graph import spin_until
 from msgs_json import codec, qos, topics
 from msgs_json.conversions import stamp
 
@@ -170,15 +171,6 @@ def test_the_handshake_repeats_the_first_bundle_until_the_lockstep_instructor_ha
     assert not c.get("duplicate_answers") and not c.get("stale_answers"), f"counted against the robot: {c}"
 
 
-def _spin_until(ex, what, cond, timeout=20.0):
-    """Spin ``ex`` until ``cond()``; fail naming ``what`` at the deadline."""
-    import time
-    deadline = time.monotonic() + timeout
-    while not cond():
-        assert time.monotonic() < deadline, f"no {what} within {timeout:g} s"
-        ex.spin_once(timeout_sec=0.02)
-
-
 @pytest.mark.timeout(120)
 @pytest.mark.parametrize("kind", ["forage", "troupe", "pattern"])
 def test_a_robot_answers_every_repeat_of_a_bundle_with_its_tick_and_steps_it_once(context, kind):
@@ -207,11 +199,11 @@ def test_a_robot_answers_every_repeat_of_a_bundle_with_its_tick_and_steps_it_onc
     for n in (robot, test):
         ex.add_node(n)
     try:
-        _spin_until(ex, "match of the test's sensors publisher and the robot's cmd_vel publisher",
+        spin_until(ex, "match of the test's sensors publisher and the robot's cmd_vel publisher",
                     lambda: sensors.get_subscription_count() >= 1 and robot.cmd.get_subscription_count() >= 1)
         for k in range(4):  # the bundle, then three repeats
             sensors.publish(String(data=codec.encode("sensors", bundle)))
-            _spin_until(ex, f"the answer to the bundle's {k}th repeat", lambda k=k: len(answers) == k + 1)
+            spin_until(ex, f"the answer to the bundle's {k}th repeat", lambda k=k: len(answers) == k + 1)
         want = stamp(bundle["stamp"])
         assert all((a.header.stamp.sec, a.header.stamp.nanosec) == (want.sec, want.nanosec) for a in answers), \
             f"answers to one bundle stamped {[(a.header.stamp.sec, a.header.stamp.nanosec) for a in answers]}, " \
@@ -220,7 +212,7 @@ def test_a_robot_answers_every_repeat_of_a_bundle_with_its_tick_and_steps_it_onc
         assert len(steps) == 1, f"one bundle repeated 3 times was stepped {len(steps)} times"
         nxt = dict(bundle, seq=bundle["seq"] + 1, stamp=bundle["stamp"] + 0.1)
         sensors.publish(String(data=codec.encode("sensors", nxt)))
-        _spin_until(ex, "the answer to the next bundle", lambda: len(answers) == 5)
+        spin_until(ex, "the answer to the next bundle", lambda: len(answers) == 5)
         want = stamp(nxt["stamp"])
         assert (answers[-1].header.stamp.sec, answers[-1].header.stamp.nanosec) == (want.sec, want.nanosec)
         assert len(steps) == 2
@@ -253,18 +245,18 @@ def test_a_robot_holds_a_bundle_until_the_fix_it_names_has_come_then_answers(con
     for n in (robot, test):
         ex.add_node(n)
     try:
-        _spin_until(ex, "match of the test's publishers", lambda: sensors.get_subscription_count() >= 1
+        spin_until(ex, "match of the test's publishers", lambda: sensors.get_subscription_count() >= 1
                     and position.get_subscription_count() >= 1 and test.count_publishers("/robot_1/cmd_vel") >= 1)
         bundle = dict(tick.sensors[1], deliveries={"position": 1, "radio": 0, "ir": 0, "reinforcement": 0})
         sensors.publish(String(data=codec.encode("sensors", bundle)))
-        _spin_until(ex, "held bundle", lambda: robot.hold.held is not None)
+        spin_until(ex, "held bundle", lambda: robot.hold.held is not None)
         checks = robot.hold.checks
-        _spin_until(ex, "two of the hold's timer checks", lambda: robot.hold.checks >= checks + 2)
+        spin_until(ex, "two of the hold's timer checks", lambda: robot.hold.checks >= checks + 2)
         assert not stepped and not answers, "the robot stepped and answered before its fix came"
         assert robot.hold.held is not None and robot.hold.released == 0, "the hold let the bundle go without its fix"
         fix = {"x": 1.0, "y": 1.0, "theta": 0.0, "cov": [0.01, 0.01, 0.01]}
         position.publish(fix_to_pose(fix, tick.time))
-        _spin_until(ex, "cmd_vel answer after the fix", lambda: answers)
+        spin_until(ex, "cmd_vel answer after the fix", lambda: answers)
         assert len(stepped) == 1 and stepped[0] is not None and stepped[0]["x"] == pytest.approx(1.0), stepped
         assert robot.hold.released == 0
     finally:
@@ -376,16 +368,16 @@ def test_a_troupe_leader_answers_a_tick_only_after_its_learner_handled_the_ir_it
     for n in (behaviour, learner, test):
         ex.add_node(n)
     try:
-        _spin_until(ex, "match of the test's publishers and subscriptions with the leader's",
+        spin_until(ex, "match of the test's publishers and subscriptions with the leader's",
                     lambda: sensors.get_subscription_count() >= 1 and ir.get_subscription_count() >= 1
                     and behaviour.cmd.get_subscription_count() >= 1 and learner.radio_pub.get_subscription_count() >= 1
                     and behaviour.events.get_subscription_count() >= 1)
         sensors.publish(String(data=codec.encode("sensors", bundle)))
-        _spin_until(ex, "the leader holding the bundle that names an IR code", lambda: behaviour.hold.held is not None)
+        spin_until(ex, "the leader holding the bundle that names an IR code", lambda: behaviour.hold.held is not None)
         assert not answers, "the leader answered the tick before its IR code had come"
         ir.publish(UInt8(data=1))
-        _spin_until(ex, "the answer to the held bundle", lambda: answers)
-        _spin_until(ex, "the action event", lambda: actions)
+        spin_until(ex, "the answer to the held bundle", lambda: answers)
+        spin_until(ex, "the action event", lambda: actions)
         assert order[:2] == ["signal", "answer"], f"the signal packet must come before the answer: {order}"
         want = stamp(bundle["stamp"])
         assert (answers[0].header.stamp.sec, answers[0].header.stamp.nanosec) == (want.sec, want.nanosec)

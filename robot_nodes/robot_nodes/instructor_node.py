@@ -194,10 +194,11 @@ class InstructorNode(Node):
         if member != self.member_ids[0] or self.done:
             return
         c, s = self.core, self.core.schedule
-        if c.t_ir is None and t >= self.next_ir and not self.leader_heard:
-            self.get_logger().warn("no cmd_vel from robot_1 yet: the first IR waits until the leader is heard",
-                                   throttle_duration_sec=5.0)
-        elif c.t_ir is None and t >= self.next_ir:
+        if c.t_ir is None and t >= self.next_ir:
+            if not self.leader_heard:
+                self.get_logger().warn("no cmd_vel from robot_1 yet: the first IR waits until the leader is heard",
+                                       throttle_duration_sec=5.0)
+                return
             inp = c.next_input(float(self.rng.random()))
             c.start(inp, t)
             self.signal = None

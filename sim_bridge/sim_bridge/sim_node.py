@@ -389,12 +389,12 @@ class SimNode(Node):
         if not self._one_voice(r, "cmd_vel", info):
             return  # never a lockstep answer
         if self.lockstep:  # an answer counts for the tick its stamp names, once
-            st = msg.header.stamp
+            key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
             # counted, not logged (a robot that is late is logged by its lockstep timeout); an answer to one more
             # of the handshake's repeats than was needed is expected and not counted
-            repeat = (st.sec, st.nanosec) == self.handshake_stamp
-            if (st.sec, st.nanosec) != self.tick_stamp:
-                if (st.sec, st.nanosec) == self.prev_tick_stamp:
+            repeat = key == self.handshake_stamp
+            if key != self.tick_stamp:
+                if key == self.prev_tick_stamp:
                     self.absent.discard(r)  # a late robot is waited for again from the next tick
                 # any other stamp (a stale flood, stamped 0, for a robot with no process) never re-arms the wait:
                 # each one would cost the world a lockstep_timeout_s
@@ -463,10 +463,10 @@ class SimNode(Node):
             self.get_logger().info("the instructor is done: no longer waited for")
             return
         self.instructor_absent = False
-        st = msg.stamp
-        if (st.sec, st.nanosec) != self.tick_stamp or not self.instructor_due:
-            if (st.sec, st.nanosec) != self.handshake_stamp:  # (an answer to one more of the handshake's repeats
-                self.global_counts["instructor_stale_answers"] += 1  # than it needed is expected, not stale)
+        key = (msg.stamp.sec, msg.stamp.nanosec)
+        if key != self.tick_stamp or not self.instructor_due:
+            if key != self.handshake_stamp:  # (an answer to one more of the handshake's repeats than it needed is
+                self.global_counts["instructor_stale_answers"] += 1  # expected, not stale)
             return
         self.instructor_answered = True
 
