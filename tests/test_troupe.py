@@ -143,6 +143,7 @@ def test_two_member_troupe_converges_in_the_graph_tick_exact_and_the_same_seed_r
     # nothing was answered or sent without waiting for what it needed
     sim = json.loads((tmp_path / "a" / "sim_summary.json").read_text())
     assert res["unacknowledged"] == 0 and not sim["instructor_counts"], (res["unacknowledged"], sim["instructor_counts"])
+    assert sim["instructor_done"], "the simulator never heard the instructor's instructor/done answer"
     # each robot's last counters: from its log (a short run can end before its 1 Hz /diagnostics has matched this
     # test's subscriber), and every status that did arrive says the same
     last = {s.name: {kv.key: kv.value for kv in s.values} for m in ros.got("/diagnostics") for s in m.status}

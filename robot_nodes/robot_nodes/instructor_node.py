@@ -47,6 +47,10 @@ PARAMETERS = {
 #: how far ahead of the node's clock a ground truth may be stamped, s (the clock comes at most 100 Hz wall and can
 #: lag the ticks by a few at a high real-time factor)
 FUTURE_MARGIN_S = 5.0
+#: wall seconds the instructor waits, at the end of its run, for its last answer and event to be acknowledged: a
+#: process that exits right after publishing can lose them (the lockstep simulator then waited at the last tick for
+#: an answer that never came, 2 runs in 12 beside two CPU hogs)
+FINAL_ACK_TIMEOUT_S = 2.0
 
 
 class InstructorNode(Node):
@@ -284,6 +288,9 @@ class InstructorNode(Node):
         self.done = True
         if self.lockstep and self.tick is not None:  # the last reinforcement reaches the simulator, which stops waiting
             self._answer(self.tick, "instructor/done")
+            self.unacked += not acknowledged(self.tick_pub, FINAL_ACK_TIMEOUT_S, self.get_logger())
+        # the last iteration's event too, before the process exits and takes what is still in flight with it
+        acknowledged(self.event_pub, FINAL_ACK_TIMEOUT_S, self.get_logger())
         res = self.result()
         self.write_result(res)
         self.get_logger().info(f"{'converged' if res['converged'] else 'stopped'} after {res['executed']} "

@@ -250,6 +250,7 @@ class SimNode(Node):
         # the lockstep instructor (lockstep_instructor): due at a tick that published ground truth, answered once
         self.instructor_lockstep = self.lockstep and bool(p["lockstep_instructor"])
         self.instructor_due = self.instructor_answered = self.instructor_absent = False
+        self.instructor_done = False  # the lockstep instructor said its run is over (instructor/done)
         self._last_truths: list = []  # the last ground truth published: the handshake repeats it for the instructor
         self.watchdog_stopped: set[int] = set()
         self._noted = PerCause(1.0)  # _note's warnings: at most once a second per cause
@@ -460,6 +461,7 @@ class SimNode(Node):
         self.handled += 1
         if msg.frame_id == "instructor/done":  # its run is over: not waited for again
             self.instructor_lockstep = self.instructor_due = False
+            self.instructor_done = True
             self.get_logger().info("the instructor is done: no longer waited for")
             return
         self.instructor_absent = False
@@ -742,7 +744,7 @@ class SimNode(Node):
             "ticks": self.ticks, "lockstep": bool(self.p["lockstep"]), "seed": int(self.p["seed"]),
             "pucks_at_home": self.world.pucks_at_home(),
             "counts": {f"robot_{r}": dict(self.counts[r]) for r in self.ids},
-            "instructor_counts": dict(self.global_counts),
+            "instructor_counts": dict(self.global_counts), "instructor_done": self.instructor_done,
             "world_stats": {str(k): dict(v) for k, v in (getattr(self.world, "stats", {}) or {}).items()},
         }
 
