@@ -178,3 +178,48 @@ def part_differences(diff: dict, path: str) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def learning_premise(sg: dict, path: str) -> None:
+    """The learning premise (``forage signals``), one panel per condition: what one choice of each behaviour adds
+    to its cell, split into its direct, observational and vicarious parts (stacked, each part on its own side of
+    zero), with the total's 2 SE; the desired behaviour's name is boxed."""
+    plt = _plt()
+    conds = list(sg["conditions"].items())
+    cols = 3
+    rows = -(-len(conds) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(10, 3.1 * rows), squeeze=False)
+    parts = (("direct", "tab:blue", "D"), ("observational", "tab:orange", "O"), ("vicarious", "tab:purple", "V"))
+    for ax, (c, r) in zip(axes.flat, conds):
+        names = list(r["behaviours"])
+        x = np.arange(len(names))
+        up, down = np.zeros(len(names)), np.zeros(len(names))
+        for key, colour, label in parts:
+            v = np.array([r["behaviours"][b][key] or 0.0 for b in names])
+            base = np.where(v >= 0, up, down)
+            ax.bar(x, v, bottom=base, color=colour, width=0.6, label=label)
+            up, down = up + np.maximum(v, 0), down + np.minimum(v, 0)
+        tot = [r["behaviours"][b]["total"] for b in names]
+        se = [2 * (r["behaviours"][b]["total_se"] or 0.0) for b in names]
+        ok = [i for i, t in enumerate(tot) if t is not None]
+        ax.errorbar([x[i] for i in ok], [tot[i] for i in ok], yerr=[se[i] for i in ok], fmt="o", color="k",
+                    ms=3.5, capsize=3, label="total, 2 SE")
+        ax.axhline(0, color="k", lw=0.8)
+        ax.set_xticks(x)
+        ax.set_xticklabels(names, fontsize=8)
+        for lab, b in zip(ax.get_xticklabels(), names):
+            if b == r["desired"]:
+                lab.set_fontweight("bold")
+                lab.set_bbox({"facecolor": "none", "edgecolor": "tab:green", "pad": 1.5})
+        best = "earns the most" if r["desired_is_best"] else "not the most"
+        ax.set_title(f"{c.replace('_', ' ')}\ndesired: {r['desired']} ({best})", fontsize=8.5)
+        ax.grid(alpha=0.3, axis="y")
+    for ax in list(axes.flat)[len(conds):]:
+        ax.axis("off")
+    axes.flat[0].legend(fontsize=7, loc="best")
+    fig.supylabel("weighted reinforcement added to A(c, b) per choice")
+    fig.suptitle(f"The learning premise: every behaviour chosen at random ({sg['trials']} trials x {sg['minutes']:g} "
+                 f"min, {sg['function']}); desired best in {sg['desired_best_in']}/{len(conds)}", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

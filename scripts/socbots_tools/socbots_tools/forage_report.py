@@ -374,8 +374,11 @@ def _signals_section(out: str, figs: list, summary: dict) -> list[str]:
     sg = _load(os.path.join(out, "signals.json"))
     if sg is None:
         return []
+    from socbots_tools.forage_plots import learning_premise
     from socbots_tools.forage_signals import format_table
     summary["signals"] = {k: sg[k] for k in ("desired_best_in", "alternatives_negative_in")}
+    learning_premise(sg, os.path.join(out, "learning_premise.png"))
+    figs.append("learning_premise.png")
     return ["## The learning premise: what each social choice earns", "",
             f"Command: `{sg.get('command', '')}`", "",
             f"Every behaviour chosen uniformly at random under every condition ({sg['trials']} trials of "
@@ -385,7 +388,7 @@ def _signals_section(out: str, figs: list, summary: dict) -> list[str]:
             "nothing; otherwise the first cell to lead stays ahead.", "",
             format_table(sg), "",
             f"Desired behaviour earns the most in {sg['desired_best_in']}/6 conditions; every alternative earns "
-            f"less than nothing in {sg['alternatives_negative_in']}/6.", ""]
+            f"less than nothing in {sg['alternatives_negative_in']}/6 (`learning_premise.png`).", ""]
 
 
 def _encounters_section(out: str, figs: list, summary: dict) -> list[str]:
