@@ -1,8 +1,9 @@
 """A lockstep instructor that ends its run says so (``instructor/done`` on /instructor/tick) and exits only once that
 answer, and its last iteration's event, have reached their subscribers. Before, it shut down right after
-publishing: in 2 of 12 troupe runs beside two CPU hogs the simulator never heard the done answer and waited for the
-instructor at the last tick until the graph stopped it, and once (the fresh-clone CI at 3833234) long enough to count
-an ``instructor_lockstep_timeouts``. Here the test plays the lockstep simulator for a real instructor process."""
+publishing: in 2 of 12 troupe runs (two at a time, beside two CPU hogs) the simulator never heard the done answer
+and waited for the instructor at the last tick until the graph stopped it, and once (the fresh-clone CI at 3833234)
+long enough to count an ``instructor_lockstep_timeouts``. Here the test plays the lockstep simulator for a real
+instructor process."""
 import json
 
 import pytest

@@ -49,7 +49,7 @@ PARAMETERS = {
 FUTURE_MARGIN_S = 5.0
 #: wall seconds the instructor waits, at the end of its run, for its last answer and event to be acknowledged: a
 #: process that exits right after publishing can lose them (the lockstep simulator then waited at the last tick for
-#: an answer that never came, 2 runs in 12 beside two CPU hogs)
+#: an answer that never came: 2 of 12 troupe runs, two at a time beside two CPU hogs)
 FINAL_ACK_TIMEOUT_S = 2.0
 
 
