@@ -184,11 +184,16 @@ class InstructorNode(Node):
             self.held = stamp
             return
         self.held = None
+        self._ack_sent(0.5)
+        self.tick_pub.publish(Header(stamp=stamp, frame_id=frame_id))
+
+    def _ack_sent(self, timeout_s: float) -> None:
+        """Wait until what was sent since the last wait (IR code, reinforcement, membership) is acknowledged; count
+        each publisher that was not within ``timeout_s`` (wall)."""
         if self.sent_unacked:
             self.sent_unacked = False
             pubs = [self.ir_pub, self.reinf_pub] + ([self.members_pub] if self.plan is not None else [])
-            self.unacked += sum(not acknowledged(pub, 0.5, self.get_logger()) for pub in pubs)
-        self.tick_pub.publish(Header(stamp=stamp, frame_id=frame_id))
+            self.unacked += sum(not acknowledged(pub, timeout_s, self.get_logger()) for pub in pubs)
 
     def _decide(self, member: int, msg: Odometry):
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
@@ -289,7 +294,9 @@ class InstructorNode(Node):
         if self.lockstep and self.tick is not None:  # the last reinforcement reaches the simulator, which stops waiting
             self._answer(self.tick, "instructor/done")
             self.unacked += not acknowledged(self.tick_pub, FINAL_ACK_TIMEOUT_S, self.get_logger())
-        # the last iteration's event too, before the process exits and takes what is still in flight with it
+        # free-running, the last reinforcement, and in both the last iteration's event, reach their subscribers
+        # before the process exits and takes what is still in flight with it
+        self._ack_sent(FINAL_ACK_TIMEOUT_S)
         acknowledged(self.event_pub, FINAL_ACK_TIMEOUT_S, self.get_logger())
         res = self.result()
         self.write_result(res)

@@ -71,7 +71,6 @@ class TroupeBehaviourNode(Node):
         self.answer = LockstepAnswer(self.cmd, robot_id)  # each cmd_vel stamped with the tick it answers
         self.answer.watch_epoch(self)
         self.events = self.create_publisher(String, topics.BEHAVIOUR_EVENTS, qos.EVENT)
-        self.create_subscription(String, topics.SENSORS, self.on_sensors, qos.SENSOR)
         self.create_subscription(UInt8, topics.TROUPE_ACTION, self.on_action, qos.COMMAND)
         self.learner = None  # the learner node of this process (make_troupe_nodes): bundles wait for its handling
         # the learner's counts (deliveries handled, actions sent) and the actions come, when the last tick was
@@ -111,9 +110,14 @@ class TroupeBehaviourNode(Node):
             "answered ticks before their deliveries were handled" if bad else "ok", vals, f"robot_{self.robot_id}")]))
 
     def attach_learner(self, learner) -> None:
+        """Take this process's learner, then subscribe to the sensors: last of the process's readers. DDS announces
+        a process's readers in the order it made them, so once the simulator's first bundle has been answered its
+        IR, radio and reinforcement writers have matched the learner's readers too, and the first IR code is not lost
+        to discovery (the forage robot subscribes to its sensors last for the same reason)."""
         self.learner = learner
         learner.on_handled = self.hold.poll
         self._rebase()
+        self.create_subscription(String, topics.SENSORS, self.on_sensors, qos.SENSOR)
 
     def _rebase(self) -> None:
         ln = self.learner
