@@ -58,9 +58,11 @@ def test_two_robots_exchange_radio_packets_through_the_simulator(ros, procs):
 
 
 def test_killed_robot_is_stopped_by_the_watchdog_and_lockstep_goes_on(ros, procs):
-    # the default lockstep timeout (1 s wall): with 0.5 s, a fresh-clone CI run once saw robot_2 too answer later
-    # than the timeout at the kill, marked absent, and stopped by the watchdog while the world raced on at rtf max
-    sim = procs.start(sim_cmd(2, "--rtf", "max", "--lockstep"), name="sim")
+    # a lockstep timeout of 5 s wall: with 0.5 s, a fresh-clone CI run once saw robot_2 too answer later than the
+    # timeout at the kill, marked absent, and stopped by the watchdog while the world raced on at rtf max; the
+    # default 1 s leaves the same to a stall of a second. The kill then costs the world 5 s of wall time, once
+    sim = procs.start(sim_cmd(2, "--rtf", "max", "--lockstep", "--ros-args", "-p", "lockstep_timeout_s:=5.0"),
+                      name="sim")
     ros.subscribe("/clock", Clock, qos.CLOCK)
     ros.subscribe("/robot_1/ground_truth", Odometry, qos.SENSOR)
     ros.subscribe("/diagnostics", DiagnosticArray)

@@ -323,12 +323,14 @@ def replay(bag: B.Bag, topics: list[str], rate: float, start_ns: int | None, sto
             from rosgraph_msgs.msg import Clock
             from msgs_json import qos
             clock_pub = node.create_publisher(Clock, B.CLOCK_TOPIC, qos.CLOCK_REPLAY)
+        writers = list(pubs.items()) + ([(B.CLOCK_TOPIC, clock_pub)] if clock_pub is not None else [])
         deadline = time.monotonic() + wait_timeout_s
         for t in wait_for:
             # the graph seeing a subscriber is not enough: until this topic's publisher has matched it, what is
             # published (and wait_for_all_acked below) does not wait for it, and a replay of one message could end
-            # before the subscriber had it (a `socbots echo` then waited out its timeout)
-            while not stop and (node.count_subscribers(t) < 1 or (t in pubs and pubs[t].get_subscription_count() < 1)):
+            # before the subscriber had it (a `socbots echo` then waited out its timeout); /clock's too
+            while not stop and (node.count_subscribers(t) < 1
+                                or any(w == t and p.get_subscription_count() < 1 for w, p in writers)):
                 if time.monotonic() > deadline:
                     raise B.BagError(f"no subscriber on {t} (matched by the replay's publisher) within "
                                      f"{wait_timeout_s:g} s")
@@ -362,8 +364,8 @@ def replay(bag: B.Bag, topics: list[str], rate: float, start_ns: int | None, sto
             published += 1
             if on_progress:
                 on_progress(published)
-        # let reliable readers take the tail before the publishers go away
-        for p in pubs.values():
+        # let reliable readers take the tail before the publishers go away (/clock's too)
+        for _, p in writers:
             if not stop:
                 p.wait_for_all_acked(Duration(seconds=2))
         return {"messages": published, "topics": sorted(pubs), "rate": rate,
