@@ -72,6 +72,11 @@ class TroupeBehaviourNode(Node):
         self.answer.watch_epoch(self)
         self.events = self.create_publisher(String, topics.BEHAVIOUR_EVENTS, qos.EVENT)
         self.create_subscription(UInt8, topics.TROUPE_ACTION, self.on_action, qos.COMMAND)
+        # the sensors last of the process's readers (make_troupe_nodes builds the learner before this node): DDS
+        # announces a process's readers in the order it made them, so once the simulator's first bundle has been
+        # answered its IR, radio and reinforcement writers have matched the learner's readers too, and the first IR
+        # code is not lost to discovery (the forage robot subscribes to its sensors last for the same reason)
+        self.create_subscription(String, topics.SENSORS, self.on_sensors, qos.SENSOR)
         self.learner = None  # the learner node of this process (make_troupe_nodes): bundles wait for its handling
         # the learner's counts (deliveries handled, actions sent) and the actions come, when the last tick was
         # answered: what a bundle waits for is counted from there
@@ -110,14 +115,9 @@ class TroupeBehaviourNode(Node):
             "answered ticks before their deliveries were handled" if bad else "ok", vals, f"robot_{self.robot_id}")]))
 
     def attach_learner(self, learner) -> None:
-        """Take this process's learner, then subscribe to the sensors: last of the process's readers. DDS announces
-        a process's readers in the order it made them, so once the simulator's first bundle has been answered its
-        IR, radio and reinforcement writers have matched the learner's readers too, and the first IR code is not lost
-        to discovery (the forage robot subscribes to its sensors last for the same reason)."""
         self.learner = learner
         learner.on_handled = self.hold.poll
         self._rebase()
-        self.create_subscription(String, topics.SENSORS, self.on_sensors, qos.SENSOR)
 
     def _rebase(self) -> None:
         ln = self.learner
@@ -188,11 +188,12 @@ class TroupeBehaviourNode(Node):
 def make_troupe_nodes(args, **kw):
     # --size, --checkpoint and --force-fresh are the learner's parameter defaults: -p size:=3 or a params file wins
     compose = getattr(args, "compose", "") or ""
-    behaviour = TroupeBehaviourNode(args.id, compose=compose, **kw)
+    # the learner first: its readers of what a tick delivers are made before the behaviour's sensors reader
     learner = TroupeLearnerNode(args.id, args.role, seed=args.seed, size=args.size,
                                 checkpoint_path=getattr(args, "checkpoint", "") or "",
                                 force_fresh=bool(getattr(args, "force_fresh", False)),
                                 join_on_announcement=bool(getattr(args, "join_on_announcement", False)),
                                 compose=compose, **kw)
+    behaviour = TroupeBehaviourNode(args.id, compose=compose, **kw)
     behaviour.attach_learner(learner)
     return [behaviour, learner]
