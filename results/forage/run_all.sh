@@ -98,6 +98,12 @@ mkdir -p $R/variant_top_premise_1 $R/variant_top_premise_2 $R/variant_top_premis
 nice -n 10 socbots forage learn --reinforcement A_dov --trials 10 --minutes 30 --seed 0 --workers 2 --set forage.info_credit=false --out $R/variant_top_premise_1 --json > $R/variant_top_premise_1/learn_stdout.json
 nice -n 10 socbots forage learn --reinforcement A_dov --trials 10 --minutes 30 --seed 0 --workers 2 --set forage.store_records='"heard"' --set forage.progress_eps_m=0.1 --set forage.sigma_interfere=0.3 --set forage.imitation_credit=false --out $R/variant_top_premise_2 --json > $R/variant_top_premise_2/learn_stdout.json
 nice -n 10 socbots forage learn --reinforcement A_dov --trials 10 --minutes 30 --seed 0 --workers 2 --set learner.m=5 --set forage.yield_until='"interfere"' --out $R/variant_top_premise_3 --json > $R/variant_top_premise_3/learn_stdout.json
+# store without its two credit channels (forage.info_credit and forage.imitation_credit off): near and too near a
+# stopped agent, where store and proceed move a robot alike, does anything then tell them apart? (the premise, and
+# the learning)
+mkdir -p $R/variant_store_no_credit
+nice -n 10 socbots forage signals --set forage.info_credit=false --set forage.imitation_credit=false --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-signals --out $R/variant_store_no_credit --json > $R/variant_store_no_credit/signals_stdout.json
+nice -n 10 socbots forage learn --set forage.info_credit=false --set forage.imitation_credit=false --reinforcement A_dov --trials 10 --minutes 30 --seed 0 --workers 2 --out $R/variant_store_no_credit --json > $R/variant_store_no_credit/learn_stdout.json
 # the control experiment over 40 paired seeds: with every rule removed from the social policy and added alone to
 # greedy foraging (--rule-effects), and for the stop7 reading
 mkdir -p $R/control_40_seeds $R/variant_preset_stop7/control_40_seeds
