@@ -435,3 +435,47 @@ def test_after_a_hold_runs_out_a_late_delivery_does_not_free_the_tick_after_next
     finally:
         for n in (behaviour, learner):
             n.destroy_node()
+
+
+class LossyRobot(FakeRobot):
+    """Every 5th tick's bundle is "lost" on the way: ``mode`` "bundle", the robot never sees its first copy;
+    ``mode`` "answer", its answer is held back until the bundle comes again, and then goes out together with the
+    answer to the repeat (two answers to one tick, as when a robot's answer is late and the simulator resent)."""
+
+    def __init__(self, robot_id: int, mode: str, **kwargs):
+        super().__init__(robot_id, 0.1, **kwargs)
+        self.mode = mode
+        self.seen: dict[float, int] = {}
+        self.lost = 0
+
+    def on_sensors(self, msg):
+        t = codec.decode("sensors", msg.data)["stamp"]
+        n = self.seen[t] = self.seen.get(t, 0) + 1
+        lossy = round(t * 10) % 5 == 4
+        if lossy and n == 1:
+            self.lost += 1
+            return
+        if lossy and n == 2 and self.mode == "answer":
+            self.answer(t, self.v)  # the first answer, late
+        self.stamps.append(t)
+        self.answer(t, self.v)
+
+
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize("mode", ["bundle", "answer"])
+def test_a_bundle_lost_on_the_way_is_sent_again_and_costs_no_lockstep_timeout(context, mode):
+    """Sensors are consumed best-effort: under load a bundle can be lost (seen beside two CPU hogs, where 3 of 4
+    four-robot runs then counted lockstep timeouts and took a different course). The simulator sends a robot that
+    has not answered its bundle again every lockstep_resend_s, and a second answer to a resent tick is expected,
+    not a duplicate. Here the lockstep timeout is 5 s: each loss would otherwise cost that, and count."""
+    with lockstep_with(context, lambda ctx: LossyRobot(1, mode, context=ctx), 2.0) as (sim, robot, ex):
+        sim.set_parameters([Parameter("lockstep_resend_s", value=0.05)])
+        sim.run(ex)
+        s = sim.summary()
+    c = s["counts"]["robot_1"]
+    assert robot.lost >= 3, f"the test lost only {robot.lost} bundles"
+    assert c.get("lockstep_timeouts", 0) == 0, f"a lost bundle cost a lockstep timeout: {c}"
+    assert c.get("sensors_resent", 0) >= robot.lost, f"{robot.lost} bundles lost, {c.get('sensors_resent', 0)} resent"
+    assert c["cmd_vel_received"] == s["ticks"], f"{c['cmd_vel_received']} answers taken for {s['ticks']} ticks: {c}"
+    assert not c.get("duplicate_answers") and not c.get("stale_answers"), f"counted against the robot: {c}"
+    assert s["sim_seconds"] == pytest.approx(2.0, abs=0.11), s

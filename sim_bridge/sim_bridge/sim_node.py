@@ -66,6 +66,9 @@ PARAMETERS = {
                                  "a fixed tick"),
     "lockstep_timeout_s": Param(1.0, "wall seconds to wait for a robot's answer before going on without it",
                                 min=0.01, max=600.0, live=True),
+    "lockstep_resend_s": Param(0.25, "in lockstep, wall seconds between repeats of a tick's sensor bundle to a robot "
+                               "that has not answered it yet (a best-effort bundle lost on the way; a robot answers a "
+                               "repeat once); 0 = never", min=0.0, max=600.0, live=True),
     "startup_timeout_s": Param(30.0, "wall seconds to wait for every robot's cmd_vel publisher before starting",
                                min=0.0, max=3600.0),
     "startup_subscribers": Param("", "comma-separated topics that must have a subscriber before the first tick "
@@ -246,6 +249,8 @@ class SimNode(Node):
         self.prev_tick_stamp = None  # the tick before it: a late answer to it brings an absent robot back
         self.handshake_stamp = None  # the tick the start-up handshake repeats
         self.stale_since_answer = {r: 0 for r in self.ids}
+        self._bundle_msg: dict[int, String] = {}  # each robot's last bundle as published (the lockstep resend)
+        self.resent_stamp: dict[int, tuple | None] = {r: None for r in self.ids}  # the tick last resent to a robot
         self.absent: set[int] = set()  # not answering in lockstep: not waited for until they answer
         # the lockstep instructor (lockstep_instructor): due at a tick that published ground truth, answered once
         self.instructor_lockstep = self.lockstep and bool(p["lockstep_instructor"])
@@ -392,8 +397,9 @@ class SimNode(Node):
         if self.lockstep:  # an answer counts for the tick its stamp names, once
             key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
             # counted, not logged (a robot that is late is logged by its lockstep timeout); an answer to one more
-            # of the handshake's repeats than was needed is expected and not counted
-            repeat = key == self.handshake_stamp
+            # of the handshake's repeats, or of a resend (lockstep_resend_s), than was needed is expected and not
+            # counted
+            repeat = key == self.handshake_stamp or key == self.resent_stamp[r]
             if key != self.tick_stamp:
                 if key == self.prev_tick_stamp:
                     self.absent.discard(r)  # a late robot is waited for again from the next tick
@@ -547,13 +553,33 @@ class SimNode(Node):
 
     def _wait_lockstep(self, executor, budget: int) -> None:
         """Wait for every present robot's answer to the last tick, then take what the robots sent with it."""
-        deadline = time.monotonic() + float(self.p["lockstep_timeout_s"])
+        now = time.monotonic()
+        deadline = now + float(self.p["lockstep_timeout_s"])
+        every = float(self.p["lockstep_resend_s"])
+        resend = now + every if every > 0 else math.inf
+        late = False
         while rclpy.ok(context=self.context):
             waiting = [r for r in self.ids if not self.answered[r] and r not in self.absent]
             instructor = self.instructor_pending() and not self.instructor_absent
             if not waiting and not instructor:
                 break
-            if time.monotonic() > deadline:
+            if waiting and time.monotonic() >= resend and not late:
+                # a robot that has not answered may never have had its bundle (sensors are consumed best-effort):
+                # the same bundle again, which it answers once (a repeat of one it holds or has answered is not
+                # stepped again), and a second answer is not counted
+                for r in waiting:
+                    if r in self._bundle_msg:
+                        self.pub[r, "sensors"].publish(self._bundle_msg[r])
+                        self.resent_stamp[r] = self.tick_stamp
+                        self.counts[r]["sensors_resent"] += 1
+                resend = time.monotonic() + every
+            if time.monotonic() > deadline and not late:
+                # past the deadline: first take every answer that has come meanwhile (a simulator that was itself
+                # held off the CPU past its deadline would otherwise count robots that answered in time), then look
+                late = True
+                self.drain(executor, budget)
+                continue
+            if late:
                 if instructor:
                     self.instructor_absent = True  # not waited for again until it answers
                     self._reject(None, "instructor_lockstep_timeouts", "no answer on /instructor/tick to the last "
@@ -610,7 +636,9 @@ class SimNode(Node):
             for r, bundle in tick.sensors.items():  # the handshake's repeats keep the first tick's manifest
                 bundle["deliveries"] = delivery_manifest(tick, r)
         for r, bundle in tick.sensors.items():
-            self.pub[r, "sensors"].publish(String(data=codec.encode("sensors", bundle, validate_payload=False)))
+            msg = String(data=codec.encode("sensors", bundle, validate_payload=False))
+            self._bundle_msg[r] = msg
+            self.pub[r, "sensors"].publish(msg)
         if periodic:
             self.publish_mirrors(tick)
             self.publish_periodic(t, wall)
@@ -756,7 +784,7 @@ class SimNode(Node):
             for k, v in (stats.get(r) or {}).items():
                 vals[f"world_{k}"] = v
             for k in ("rejected_cmd_vel", "rejected_gripper", "radio_dropped", "foreign_publisher", "lockstep_timeouts",
-                      "stale_answers", "duplicate_answers", "watchdog_stops", *_QUEUE_DROPS.values(),
+                      "stale_answers", "duplicate_answers", "sensors_resent", "watchdog_stops", *_QUEUE_DROPS.values(),
                       *CMD_VEL_ODDITIES):
                 vals.setdefault(k, 0)
             timeouts = self.counts[r].get("lockstep_timeouts", 0)
