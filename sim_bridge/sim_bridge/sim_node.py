@@ -557,13 +557,11 @@ class SimNode(Node):
         deadline = now + float(self.p["lockstep_timeout_s"])
         every = float(self.p["lockstep_resend_s"])
         resend = now + every if every > 0 else math.inf
-        late = False
         while rclpy.ok(context=self.context):
-            waiting = [r for r in self.ids if not self.answered[r] and r not in self.absent]
-            instructor = self.instructor_pending() and not self.instructor_absent
+            waiting, instructor = self._owed()
             if not waiting and not instructor:
                 break
-            if waiting and time.monotonic() >= resend and not late:
+            if waiting and time.monotonic() >= resend:
                 # a robot that has not answered may never have had its bundle (sensors are consumed best-effort):
                 # the same bundle again, which it answers once (a repeat of one it holds or has answered is not
                 # stepped again), and a second answer is not counted
@@ -573,13 +571,11 @@ class SimNode(Node):
                         self.resent_stamp[r] = self.tick_stamp
                         self.counts[r]["sensors_resent"] += 1
                 resend = time.monotonic() + every
-            if time.monotonic() > deadline and not late:
-                # past the deadline: first take every answer that has come meanwhile (a simulator that was itself
-                # held off the CPU past its deadline would otherwise count robots that answered in time), then look
-                late = True
+            if time.monotonic() > deadline:
+                # first take every answer that has come meanwhile (a simulator that was itself held off the CPU past
+                # its deadline would otherwise count robots that answered in time)
                 self.drain(executor, budget)
-                continue
-            if late:
+                waiting, instructor = self._owed()
                 if instructor:
                     self.instructor_absent = True  # not waited for again until it answers
                     self._reject(None, "instructor_lockstep_timeouts", "no answer on /instructor/tick to the last "
@@ -593,6 +589,11 @@ class SimNode(Node):
                 break
             executor.spin_once(timeout_sec=0.01)
         self.drain(executor, budget)  # what the robots sent with their answers
+
+    def _owed(self) -> tuple[list[int], bool]:
+        """The present robots that have not answered the last tick, and whether the instructor owes its answer."""
+        return ([r for r in self.ids if not self.answered[r] and r not in self.absent],
+                self.instructor_pending() and not self.instructor_absent)
 
     def step(self) -> None:
         w = self.world

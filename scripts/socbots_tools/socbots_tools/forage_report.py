@@ -14,7 +14,7 @@ import json
 import os
 import statistics
 
-from learner_nodes.social import CONDITIONS, DESIRED_POLICY
+from learner_nodes.social import BEHAVIOURS, CONDITIONS, DESIRED_POLICY
 
 PAPER = {
     "A_d": "does not converge; learns about 2 rules (~20 %) within 10 min, no improvement up to 30 min",
@@ -162,7 +162,7 @@ def _learning_section(learn: dict, summary: dict) -> list[str]:
     for c in CONDITIONS:
         cells = []
         for fn, r in learn.items():
-            rob = [x for tr in r["trials"] for x in tr["robots"].values()]
+            rob = _robots(r)
             cells.append(f"{sum((x.get('learned') or {}).get(c) is not None for x in rob) / max(1, len(rob)):.0%}")
         L.append(f"| {c} | {DESIRED_POLICY[c]} | " + " | ".join(cells) + " |")
     L += ["", "Fraction of trials in which each rule was learned by all four robots (mean learned time, min):", "",
@@ -178,12 +178,16 @@ def _learning_section(learn: dict, summary: dict) -> list[str]:
     return L + _greedy_lines(learn) + _concentration_lines(learn) + _condition_signal_lines(learn)
 
 
+def _robots(r: dict) -> list[dict]:
+    """Every robot of every trial of one learn result (robot-trials)."""
+    return [x for tr in r["trials"] for x in tr["robots"].values()]
+
+
 def _greedy(robot: dict, c: str) -> str | None:
     """A robot's greedy choice under ``c`` at the end: as recorded (headless), else the strict argmax of its
     matrix row (the graph's learner states keep the matrix), None on a tie."""
     if "greedy" in robot:
         return robot["greedy"].get(c)
-    from learner_nodes.social import BEHAVIOURS
     row = robot["matrix"][CONDITIONS.index(c)]
     best = max(row)
     return BEHAVIOURS[row.index(best)] if row.count(best) == 1 else None
@@ -202,7 +206,6 @@ def _greedy_lines(learn: dict) -> list[str]:
 def _concentration(robots: list[dict], c: str) -> str:
     """Under ``c``: the median over ``robots`` of the share of a robot's choices its most-chosen behaviour took,
     and in how many of them that behaviour is also its greedy choice at the end (a tie for most chosen: not)."""
-    from learner_nodes.social import BEHAVIOURS
     ci, shares, same = CONDITIONS.index(c), [], 0
     for x in robots:
         row = x["counts"][ci]
@@ -218,7 +221,7 @@ def _concentration(robots: list[dict], c: str) -> str:
 def _concentration_lines(learn: dict) -> list[str]:
     """How far each robot's choices gather on one behaviour: a summed matrix whose cells all earn a positive mean
     locks in on the cell that leads early (analysis, "Does each rule pay the learner?")."""
-    learn = {fn: r for fn, r in learn.items() if all("counts" in x for tr in r["trials"] for x in tr["robots"].values())}
+    learn = {fn: r for fn, r in learn.items() if all("counts" in x for x in _robots(r))}
     if not learn:
         return []
     L = ["How far each robot's choices gather on one behaviour, per condition: the median over robot-trials of the "
@@ -226,21 +229,20 @@ def _concentration_lines(learn: dict) -> list[str]:
          "greedy choice at the end):", "",
          "| function | " + " | ".join(CONDITIONS) + " |", "|---|" + "---|" * len(CONDITIONS)]
     for fn, r in learn.items():
-        rob = [x for tr in r["trials"] for x in tr["robots"].values()]
+        rob = _robots(r)
         L.append(f"| {fn} | " + " | ".join(_concentration(rob, c) for c in CONDITIONS) + " |")
     return L + [""]
 
 
 def _condition_signal_lines(learn: dict) -> list[str]:
-    learn = {fn: r for fn, r in learn.items()
-             if all("stats" in x for tr in r["trials"] for x in tr["robots"].values())}
+    learn = {fn: r for fn, r in learn.items() if all("stats" in x for x in _robots(r))}
     if not learn:  # the graph's learner states carry no condition or signal counts
         return []
     L = ["Per robot and trial (means): condition onsets, signals delivered to the matrix:", "",
          "| function | " + " | ".join(CONDITIONS) + " | direct | observational | vicarious |",
          "|---|" + "---|" * (len(CONDITIONS) + 3)]
     for fn, r in learn.items():
-        rows = [x for tr in r["trials"] for x in tr["robots"].values()]
+        rows = _robots(r)
         n = max(1, len(rows))
         cond = [sum(x["stats"]["conditions"][c] for x in rows) / n for c in CONDITIONS]
         sig = [sum(x["n_signals"][k] for x in rows) / n for k in ("direct", "observational", "vicarious")]
@@ -616,8 +618,7 @@ def _variants(out: str) -> list[str]:
 
 def _greedy_counts(res: dict, c: str) -> dict:
     out: dict[str, int] = {}
-    for tr in res["trials"]:
-        for x in tr["robots"].values():
-            b = _greedy(x, c) or "tie"
-            out[b] = out.get(b, 0) + 1
+    for x in _robots(res):
+        b = _greedy(x, c) or "tie"
+        out[b] = out.get(b, 0) + 1
     return out
