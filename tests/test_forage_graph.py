@@ -48,6 +48,11 @@ def test_four_learning_robots_forage_in_lockstep(spawns, ros, tmp_path):
         assert st["algorithm"] == "mataric97_social" and len(st["matrix"]) == 6, st
         assert (tmp_path / f"learner_{rid}.json").exists(), f"robot_{rid}'s learner wrote no checkpoint"
     assert (tmp_path / "arena.png").stat().st_size > 10_000
+    # every robot logs its counters when it stops (a short run can end before /diagnostics has matched anyone)
+    for rid in range(1, 5):
+        log = (tmp_path / "logs" / f"robot_{rid}.log").read_text()
+        final = [json.loads(ln.split("final counters ", 1)[1]) for ln in log.splitlines() if "final counters " in ln]
+        assert final and "deliveries_missing" in final[-1], f"robot_{rid} logged no final counters:\n{log[-1500:]}"
 
     # the run was recorded, and the recording renders to an animation
     gif = tmp_path / "run.gif"

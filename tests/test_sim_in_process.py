@@ -479,3 +479,75 @@ def test_a_bundle_lost_on_the_way_is_sent_again_and_costs_no_lockstep_timeout(co
     assert c["cmd_vel_received"] == s["ticks"], f"{c['cmd_vel_received']} answers taken for {s['ticks']} ticks: {c}"
     assert not c.get("duplicate_answers") and not c.get("stale_answers"), f"counted against the robot: {c}"
     assert s["sim_seconds"] == pytest.approx(2.0, abs=0.11), s
+
+
+def _losing_first_fixes(robot) -> list:
+    """Make the robot's position subscription lose the first copy of every fix (as a best-effort fix is lost under
+    load); returns the stamps lost, as they are lost."""
+    lost, seen = [], set()
+    sub = next(s for s in robot.subscriptions if s.topic_name.endswith("/" + topics.POSITION))
+
+    def lossy(msg, info, inner=sub.callback):
+        key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        if key not in seen:
+            seen.add(key)
+            lost.append(key)
+            return
+        inner(msg, info)
+    sub.callback = lossy
+    return lost
+
+
+@pytest.mark.timeout(120)
+def test_a_position_fix_lost_on_the_way_is_sent_again_with_its_bundle_and_the_tick_steps_with_it(context):
+    """Position fixes are consumed best-effort too: a lost fix held its bundle for the hold's 0.5 s and the robot then
+    stepped without it (deliveries_missing), and took another course (2 of 6 four-robot runs beside two CPU hogs).
+    The simulator's resend of an unanswered tick sends its fix again before the bundle. Here the robot loses the
+    first copy of every fix, so without that every fix would cost a released hold."""
+    from robot_nodes.forage_node import ForageBehaviourNode
+    stepped = []
+
+    def robot_factory(ctx):
+        robot = ForageBehaviourNode(1, policy=None, context=ctx)
+        robot.controller.step = lambda t, bundle, fix, rx, inner=robot.controller.step: (
+            stepped.append((bundle["deliveries"]["position"], fix)), inner(t, bundle, fix, rx))[1]
+        return robot
+    with lockstep_with(context, robot_factory, 4.0) as (sim, robot, ex):
+        lost = _losing_first_fixes(robot)
+        sim.set_parameters([Parameter("lockstep_resend_s", value=0.05)])
+        sim.run(ex)
+        s = sim.summary()
+    named = [fix for wanted, fix in stepped if wanted]
+    assert len(lost) >= 3, f"the test lost only {len(lost)} fixes"
+    assert robot.hold.released == 0, f"{robot.hold.released} bundles stepped without their fix ({len(lost)} lost)"
+    assert len(named) >= len(lost) and all(f is not None for f in named), \
+        f"of {len(named)} ticks that named a fix, {sum(f is None for f in named)} stepped without it"
+    c = s["counts"]["robot_1"]
+    # (the first tick's fix comes again with the start-up handshake's repeats of its bundle, the others with resends)
+    assert c.get("lockstep_timeouts", 0) == 0 and c.get("sensors_resent", 0) >= len(lost) - 1, c
+
+
+def test_a_second_copy_of_a_fix_already_taken_is_not_taken_for_the_next_tick(context):
+    """A resent fix can come after the first copy was taken and its tick stepped (the first was late, not lost): the
+    copy is ignored (counted as position_repeats), and the next bundle that names a fix waits for its own."""
+    from msgs_json.conversions import fix_to_pose
+    from robot_nodes.forage_node import ForageBehaviourNode
+    robot = ForageBehaviourNode(1, policy=None, context=context)
+    robot.answer.publisher = _sink(lambda m: None)
+    robot.hold.timeout_s = 60.0  # the test looks at the hold; it must not run out meanwhile
+    stepped = []
+    robot.controller.step = lambda t, bundle, fix, rx, inner=robot.controller.step: (
+        stepped.append(fix), inner(t, bundle, fix, rx))[1]
+    try:
+        first = dict(_bundle(0, ir=0), deliveries={"position": 1, "radio": 0, "ir": 0, "reinforcement": 0})
+        second = dict(_bundle(1, ir=0), deliveries={"position": 1, "radio": 0, "ir": 0, "reinforcement": 0})
+        fix = fix_to_pose({"x": 1.0, "y": 1.0, "theta": 0.0, "cov": [0.01, 0.01, 0.01]}, first["stamp"])
+        robot.on_position(fix)
+        robot.on_sensors(String(data=codec.encode("sensors", first)))
+        assert len(stepped) == 1 and stepped[0] is not None, "the first tick did not step with its fix"
+        robot.on_position(fix)  # the resent copy, late
+        robot.on_sensors(String(data=codec.encode("sensors", second)))
+        assert len(stepped) == 1, "the next tick stepped with the last tick's fix again"
+        assert robot.hold.held is not None and robot.fix_repeats == 1, (robot.hold.held, robot.fix_repeats)
+    finally:
+        robot.destroy_node()

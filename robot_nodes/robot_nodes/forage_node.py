@@ -37,6 +37,7 @@ from msgs_json.params import declare_dataclass
 from msgs_json.rosutil import acknowledged
 from robot_nodes.foraging import ForagingController, ForagingParams
 from robot_nodes.bundle_hold import HOLD_TIMEOUT_S, BundleHold
+from robot_nodes.final_counters import FinalCounters
 from robot_nodes.lockstep_answer import LockstepAnswer
 from robot_nodes.sensor_silence import POLL_S, SensorSilence
 from msgs_json.seeding import robot_seed_sequences
@@ -87,7 +88,7 @@ def restart_controller(controller, t: float) -> None:
             v.clear()
 
 
-class ForageBehaviourNode(Node):
+class ForageBehaviourNode(FinalCounters, Node):
     def __init__(self, robot_id: int, policy, seed: int = 0, arena: dict | None = None, **kwargs):
         super().__init__("behaviour", namespace=topics.robot_ns(robot_id), **kwargs)
         self.robot_id = robot_id
@@ -95,6 +96,10 @@ class ForageBehaviourNode(Node):
         rng, _ = robot_streams(seed, robot_id)
         self.controller = ForagingController(robot_id, params, rng, policy)
         self.fix: dict | None = None
+        # the stamp of the last fix taken: a lockstep simulator sends an unanswered tick's fix again with its bundle
+        # (lockstep_resend_s), and a copy that comes after the first must not be taken for a later tick's
+        self.fix_stamp: tuple[int, int] | None = None
+        self.fix_repeats = 0  # copies of a fix already taken, ignored
         self.rx: list[tuple[int, bytes]] = []
         self.rejected = 0
         self.cmd = self.create_publisher(TwistStamped, topics.CMD_VEL, qos.COMMAND)
@@ -125,7 +130,11 @@ class ForageBehaviourNode(Node):
         fix = pose_to_fix(msg)
         if not all(math.isfinite(v) for v in (fix["x"], fix["y"], fix["theta"], *fix["cov"])):
             return self._bad(f"position fix with non-finite values {fix} ignored")
-        self.fix = fix
+        key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        if key == self.fix_stamp:
+            self.fix_repeats += 1
+            return
+        self.fix, self.fix_stamp = fix, key
         self.hold.poll()
 
     def on_radio(self, msg):
@@ -150,12 +159,16 @@ class ForageBehaviourNode(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.EVENT)
         self.create_timer(1.0, self.publish_diagnostics)  # simulated seconds
 
-    def publish_diagnostics(self) -> None:
-        vals = {"rejected": self.rejected, "epochs": self.epochs, "deliveries_missing": self.hold.released,
+    def counters(self) -> dict:
+        return {"rejected": self.rejected, "epochs": self.epochs, "deliveries_missing": self.hold.released,
                 "side_commands_unacknowledged": self.unacked, "unstampable_stamps": self.answer.unstampable,
-                "sensor_silences": self.silence.silences,
+                "position_repeats": self.fix_repeats, "sensor_silences": self.silence.silences,
                 **self.clock_guard.counts,
                 **{f"{s}_dropped": self.gaps.dropped[s] for s in ("sensors", "position", "radio_rx")}}
+
+
+    def publish_diagnostics(self) -> None:
+        vals = self.counters()
         t = now_s(self)
         self.diag_pub.publish(diagnostics(t, [(f"robot_{self.robot_id}: behaviour", DiagnosticStatus.OK, "ok", vals,
                                                 f"robot_{self.robot_id}")]))
@@ -175,6 +188,7 @@ class ForageBehaviourNode(Node):
         if self.sim_epoch is not None and e != self.sim_epoch:
             self.epoch_pending = f"simulator epoch {self.sim_epoch} -> {e}"
             self.answer.forget()  # the new simulator's first bundle is new, even if it looks like the old one's last
+            self.fix_stamp = None  # and so is its first fix
         self.sim_epoch = e
 
     def new_epoch(self, t: float, cause: str) -> None:

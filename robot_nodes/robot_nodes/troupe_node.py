@@ -18,8 +18,6 @@ with the learner's unacknowledged radio packets).
 from __future__ import annotations
 
 import dataclasses
-import json
-import sys
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -36,6 +34,7 @@ from msgs_json.epoch import JumpDetector
 from msgs_json.codec import PayloadError
 from msgs_json.params import Param, declare_params
 from robot_nodes.bundle_hold import HOLD_TIMEOUT_S, BundleHold
+from robot_nodes.final_counters import FinalCounters
 from robot_nodes.lockstep_answer import LockstepAnswer
 from robot_nodes.sensor_silence import POLL_S, SensorSilence
 from robot_nodes.troupe import MotionPlan
@@ -51,7 +50,7 @@ PARAMETERS = {
 LEARNER_DELIVERIES = {"leader": ("ir", "reinforcement"), "follower": ("radio", "reinforcement")}
 
 
-class TroupeBehaviourNode(Node):
+class TroupeBehaviourNode(FinalCounters, Node):
     def __init__(self, robot_id: int, compose: str = "", **kwargs):
         super().__init__("behaviour", namespace=topics.robot_ns(robot_id), **kwargs)
         self.robot_id = robot_id
@@ -100,12 +99,6 @@ class TroupeBehaviourNode(Node):
             vals["radio_unacknowledged"] = self.learner.unacked
         return vals
 
-    def destroy_node(self):
-        # the last counters in the process's log as well: a short run can end before /diagnostics (1 Hz) has
-        # matched a late subscriber (stderr, not the logger: the context may be down by now)
-        print(f"[INFO] [robot_{self.robot_id}.behaviour]: final counters {json.dumps(self.counters(), sort_keys=True)}",
-              file=sys.stderr, flush=True)
-        return super().destroy_node()
 
     def publish_diagnostics(self) -> None:
         vals = self.counters()

@@ -66,9 +66,10 @@ PARAMETERS = {
                                  "a fixed tick"),
     "lockstep_timeout_s": Param(1.0, "wall seconds to wait for a robot's answer before going on without it",
                                 min=0.01, max=600.0, live=True),
-    "lockstep_resend_s": Param(0.25, "in lockstep, wall seconds between repeats of a tick's sensor bundle to a robot "
-                               "that has not answered it yet (a best-effort bundle lost on the way; a robot answers a "
-                               "repeat once); 0 = never", min=0.0, max=600.0, live=True),
+    "lockstep_resend_s": Param(0.25, "in lockstep, wall seconds between repeats of a tick's sensor bundle and "
+                               "position fix to a robot that has not answered it yet (best-effort, so lost on the way "
+                               "under load; a robot answers a repeat once and takes a fix once); 0 = never", min=0.0,
+                               max=600.0, live=True),
     "startup_timeout_s": Param(30.0, "wall seconds to wait for every robot's cmd_vel publisher before starting",
                                min=0.0, max=3600.0),
     "startup_subscribers": Param("", "comma-separated topics that must have a subscriber before the first tick "
@@ -250,6 +251,7 @@ class SimNode(Node):
         self.handshake_stamp = None  # the tick the start-up handshake repeats
         self.stale_since_answer = {r: 0 for r in self.ids}
         self._bundle_msg: dict[int, String] = {}  # each robot's last bundle as published (the lockstep resend)
+        self._fix_msg: dict[int, PoseWithCovarianceStamped] = {}  # the last tick's fixes, for the resend and handshake
         self.resent_stamp: dict[int, tuple | None] = {r: None for r in self.ids}  # the tick last resent to a robot
         self.absent: set[int] = set()  # not answering in lockstep: not waited for until they answer
         # the lockstep instructor (lockstep_instructor): due at a tick that published ground truth, answered once
@@ -567,6 +569,7 @@ class SimNode(Node):
                 # stepped again), and a second answer is not counted
                 for r in waiting:
                     if r in self._bundle_msg:
+                        self._republish_fix(r)  # the fix the bundle names is best-effort too
                         self.pub[r, "sensors"].publish(self._bundle_msg[r])
                         self.resent_stamp[r] = self.tick_stamp
                         self.counts[r]["sensors_resent"] += 1
@@ -639,16 +642,26 @@ class SimNode(Node):
         for r, bundle in tick.sensors.items():
             msg = String(data=codec.encode("sensors", bundle, validate_payload=False))
             self._bundle_msg[r] = msg
+            if not periodic:  # the handshake's repeat: the fix its manifest names may have been lost to discovery
+                self._republish_fix(r)
             self.pub[r, "sensors"].publish(msg)
         if periodic:
             self.publish_mirrors(tick)
             self.publish_periodic(t, wall)
             self._last_tick = tick
 
+    def _republish_fix(self, r: int) -> None:
+        """The last tick's fix for robot ``r`` again, if it had one (the robot takes a fix with a stamp it has taken
+        once: ``position_repeats`` in its /diagnostics)."""
+        if r in self._fix_msg:
+            self.pub[r, "position"].publish(self._fix_msg[r])
+
     def publish_deliveries(self, tick) -> None:
         t = tick.time
+        self._fix_msg = {}
         for r, fix in tick.positions.items():
-            self.pub[r, "position"].publish(shared_conv.fix_to_pose(fix, t))
+            self._fix_msg[r] = shared_conv.fix_to_pose(fix, t)
+            self.pub[r, "position"].publish(self._fix_msg[r])
         for r, packets in tick.radio_rx.items():
             for _sender, data in packets:
                 self.pub[r, "radio"].publish(shared_conv.packet_msg(data))
