@@ -625,7 +625,7 @@ class ForagingController:
         if b is None:  # no social rule: the base controller (dispersion) stays in charge
             return
         self.recent_eps = self.recent_eps[-7:] + [(condition, b, peer, t)]
-        self.episode = {"c": condition, "b": b, "peer": peer, "t0": t, "R": 0,
+        self.episode = {"c": condition, "b": b, "peer": peer, "t0": t, "R": 0, "plus": 0, "minus": 0,
                         "act_until": t + (self.p.yield_max_s if b == "yield" else self.p.act_s)}
         if b == "broadcast":
             fx, fy = self._food_location(t)
@@ -736,14 +736,17 @@ class ForagingController:
             self.episode_end[ep["peer"]] = t
         r = int(max(-128, min(127, ep["R"])))
         src = self.imitation_src.get(ep["c"])
-        if (self.p.imitation_credit and src is not None and src[0] == ep["b"] and r != 0
+        detail = {"why": why, "duration_s": round(t - ep["t0"], 3), "peer": ep["peer"]}
+        if (self.p.imitation_credit and src is not None and src[0] == ep["b"]
                 and t - src[2] <= self.p.imitation_window_s and self.policy is not None):
-            # the behaviour was the one recorded by a store: its outcome is the store's
-            del self.imitation_src[ep["c"]]
-            self.stats["imitation_credit"] += 1
-            self.policy.reinforce(src[1], "store", "direct", 1 if r > 0 else -1, t)
-        self._event(t, "social_episode_end", ep["c"], ep["b"], reinforcement=r,
-                    detail={"why": why, "duration_s": round(t - ep["t0"], 3), "peer": ep["peer"]})
+            # the behaviour was the one recorded by a store: its outcome (if not 0) is the store's. Its direct
+            # signals say what the outcome would be under other magnitudes (forage signals' magnitude search)
+            detail["imitation"] = {"condition": src[1], "stored_s": src[2], "plus": ep["plus"], "minus": ep["minus"]}
+            if r != 0:
+                del self.imitation_src[ep["c"]]
+                self.stats["imitation_credit"] += 1
+                self.policy.reinforce(src[1], "store", "direct", 1 if r > 0 else -1, t)
+        self._event(t, "social_episode_end", ep["c"], ep["b"], reinforcement=r, detail=detail)
         c, b = ep["c"], ep["b"]
         self._queue(lambda: sr.pack(sr.SOCIAL, self.id, **self._prefix(),
                                     episode=sr.encode_episode(c, b), reinforcement=r))
@@ -756,6 +759,8 @@ class ForagingController:
             return
         delta = self.policy.reinforce(ep["c"], ep["b"], "direct", sign, t)
         ep["R"] += delta
+        if delta:
+            ep["plus" if delta > 0 else "minus"] += 1
 
     # ================================================== progress estimator
     def _goal(self) -> tuple[float, float] | None:

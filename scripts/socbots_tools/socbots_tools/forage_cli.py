@@ -471,6 +471,12 @@ def _signals(args) -> int:
         print(format_table(res))
         print(f"desired behaviour earns the most in {res['desired_best_in']}/6 conditions; every alternative "
               f"earns less than nothing in {res['alternatives_negative_in']}/6")
+        if "magnitudes" in res:
+            from socbots_tools.forage_magnitudes import format_closest, format_table as magnitude_table
+            print("\nunder every magnitude and weighting at once (the same choices, re-weighted):")
+            print(magnitude_table(res["magnitudes"]))
+            print()
+            print(format_closest(res["magnitudes"], max(res["magnitudes"]["functions"], key=len)))
     return 0
 
 

@@ -390,7 +390,32 @@ def _signals_section(out: str, figs: list, summary: dict) -> list[str]:
             "nothing; otherwise the first cell to lead stays ahead.", "",
             format_table(sg), "",
             f"Desired behaviour earns the most in {sg['desired_best_in']}/6 conditions; every alternative earns "
-            f"less than nothing in {sg['alternatives_negative_in']}/6 (`learning_premise.png`).", ""]
+            f"less than nothing in {sg['alternatives_negative_in']}/6 (`learning_premise.png`).", "",
+            *_magnitudes_lines(sg)]
+
+
+def _magnitudes_lines(sg: dict) -> list[str]:
+    """The learning premise under every magnitude and weighting at once (``forage_magnitudes``), if measured."""
+    mg = sg.get("magnitudes")
+    if not mg:
+        return []
+    from socbots_tools.forage_magnitudes import format_closest, format_table
+    fn = max(mg["functions"], key=len)
+    return ["### Under every magnitude at once", "",
+            "With every behaviour chosen at random, what the robots do does not depend on m, n, o, v, w or the "
+            "weights, so the same trials say what each choice would earn under any of them: each choice's count of "
+            "direct +, direct -, observational, vicarious + and vicarious - signals, weighted by the five effective "
+            "units a = round(alpha m) > 0, b = round(alpha n) < 0, c = round(beta o) > 0, d = round(gamma v) > 0, e = "
+            "round(gamma w) < 0 (any such direction is reached by integer magnitudes under weights the paper "
+            "allows; a store's imitation credit is replayed per direction, as its sign depends on them). The counts "
+            f"give back these trials' own sums exactly (largest difference {mg['default_check']:g}). 'Exact' is a "
+            "linear program per function over every direction (the supremum, so the boundary counts); 'grid' walks "
+            "the directions in steps and also asks for 2 SE.", "",
+            format_table(mg), "",
+            f"Per condition under {fn} (margin: the desired behaviour's mean per choice minus its best alternative's, "
+            "units scaled so that |a| + |b| + |c| + |d| + |e| = 1; <= 0: no magnitudes make it earn strictly the "
+            "most):", "",
+            format_closest(mg, fn), ""]
 
 
 def _encounters_section(out: str, figs: list, summary: dict) -> list[str]:

@@ -140,6 +140,11 @@ class TrialRecorder:
         self.decisions: dict[int, list] = {}      # robot -> its first social decisions (spec.first_decisions)
         self.episode_stats: dict[str, list] = {}  # "c:b" -> [n, sum, sum of squares] of the direct sum per episode
         self.by_source: dict[str, dict] = {}      # source -> "c:b" -> summed matrix contribution (all robots)
+        self.signal_counts: dict[str, dict] = {}  # "direct+", "direct-", ... -> "c:b" -> signals delivered (all robots)
+        # every episode that imitated what a store recorded, in order: [store's condition, the record (robot, the
+        # episode's condition, when it was stored), the credit's sign (0: none, the episode's sum was 0), the
+        # episode's direct + and - signals]
+        self.imitations: list[list] = []
         self.ctrl_s = 0.0                         # wall time in the controllers and learners
         self.encounters = None                    # the judge's encounter record (spec.encounters_s > 0)
         self.too_near_onset: dict[tuple[int, int], float] = {}  # (robot, peer) -> its latest too-near onset, s
@@ -161,6 +166,11 @@ class TrialRecorder:
                 self.too_near_onset[(rid, int(ev["detail"]["peer"]))] = float(ev["stamp"])
             if ev["event"] == "social_episode_end":
                 _acc(self.episode_stats, f"{ev['condition']}:{ev['behaviour']}", ev["reinforcement"])
+                im = (ev.get("detail") or {}).get("imitation")
+                if im:
+                    r = ev["reinforcement"]
+                    self.imitations.append([im["condition"], f"{rid}:{ev['condition']}:{im['stored_s']!r}",
+                                            (r > 0) - (r < 0), im["plus"], im["minus"]])
 
     def learner_events(self, events: list[dict]) -> None:
         for ev in events:
@@ -168,6 +178,8 @@ class TrialRecorder:
                 k = f"{ev['condition']}:{ev['behaviour']}"
                 src = self.by_source.setdefault(ev["source"], {})
                 src[k] = src.get(k, 0) + ev["reinforcement"]
+                cnt = self.signal_counts.setdefault(ev["source"] + ("+" if ev["reinforcement"] > 0 else "-"), {})
+                cnt[k] = cnt.get(k, 0) + 1
 
     def after_tick(self, t: float) -> bool:
         """Record this tick; True when the trial is over."""
@@ -219,6 +231,8 @@ class TrialRecorder:
                                    "sd": float(np.sqrt(max(0.0, v[2] / v[0] - (v[1] / v[0]) ** 2)))}
                                for k, v in sorted(self.episode_stats.items())},
             "matrix_by_source": self.by_source,
+            "signal_counts": self.signal_counts,  # imitation credits included (also listed with "imitations")
+            "imitations": self.imitations,
             "robots": {str(rid): {"stats": c.stats, "delivered": c.delivered} for rid, c in ctrls.items()},
             "world_stats": _sum_stats(world.stats),
             "knocks": self.knocks,

@@ -80,6 +80,10 @@ def run_signals(trials: int, seed0: int = 0, minutes: float = 20.0, function: st
     res = run_many(specs, workers=workers, progress=progress, desc="signals", cache_dir=cache_dir, executor=executor)
     out = summarize(res)
     out.update(function=function, minutes=minutes, seeds=list(range(seed0, seed0 + trials)))
+    from socbots_tools.forage_magnitudes import magnitude_search
+    mag = magnitude_search(res, function, forage)
+    if mag is not None:
+        out["magnitudes"] = mag
     return out
 
 

@@ -325,10 +325,15 @@ def signals_row(v: dict, fn: str, trials: list[dict]) -> dict:
         diff = want["total"] - best["total"]
         margins[c] = {"best_alternative": b, "diff": diff, "se": float(se),
                       "z": float(diff / se) if se > 0 else None}
-    return {"variant": v["name"], "function": fn, "set": v.get("set", {}), "preset": v.get("preset", "default"),
-            "trials": len(trials), "desired_best_in": sig["desired_best_in"],
-            "alternatives_negative_in": sig["alternatives_negative_in"], "margins": margins,
-            "conditions": sig["conditions"]}
+    from socbots_tools.forage_magnitudes import exact_summary
+    row = {"variant": v["name"], "function": fn, "set": v.get("set", {}), "preset": v.get("preset", "default"),
+           "trials": len(trials), "desired_best_in": sig["desired_best_in"],
+           "alternatives_negative_in": sig["alternatives_negative_in"], "margins": margins,
+           "conditions": sig["conditions"]}
+    mag = exact_summary(trials, fn, variant_overrides(v)[0])
+    if mag is not None:
+        row["magnitudes"] = mag  # the same choices under every magnitude and weighting (forage_magnitudes)
+    return row
 
 
 def format_table(out: dict) -> str:
