@@ -585,7 +585,24 @@ def _premise_sweep_section(name: str, sw: dict, reg: dict, format_table) -> list
             format_table(sw), "",
             *_refused(sw),
             f"The desired behaviour earns the most in all six conditions in {len(reg.get('holds', []))} of "
-            f"{len(rows)} variants; at most in {best}/6.", ""]
+            f"{len(rows)} variants; at most in {best}/6.", "", *_sweep_magnitude_lines(rows)]
+
+
+def _sweep_magnitude_lines(rows: list[dict]) -> list[str]:
+    """What the rows' exact magnitude searches say together (``forage_sweep.magnitude_summary``)."""
+    from socbots_tools.forage_sweep import magnitude_summary
+    ms = magnitude_summary(rows)
+    if ms is None:
+        return []
+    k = [f"{i} in {n} variant{'s' if n > 1 else ''}" for i, n in enumerate(ms["most_at_once"]) if n]
+    never = [f"{c} {n}" for c, n in ms["never_first"].items() if n]
+    left = ms["of"] - ms["rows"]
+    return ["Under any magnitudes and weights (the last column: the exact search of `forage signals` on each "
+            "variant's own trials" + (f"; not for {left} variant{'s' if left > 1 else ''} that send V to a cell whose "
+                                      "sign the counts do not carry" if left else "")
+            + f"), the most conditions in which the desired behaviour can earn the most at once: {', '.join(k)}. "
+            f"Variants in which no magnitudes let it earn the most, per condition: {', '.join(never) or 'none'}.",
+            ""]
 
 
 def _delivery_rates(control: dict) -> dict | None:

@@ -354,15 +354,30 @@ def format_table(out: dict) -> str:
 
 def format_signals_table(out: dict, short: dict) -> str:
     lines = ["| variant | function | desired earns the most | alternatives < 0 | margin in SE, desired - best "
-             "alternative (" + ", ".join(short.values()) + ") |", "|---|---|---|---|---|"]
+             "alternative (" + ", ".join(short.values()) + ") | under any magnitudes: at most |",
+             "|---|---|---|---|---|---|"]
     for r in out["rows"]:
         zs = []
         for c in CONDITIONS:
             m = r["margins"].get(c)
             zs.append("-" if m is None or m["z"] is None else f"{m['z']:+.1f}")
+        mag = (r.get("magnitudes") or {}).get(r["function"])
         lines.append(f"| {r['variant']} | {r['function']} | {r['desired_best_in']}/6 | "
-                     f"{r['alternatives_negative_in']}/6 | {' '.join(zs)} |")
+                     f"{r['alternatives_negative_in']}/6 | {' '.join(zs)} | "
+                     f"{'-' if mag is None else str(mag['most_at_once']) + '/6'} |")
     return "\n".join(lines)
+
+
+def magnitude_summary(rows: list[dict], function: str = "A_dov") -> dict | None:
+    """Over a signals sweep's rows that carry the exact magnitude search: how many rows allow the desired behaviour
+    to earn the most in k conditions at once (k = 0..6, under the best magnitudes of each), and per condition in
+    how many rows no magnitudes let it."""
+    got = [r["magnitudes"][function] for r in rows if (r.get("magnitudes") or {}).get(function)]
+    if not got:
+        return None
+    return {"rows": len(got), "of": len(rows),
+            "most_at_once": [sum(g["most_at_once"] == k for g in got) for k in range(7)],
+            "never_first": {c: sum(c in g["never_first"] for g in got) for c in CONDITIONS}}
 
 
 def region(out: dict, function: str = "A_dov", threshold: float = 0.8) -> dict:
