@@ -67,6 +67,26 @@ def test_an_imitation_credit_is_replayed_with_the_sign_each_direction_gives_its_
     assert tot.tolist() == [-1.0, 4.0, 2.0], f"store's credit under the three directions: {tot.tolist()}"
 
 
+def test_credits_whose_sign_no_ratio_changes_are_counted_once_each_in_the_exact_search():
+    """Imitating episodes with only progress (always +), only regress (always -) or neither (never credited): the
+    exact search has one range of a / |b|, and its margins agree with the grid's evaluation of the same direction."""
+    trial = _made_up({"direct+": 1.0}, {"direct+": 1.0})
+    trial["imitations"] = [["near_moving", "1:near_moving:1.0", 1, 2, 0], ["near_moving", "1:near_moving:9.0", -1, 0, 3],
+                           ["near_moving", "1:near_moving:20.0", 0, 0, 0]]
+    trial["signal_counts"]["direct+"]["near_moving:store"] += 1
+    trial["signal_counts"].setdefault("direct-", {})["near_moving:store"] = 1
+    tables = fm.signal_tables([trial])
+    assert fm._ratio_pieces(tables["credits"]) == [(0.0, float("inf"))]
+    coef = fm._piece_coefficients(tables, 0.0, float("inf"))
+    ci, si = CONDITIONS.index("near_moving"), BEHAVIOURS.index("store")
+    assert coef[ci, si, :2].tolist() == pytest.approx([101 / 100, 1 / 100]), \
+        f"store's per-choice direct +/- with the credits the run gave: {coef[ci, si, :2].tolist()}"
+    r = fm.sup_margin(tables, "A_d", ["near_moving"])
+    x = np.array([[r["units"][k] for k in "abcde"]])
+    got = fm.evaluate(tables, x)["margin"][0, CONDITIONS.index("near_moving")]
+    assert np.isfinite(r["margin"]) and got == pytest.approx(r["margin"], abs=1e-9), (r, got)
+
+
 @pytest.mark.timeout(300)
 def test_the_counts_of_real_trials_predict_a_rerun_under_other_magnitudes_exactly(tmp_path):
     """Two 6-minute random-choice trials, then the same seeds under other magnitudes and weights: every cell's
@@ -100,3 +120,17 @@ def test_a_trial_without_counts_or_a_world_the_counts_do_not_describe_gets_no_se
     assert fm.magnitude_search([trial], "A_dov", {"vicarious_target": "peer"}) is None
     assert "vicarious_target" in fm.inexact({"vicarious_target": "own"})
     assert fm.usable_functions("A_d") == ("A_d",) and fm.usable_functions("A_dov") == ("A_d", "A_do", "A_dov")
+
+
+def test_forage_signals_prints_the_search_beside_its_table(tmp_path, capsys):
+    """The command's text output: the learning-premise table, then the search's two tables."""
+    from socbots_tools.cli import main
+    assert main(["forage", "signals", "--trials", "1", "--minutes", "2", "--workers", "1", "--quiet",
+                 "--out", str(tmp_path)]) == 0
+    text = capsys.readouterr().out
+    assert "under every magnitude and weighting at once" in text, text[-2000:]
+    assert "the most conditions at once (exact)" in text and "largest margin over the best alternative" in text
+    import json
+    saved = json.loads((tmp_path / "signals.json").read_text())
+    assert saved["magnitudes"]["default_check"] == 0.0 and set(saved["magnitudes"]["functions"]) == {"A_d", "A_do",
+                                                                                                  "A_dov"}

@@ -429,12 +429,17 @@ def test_sweep_signals_measure_runs_every_variant_with_uniform_choices(tmp_path)
     assert out["measure"] == "signals" and [r["variant"] for r in out["rows"]] == ["default", "act_s 2.5"]
     for r in out["rows"]:
         assert r["trials"] == 2 and set(r["margins"]) == set(CONDITIONS) and 0 <= r["desired_best_in"] <= 6
+        # the exact search under every magnitude, on the row's own trials
+        assert set(r["magnitudes"]) == {"A_d", "A_do", "A_dov"}, r.get("magnitudes")
+        assert all(0 <= m["most_at_once"] <= 6 and len(m["conditions"]) == m["most_at_once"]
+                   for m in r["magnitudes"].values()), r["magnitudes"]
     from socbots_tools.forage_signals import UNIFORM
     want = {f"{TrialConfig(mode='A_dov', seed=i, minutes=1.0, forage=f, learner=dict(UNIFORM)).key()}.{code_version()}.json"
             for f in ({}, {"act_s": 2.5}) for i in range(2)}
     cached = {f.name for f in tmp_path.iterdir()}
     assert cached == want, f"the trials run were not the 2 x 2 uniform-choice trials: missing {want - cached}"
     assert "desired earns the most" in format_table(out) and "criterion" in region(out)
+    assert "under any magnitudes: at most" in format_table(out)
     with pytest.raises(ValueError, match="measure"):
         run_sweep(grid, trials=1, functions=["A_dov"], measure="nonsense")
 

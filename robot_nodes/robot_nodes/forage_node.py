@@ -166,7 +166,6 @@ class ForageBehaviourNode(FinalCounters, Node):
                 **self.clock_guard.counts,
                 **{f"{s}_dropped": self.gaps.dropped[s] for s in ("sensors", "position", "radio_rx")}}
 
-
     def publish_diagnostics(self) -> None:
         vals = self.counters()
         t = now_s(self)

@@ -99,7 +99,6 @@ class TroupeBehaviourNode(FinalCounters, Node):
             vals["radio_unacknowledged"] = self.learner.unacked
         return vals
 
-
     def publish_diagnostics(self) -> None:
         vals = self.counters()
         bad = self.hold.released or vals.get("radio_unacknowledged", 0)

@@ -651,8 +651,8 @@ class SimNode(Node):
             self._last_tick = tick
 
     def _republish_fix(self, r: int) -> None:
-        """The last tick's fix for robot ``r`` again, if it had one (the robot takes a fix with a stamp it has taken
-        once: ``position_repeats`` in its /diagnostics)."""
+        """The last tick's fix for robot ``r`` again, if it had one (a robot ignores a copy of the fix it took last,
+        counted as ``position_repeats`` in its /diagnostics)."""
         if r in self._fix_msg:
             self.pub[r, "position"].publish(self._fix_msg[r])
 

@@ -476,7 +476,7 @@ def _signals(args) -> int:
             print("\nunder every magnitude and weighting at once (the same choices, re-weighted):")
             print(magnitude_table(res["magnitudes"]))
             print()
-            print(format_closest(res["magnitudes"], max(res["magnitudes"]["functions"], key=len)))
+            print(format_closest(res["magnitudes"], list(res["magnitudes"]["functions"])[-1]))
     return 0
 
 

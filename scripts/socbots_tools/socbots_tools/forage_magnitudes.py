@@ -181,7 +181,12 @@ def _piece_coefficients(tables: dict, lo: float, hi: float) -> np.ndarray:
     coef = tables["signals"].sum(0) / np.maximum(n, 1)[..., None]
     cr = tables["credits"]
     if len(cr):
-        rho = lo if lo == hi else (hi * 0.5 if lo == 0 else (lo * 2 if hi == math.inf else (lo + hi) / 2))
+        if lo == hi:
+            rho = lo
+        elif hi == math.inf:
+            rho = 1.0 if lo == 0 else lo * 2  # (no ratio at which a credit changes sign: any finite one)
+        else:
+            rho = hi * 0.5 if lo == 0 else (lo + hi) / 2
         X = np.zeros((1, len(KEYS)))
         X[0, 0], X[0, 1] = rho, -1.0
         store = BEHAVIOURS.index("store")

@@ -400,7 +400,7 @@ def _magnitudes_lines(sg: dict) -> list[str]:
     if not mg:
         return []
     from socbots_tools.forage_magnitudes import format_closest, format_table
-    fn = max(mg["functions"], key=len)
+    fn = list(mg["functions"])[-1]  # the function with the most units the run recorded (A_d, A_do, A_dov order)
     return ["### Under every magnitude at once", "",
             "With every behaviour chosen at random, what the robots do does not depend on m, n, o, v, w or the "
             "weights, so the same trials say what each choice would earn under any of them: each choice's count of "
