@@ -14,9 +14,12 @@ credit a store gets when the behaviour it recorded is imitated takes the sign of
 sum (a * plus + b * minus), and a sum of 0 gives none and leaves the record for a later episode. So every
 episode that imitated a record is listed, in order, with its counts, and the credits are replayed per direction.
 
-``search`` walks a grid over those directions (the simplex of |a| + |b| + ... = 1 at ``steps`` divisions, the
-sign of each unit fixed) and says, per reinforcement function, in how many of the six conditions the desired
-behaviour can earn the most per choice, and under which condition it never does. No ROS in this module.
+``exact`` says it exactly, per reinforcement function: the largest margin by which the desired behaviour can lead
+its best alternative under each condition, and the largest set of conditions in which it can lead at once (a
+linear program per range of a / |b| in which every imitation credit keeps its sign, solved by enumerating its
+vertices; the boundary is included, so it is the supremum over the open ranges). ``search`` walks a grid over the
+directions (the simplex of |a| + |b| + ... = 1 at ``steps`` divisions, the sign of each unit fixed), which can
+also ask for a lead of 2 SE. No ROS in this module.
 """
 from __future__ import annotations
 
