@@ -63,6 +63,18 @@ def lockstep_with(context, robot_factory, duration_s: float):
             n.destroy_node()
 
 
+def _steps_of(robot, what=lambda t, bundle, fix: fix) -> list:
+    """What the forage robot's controller is stepped with, one ``what(t, bundle, fix)`` per step, as it steps
+    (the controller still steps)."""
+    got, inner = [], robot.controller.step
+
+    def step(t, bundle, fix, rx):
+        got.append(what(t, bundle, fix))
+        return inner(t, bundle, fix, rx)
+    robot.controller.step = step
+    return got
+
+
 @pytest.mark.timeout(120)
 def test_the_simulator_and_a_fake_robot_on_one_executor_run_lockstep_and_the_robot_drives(context):
     with lockstep_with(context, lambda ctx: FakeRobot(1, 0.1, context=ctx), 3.0) as (sim, robot, ex):
@@ -184,7 +196,7 @@ def test_a_robot_answers_every_repeat_of_a_bundle_with_its_tick_and_steps_it_onc
     if kind == "forage":
         from robot_nodes.forage_node import ForageBehaviourNode
         robot = ForageBehaviourNode(1, policy=None, context=context)
-        robot.controller.step = lambda t, b, fix, rx, inner=robot.controller.step: (steps.append(t), inner(t, b, fix, rx))[1]
+        steps = _steps_of(robot, lambda t, bundle, fix: t)
     else:
         from robot_nodes.pattern_node import PatternNode
         from robot_nodes.troupe_node import TroupeBehaviourNode
@@ -233,9 +245,7 @@ def test_a_robot_holds_a_bundle_until_the_fix_it_names_has_come_then_answers(con
     tick = World(n_robots=1, seed=2).step()
     robot = ForageBehaviourNode(1, policy=None, context=context)
     robot.hold.timeout_s = 60.0  # a slow machine must not run the hold out while the test watches it
-    stepped = []
-    robot.controller.step = lambda t, bundle, fix, rx, inner=robot.controller.step: (
-        stepped.append(fix), inner(t, bundle, fix, rx))[1]
+    stepped = _steps_of(robot)
     test = Node("holder_test", context=context)
     sensors = test.create_publisher(String, "/robot_1/" + topics.SENSORS, qos.SENSOR_PUBLISH)
     position = test.create_publisher(PoseWithCovarianceStamped, "/robot_1/" + topics.POSITION, qos.SENSOR_PUBLISH)
@@ -276,9 +286,7 @@ def test_after_a_simulator_restart_a_repeated_held_bundle_is_stepped_once(contex
     robot = ForageBehaviourNode(1, policy=None, context=context)
     try:
         robot.hold.timeout_s = 60.0  # the test watches the hold; it must not run out meanwhile
-        stepped = []
-        robot.controller.step = lambda t, bundle, fix, rx, inner=robot.controller.step: (
-            stepped.append(fix), inner(t, bundle, fix, rx))[1]
+        stepped = _steps_of(robot)
         robot.on_sim_epoch(UInt32(data=1))
         robot.on_sim_epoch(UInt32(data=2))  # the simulator restarted
         bundle = dict(tick.sensors[1], deliveries={"position": 1, "radio": 0, "ir": 0, "reinforcement": 0})
@@ -505,14 +513,8 @@ def test_a_position_fix_lost_on_the_way_is_sent_again_with_its_bundle_and_the_ti
     The simulator's resend of an unanswered tick sends its fix again before the bundle. Here the robot loses the
     first copy of every fix, so without that every fix would cost a released hold."""
     from robot_nodes.forage_node import ForageBehaviourNode
-    stepped = []
-
-    def robot_factory(ctx):
-        robot = ForageBehaviourNode(1, policy=None, context=ctx)
-        robot.controller.step = lambda t, bundle, fix, rx, inner=robot.controller.step: (
-            stepped.append((bundle["deliveries"]["position"], fix)), inner(t, bundle, fix, rx))[1]
-        return robot
-    with lockstep_with(context, robot_factory, 4.0) as (sim, robot, ex):
+    with lockstep_with(context, lambda ctx: ForageBehaviourNode(1, policy=None, context=ctx), 4.0) as (sim, robot, ex):
+        stepped = _steps_of(robot, lambda t, bundle, fix: (bundle["deliveries"]["position"], fix))
         lost = _losing_first_fixes(robot)
         sim.set_parameters([Parameter("lockstep_resend_s", value=0.05)])
         sim.run(ex)
@@ -535,9 +537,7 @@ def test_a_second_copy_of_a_fix_already_taken_is_not_taken_for_the_next_tick(con
     robot = ForageBehaviourNode(1, policy=None, context=context)
     robot.answer.publisher = _sink(lambda m: None)
     robot.hold.timeout_s = 60.0  # the test looks at the hold; it must not run out meanwhile
-    stepped = []
-    robot.controller.step = lambda t, bundle, fix, rx, inner=robot.controller.step: (
-        stepped.append(fix), inner(t, bundle, fix, rx))[1]
+    stepped = _steps_of(robot)
     try:
         first = dict(_bundle(0, ir=0), deliveries={"position": 1, "radio": 0, "ir": 0, "reinforcement": 0})
         second = dict(_bundle(1, ir=0), deliveries={"position": 1, "radio": 0, "ir": 0, "reinforcement": 0})

@@ -40,12 +40,16 @@ RECORDED_BY = {"A_d": ("A_d", "A_do", "A_dov"), "A_do": ("A_do", "A_dov"), "A_do
 DEFAULT_STEPS = {2: 200, 3: 60, 5: 30}
 
 
+def units_of(p: SocialLearnerParams) -> dict[str, int]:
+    """The five effective units of a learner's parameters, through its own rounding (``signal_delta``; O adds
+    round(beta o))."""
+    return {"a": signal_delta(p, "direct", 1), "b": signal_delta(p, "direct", -1), "c": round(p.beta * p.o),
+            "d": signal_delta(p, "vicarious", 1), "e": signal_delta(p, "vicarious", -1)}
+
+
 def default_units(function: str = "A_dov") -> np.ndarray:
     """The five effective units under the learner's default magnitudes and ``function``'s default weights."""
-    p = SocialLearnerParams(reinforcement=function)
-    return np.array([signal_delta(p, "direct", 1), signal_delta(p, "direct", -1),
-                     round(p.beta * p.o) if function != "A_d" else 0,
-                     signal_delta(p, "vicarious", 1), signal_delta(p, "vicarious", -1)], float)
+    return np.array(list(units_of(SocialLearnerParams(reinforcement=function)).values()), float)
 
 
 def signal_tables(trials: list[dict]) -> dict:
@@ -200,19 +204,26 @@ def _piece_coefficients(tables: dict, lo: float, hi: float) -> np.ndarray:
     return coef
 
 
-def sup_margin(tables: dict, function: str, conditions, desired: dict[str, str] = DESIRED_POLICY) -> dict:
+def pieces(tables: dict) -> list[tuple[float, float, np.ndarray]]:
+    """Each range of a / |b| (``_ratio_pieces``; the whole range when there is no imitating episode) with its
+    per-choice signal counts (``_piece_coefficients``)."""
+    cr = tables["credits"]
+    return [(lo, hi, _piece_coefficients(tables, lo, hi))
+            for lo, hi in (_ratio_pieces(cr) if len(cr) else [(0.0, math.inf)])]
+
+
+def sup_margin(tables: dict, function: str, conditions, desired: dict[str, str] = DESIRED_POLICY,
+               ranges: list | None = None) -> dict:
     """The largest t such that some magnitudes give the desired behaviour a margin of at least t over every
     alternative under every one of ``conditions`` at once (units with |units| summing to 1; the boundary included,
     so this is the supremum over m > 0 > n, o > 0, v > 0 > w): a linear program per range of a / |b|, solved
     exactly by enumerating its vertices. t <= 0: no magnitudes make the desired behaviour earn strictly the most
-    under all of them."""
+    under all of them. ``ranges``: ``pieces(tables)``, if already made."""
     units = list(FUNCTION_UNITS[function])
     nu = len(units)
     ia, ib = units.index(0), units.index(1)
-    cr = tables["credits"]
     best, arg = -math.inf, None
-    for lo, hi in (_ratio_pieces(cr) if len(cr) else [(0.0, math.inf)]):
-        coef = _piece_coefficients(tables, lo, hi)
+    for lo, hi, coef in ranges if ranges is not None else pieces(tables):
         rows = []
         for c in conditions:
             ci, di = CONDITIONS.index(c), BEHAVIOURS.index(desired[c])
@@ -235,9 +246,9 @@ def sup_margin(tables: dict, function: str, conditions, desired: dict[str, str] 
 def exact(tables: dict, function: str, desired: dict[str, str] = DESIRED_POLICY) -> dict:
     """Per condition, ``sup_margin`` alone (with the margin in SE at that direction); and the largest set of
     conditions under which some magnitudes make the desired behaviour earn strictly the most at once."""
-    per = {}
+    per, ranges = {}, pieces(tables)
     for c in CONDITIONS:
-        r = sup_margin(tables, function, [c], desired)
+        r = sup_margin(tables, function, [c], desired, ranges)
         x = np.array([[r["units"][k] for k in "abcde"]])
         r["z"] = round(float(evaluate(tables, x, desired)["z"][0, CONDITIONS.index(c)]), 2)
         per[c] = r
@@ -246,7 +257,7 @@ def exact(tables: dict, function: str, desired: dict[str, str] = DESIRED_POLICY)
     for k in range(len(possible), 0, -1):
         found = []
         for subset in itertools.combinations(possible, k):
-            r = sup_margin(tables, function, subset, desired)
+            r = sup_margin(tables, function, subset, desired, ranges)
             if r["margin"] > 0:
                 found.append((r["margin"], list(subset), r["units"]))
         if found:
@@ -262,11 +273,11 @@ def _units_dict(x: np.ndarray) -> dict:
 
 
 def search(trials: list[dict], functions=("A_d", "A_do", "A_dov"), steps: int | None = None,
-           desired: dict[str, str] = DESIRED_POLICY) -> dict:
+           desired: dict[str, str] = DESIRED_POLICY, tables: dict | None = None) -> dict:
     """For each function: over every grid direction, in how many conditions the desired behaviour earns the most
     per choice (by its mean, and by 2 SE), the best direction, and per condition the share of directions under
-    which it is first. The default units are checked against the run's own totals (``default_check``)."""
-    tables = signal_tables(trials)
+    which it is first. ``tables``: ``signal_tables(trials)``, if already made."""
+    tables = signal_tables(trials) if tables is None else tables
     out: dict = {"units": list(UNITS), "trials": len(trials), "imitating_episodes": int(len(tables["credits"])),
                  "functions": {}}
     for fn in functions:
@@ -294,10 +305,10 @@ def search(trials: list[dict], functions=("A_d", "A_do", "A_dov"), steps: int | 
     return out
 
 
-def default_check(trials: list[dict], function: str = "A_dov") -> float:
+def default_check(trials: list[dict], function: str = "A_dov", tables: dict | None = None) -> float:
     """The largest difference between the run's summed reinforcement per cell and the one the signal counts
     predict under the default units (0 when the counts say everything the sums say)."""
-    tables = signal_tables(trials)
+    tables = signal_tables(trials) if tables is None else tables
     pred = totals(tables, default_units(function)[None])[0].sum(0)
     got = np.zeros_like(pred)
     for t in trials:
@@ -323,13 +334,21 @@ def inexact(forage: dict | None) -> str | None:
     return None
 
 
+def _described(trials: list[dict], forage: dict | None) -> dict | None:
+    """``signal_tables(trials)``, or None when a trial has no signal counts or the world is not one the counts
+    describe (``inexact``)."""
+    if inexact(forage) is not None or not trials or any("signal_counts" not in t for t in trials):
+        return None
+    return signal_tables(trials)
+
+
 def exact_summary(trials: list[dict], function: str, forage: dict | None = None) -> dict | None:
     """Per function the run recorded, ``exact`` in short: the most conditions at once under any magnitudes, which,
     and the conditions under which no magnitudes make the desired behaviour earn strictly the most. None as for
     ``magnitude_search``."""
-    if inexact(forage) is not None or not trials or any("signal_counts" not in t for t in trials):
+    tables = _described(trials, forage)
+    if tables is None:
         return None
-    tables = signal_tables(trials)
     out = {}
     for fn in usable_functions(function):
         ex = exact(tables, fn)
@@ -341,14 +360,13 @@ def exact_summary(trials: list[dict], function: str, forage: dict | None = None)
 def magnitude_search(trials: list[dict], function: str, forage: dict | None = None) -> dict | None:
     """``search`` over the functions the run recorded, with the default check; None when a trial has no signal
     counts or the world is not one the counts describe (``inexact``)."""
-    why = inexact(forage)
-    if why is not None or not trials or any("signal_counts" not in t for t in trials):
+    tables = _described(trials, forage)
+    if tables is None:
         return None
-    out = search(trials, usable_functions(function))
-    tables = signal_tables(trials)
+    out = search(trials, usable_functions(function), tables=tables)
     for fn, r in out["functions"].items():
         r["exact"] = exact(tables, fn)
-    out["default_check"] = default_check(trials, function)
+    out["default_check"] = default_check(trials, function, tables)
     return out
 
 
@@ -395,9 +413,7 @@ def example_magnitudes(units: dict, steps: int, function: str = "A_dov") -> dict
         if weight[k] == 0:
             raise ValueError(f"{function} gives {k} no weight, so unit {u} cannot be {target[u]}")
         out[k] = int(round(target[u] / weight[k]))
-    q = SocialLearnerParams(reinforcement=function, **out)
-    got = {"a": signal_delta(q, "direct", 1), "b": signal_delta(q, "direct", -1), "c": round(q.beta * q.o),
-           "d": signal_delta(q, "vicarious", 1), "e": signal_delta(q, "vicarious", -1)}
+    got = units_of(SocialLearnerParams(reinforcement=function, **out))
     bad = {u: (got[u], t) for u, t in target.items() if t and got[u] != t}
     if bad:
         raise ValueError(f"no integer magnitudes give units {bad} under {function}'s weights")

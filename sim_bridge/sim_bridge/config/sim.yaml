@@ -11,7 +11,7 @@
     lockstep: false
     lockstep_instructor: false  # in lockstep, also wait for the instructor's /instructor/tick (socbots troupe sets it)
     lockstep_timeout_s: 1.0
-    lockstep_resend_s: 0.25   # repeat a tick's bundle to a robot that has not answered it this often (0 = never)
+    lockstep_resend_s: 0.25   # repeat a tick's bundle and fix to a robot that has not answered it this often (0 = never)
     startup_timeout_s: 30.0
     startup_subscribers: ""   # comma-separated topics that need a subscriber before the first tick
     watchdog_timeout_s: 0.5
