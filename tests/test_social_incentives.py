@@ -444,7 +444,7 @@ def test_sweep_signals_measure_runs_every_variant_with_uniform_choices(tmp_path)
         run_sweep(grid, trials=1, functions=["A_dov"], measure="nonsense")
 
 
-@pytest.mark.parametrize("name", ["mechanisms", "combinations", "hardware"])
+@pytest.mark.parametrize("name", ["mechanisms", "combinations", "hardware", "collisions", "near_misses"])
 def test_built_in_grids_list_only_variants_the_parameters_and_the_arena_schema_accept(name):
     from learner_nodes.social import SocialLearnerParams
     from robot_nodes.foraging import ForagingParams
@@ -475,6 +475,23 @@ def test_combination_grid_is_drawn_from_its_seed_and_combines_disjoint_choices()
             assert not set(singles[p]) & set(merged), f"{v['name']}: two choices set the same key"
             merged.update(singles[p])
         assert v["set"] == merged and "learner.stability_window_s" not in merged
+
+
+def test_near_miss_grid_is_every_pair_of_the_near_misses_with_both_settings():
+    from socbots_tools.forage_sweep import NEAR_MISSES, near_miss_grid
+    grid = near_miss_grid()
+    singles = {v["name"]: v["set"] for v in NEAR_MISSES}
+    pairs = grid["variants"][1:]
+    assert len(pairs) == len(NEAR_MISSES) * (len(NEAR_MISSES) - 1) // 2 == 45
+    seen = set()
+    for v in pairs:
+        a, b = (n for n in singles if v["name"].startswith(n + " + ") or v["name"].endswith(" + " + n))
+        assert v["name"] == f"{a} + {b}" or v["name"] == f"{b} + {a}", v["name"]
+        assert v["set"] == {**singles[a], **singles[b]}, f"{v['name']}: not both settings"
+        seen.add(frozenset((a, b)))
+    assert len(seen) == 45, "a pair is missing or repeated"
+    assert not any(k.startswith("learner.") for s in singles.values() for k in s), \
+        "a learner value in a near miss: the exact search already covers every magnitude"
 
 
 # ------------------------------------------- interference between two robots, in the world and the basis behaviours

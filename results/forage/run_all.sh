@@ -90,6 +90,14 @@ mkdir -p $R/sweep_crossings_region $R/sweep_crossings_mechanisms $R/sweep_crossi
 nice -n 10 socbots forage sweep --grid region --measure crossings --trials 3 --seed 0 --workers 2 --cache runs/cache/forage-crossings --out $R/sweep_crossings_region --json > $R/sweep_crossings_region/sweep_stdout.json
 nice -n 10 socbots forage sweep --grid mechanisms --measure crossings --trials 3 --seed 0 --workers 2 --cache runs/cache/forage-crossings --out $R/sweep_crossings_mechanisms --json > $R/sweep_crossings_mechanisms/sweep_stdout.json
 nice -n 10 socbots forage sweep --grid hardware --measure crossings --trials 3 --seed 0 --workers 2 --cache runs/cache/forage-crossings --out $R/sweep_crossings_hardware --json > $R/sweep_crossings_hardware/sweep_stdout.json
+# costlier collisions (a longer bump back-off, bases that grip; with and without the IR latency): the learning
+# premise, and the physical premise in the two-robot crossings
+mkdir -p $R/sweep_premise_collisions $R/sweep_crossings_collisions
+nice -n 10 socbots forage sweep --grid collisions --measure signals --functions A_dov --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-signals --out $R/sweep_premise_collisions --json > $R/sweep_premise_collisions/sweep_stdout.json
+nice -n 10 socbots forage sweep --grid collisions --measure crossings --trials 3 --seed 0 --workers 2 --cache runs/cache/forage-crossings --out $R/sweep_crossings_collisions --json > $R/sweep_crossings_collisions/sweep_stdout.json
+# every pair of the world settings whose premise came nearest (5 of 6 conditions under some magnitudes)
+mkdir -p $R/sweep_premise_near_misses
+nice -n 10 socbots forage sweep --grid near_misses --measure signals --functions A_dov --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-signals --out $R/sweep_premise_near_misses --json > $R/sweep_premise_near_misses/sweep_stdout.json
 # the variant the three premise sweeps ranked highest (the most conditions where the desired behaviour earns the most)
 # before position fixes rounded their heading (fix_yaw), run through the learning
 nice -n 10 socbots forage learn --reinforcement A_dov --trials 10 --minutes 30 --seed 0 --workers 2 --set learner.w=-20 --set forage.yield_max_s=2.5 --set forage.imitation_credit=false --set config.arena.width=3.0 --set config.arena.height=2.4 --set 'config.pucks.cluster_center=[2.33,1.73]' --set config.pucks.cluster_radius=0.3 --set 'config.positioning.stations=[[0.0,-0.3],[3.0,-0.3]]' --out $R/variant_best_premise --json > $R/variant_best_premise/learn_stdout.json

@@ -18,7 +18,9 @@ mechanisms of the basis behaviours, more pucks and a smaller workspace (:data:`M
 ``--grid combinations`` draws 40 combinations of 2-4 of those one-at-a-time variants (:func:`combination_grid`).
 ``--grid hardware`` lists the R2's imperfections one at a time: IR dropout and noise, radio loss and latency,
 position-fix noise, wheel slip, slippery bodies, the crowded home at dusk, and the sensing, radio and wheel noise together
-(:data:`HARDWARE_VARIANTS`).
+(:data:`HARDWARE_VARIANTS`). ``--grid collisions`` makes a collision cost more: a longer bump back-off and bases
+that grip, with and without the IR latency (:data:`COLLISION_VARIANTS`). ``--grid near_misses`` pairs the world
+settings of the premise-sweep rows that came nearest (:func:`near_miss_grid`).
 
 Every trial is kept as one JSON file under ``--cache``; a rerun of the same command computes only the
 missing trials. The table has one row per (variant, function): trials converged, the mean fraction of the
@@ -129,6 +131,68 @@ HARDWARE_VARIANTS: tuple[dict, ...] = (
                                  "config.radio.latency": 0.5, "config.positioning.range_noise_sd": 0.1,
                                  "config.robot.wheel_speed_noise": 0.05, "forage.ir_latency_s": 0.3}},
 )
+
+
+#: what a collision between two robots costs: the R2's bump reflex reverses for a time the paper does not give
+#: (``bump_backoff_s``, 0.8 s; at 2x, 4x and 8x, up to 0.58 m of reversing at the back-off speed), and its base
+#: may grip another's instead of sliding off (``robot.friction`` 1.0 and 1.5 against 0.5: robots in contact lock and
+#: push). Each in the default world and with the IR latency and committed avoidance of the preset "interference",
+#: under which two robots that both go on meet before they turn. The open direction of analysis.md's "What it would
+#: take": costs of interference far larger than a knocked-loose puck.
+COLLISION_VARIANTS: tuple[dict, ...] = (
+    {"name": "default"},
+    {"name": "bump_backoff_s 1.6", "set": {"forage.bump_backoff_s": 1.6}},
+    {"name": "bump_backoff_s 3.2", "set": {"forage.bump_backoff_s": 3.2}},
+    {"name": "bump_backoff_s 6.4", "set": {"forage.bump_backoff_s": 6.4}},
+    {"name": "robot.friction 1.0", "set": {"config.robot.friction": 1.0}},
+    {"name": "robot.friction 1.5", "set": {"config.robot.friction": 1.5}},
+    {"name": "preset interference", "preset": "interference"},
+    {"name": "preset interference + bump_backoff_s 1.6", "preset": "interference",
+     "set": {"forage.bump_backoff_s": 1.6}},
+    {"name": "preset interference + bump_backoff_s 3.2", "preset": "interference",
+     "set": {"forage.bump_backoff_s": 3.2}},
+    {"name": "preset interference + bump_backoff_s 6.4", "preset": "interference",
+     "set": {"forage.bump_backoff_s": 6.4}},
+    {"name": "preset interference + robot.friction 1.5", "preset": "interference",
+     "set": {"config.robot.friction": 1.5}},
+    {"name": "preset interference + robot.friction 1.5 + bump_backoff_s 3.2", "preset": "interference",
+     "set": {"config.robot.friction": 1.5, "forage.bump_backoff_s": 3.2}},
+)
+
+
+#: the world settings of the premise-sweep rows (region, mechanisms, combinations, hardware; 6 trials x 20 min,
+#: seed 100) in which some magnitudes let the desired behaviour earn the most in 5 of 6 conditions at once, the
+#: most any row allowed, each condition left out by at least one of them (learner-only choices dropped: the exact
+#: search covers every magnitude). :func:`near_miss_grid` pairs them: do two near misses together reach all six?
+NEAR_MISSES: tuple[dict, ...] = (
+    {"name": "credit_window_s double (20)", "set": {"forage.credit_window_s": 20.0}},
+    {"name": "ir_latency_s 0.6", "set": {"forage.ir_latency_s": 0.6}},
+    {"name": "condition_refractory_s 4", "set": {"forage.condition_refractory_s": 4.0}},
+    {"name": "yield_until interfere", "set": {"forage.yield_until": "interfere"}},
+    {"name": "info_credit off", "set": {"forage.info_credit": False}},
+    {"name": "broadcast_location food + progress_eps_m 0.1",
+     "set": {"forage.broadcast_location": "food", "forage.progress_eps_m": 0.1}},
+    {"name": "yield_min_s half (1) + 48 pucks", "set": {"forage.yield_min_s": 1.0, "config.pucks.count": 48}},
+    {"name": "sigma_observe double (2.4) + yield_max_s double (10) + moving_speed 0.08",
+     "set": {"forage.sigma_observe": 2.4, "forage.yield_max_s": 10.0, "forage.moving_speed": 0.08}},
+    {"name": "radio.loss 0.3", "set": {"config.radio.loss": 0.3}},
+    {"name": "positioning.range_noise_sd 0.1", "set": {"config.positioning.range_noise_sd": 0.1}},
+)
+
+
+def collision_grid(functions=("A_dov",), minutes: float = 30.0) -> dict:
+    return _listed_grid(COLLISION_VARIANTS, functions, minutes)
+
+
+def near_miss_grid(functions=("A_dov",), minutes: float = 30.0) -> dict:
+    """The default, then every pair of :data:`NEAR_MISSES` (45; none sets a key the other sets)."""
+    import itertools
+    variants = [{"name": "default"}]
+    for a, b in itertools.combinations(NEAR_MISSES, 2):
+        if set(a["set"]) & set(b["set"]):
+            raise ValueError(f"near misses {a['name']!r} and {b['name']!r} set the same key")
+        variants.append({"name": f"{a['name']} + {b['name']}", "set": {**a["set"], **b["set"]}})
+    return _listed_grid(variants, functions, minutes)
 
 
 def _listed_grid(variants, functions, minutes: float) -> dict:
@@ -246,6 +310,10 @@ def load_grid(path: str) -> dict:
         return combination_grid()
     if path == "hardware":
         return hardware_grid()
+    if path == "collisions":
+        return collision_grid()
+    if path == "near_misses":
+        return near_miss_grid()
     with open(path) as f:
         grid = json.load(f)
     if not isinstance(grid, dict) or not isinstance(grid.get("variants"), list) or not grid["variants"]:
