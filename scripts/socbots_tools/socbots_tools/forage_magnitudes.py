@@ -85,12 +85,12 @@ def totals(tables: dict, X: np.ndarray) -> np.ndarray:
     out = np.einsum("tcbk,nk->ntcb", tables["signals"], X)
     cr = tables["credits"]
     if len(cr):
-        credited = _credited(cr, X)
+        ab, back = np.unique(X[:, :2], axis=0, return_inverse=True)  # the credits depend on a and b alone
+        credited = _credited(cr, ab)[back.reshape(-1)]
         add = np.where(credited > 0, X[:, 0:1], np.where(credited < 0, X[:, 1:2], 0.0))
         ti, ci = cr[:, 0].astype(int), cr[:, 1].astype(int)
-        store = BEHAVIOURS.index("store")
-        for j in range(len(cr)):
-            out[:, ti[j], ci[j], store] += add[:, j]
+        store = out[..., BEHAVIOURS.index("store")]  # a view, added to in the episodes' order (as a loop would)
+        np.add.at(store, (slice(None), ti, ci), add)
     return out
 
 
