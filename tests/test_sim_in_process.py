@@ -1,6 +1,7 @@
 """The simulator node and a fake robot on one executor, in this process: the lockstep loop without processes."""
 import contextlib
 import math
+import time
 
 import pytest
 from geometry_msgs.msg import TwistStamped
@@ -234,45 +235,112 @@ def test_a_robot_answers_every_repeat_of_a_bundle_with_its_tick_and_steps_it_onc
             n.destroy_node()
 
 
-@pytest.mark.timeout(120)
-def test_a_robot_holds_a_bundle_until_the_fix_it_names_has_come_then_answers(context):
-    """DDS orders no messages across topics: a bundle can come before the fix published just before it. The
-    behaviour node then waits for the fix (and answers the tick with cmd_vel only once it has stepped)."""
+@contextlib.contextmanager
+def _fix_holder(context, name: str, probe: bool = False):
+    """A foraging robot whose hold waits 60 s (a slow machine must not run it out while a test watches), and a test
+    node that publishes its sensor bundles and position fixes and hears its cmd_vel, on one executor, matched.
+    With ``probe``, a second node on its own executor also hears the fixes (``seen``): what the robot's reader has
+    been handed, with the robot not spinning. Yields a namespace; ``bundle`` is a tick's bundle naming one fix."""
+    from types import SimpleNamespace
     from geometry_msgs.msg import PoseWithCovarianceStamped
     from msgs_json.conversions import fix_to_pose
     from robot_nodes.forage_node import ForageBehaviourNode
     from sim_bridge.world import World
     tick = World(n_robots=1, seed=2).step()
     robot = ForageBehaviourNode(1, policy=None, context=context)
-    robot.hold.timeout_s = 60.0  # a slow machine must not run the hold out while the test watches it
-    stepped = _steps_of(robot)
-    test = Node("holder_test", context=context)
+    robot.hold.timeout_s = 60.0
+    r = SimpleNamespace(robot=robot, stepped=_steps_of(robot), answers=[], seen=[], tick=tick,
+                        bundle=dict(tick.sensors[1], deliveries={"position": 1, "radio": 0, "ir": 0, "reinforcement": 0}),
+                        fix={"x": 1.0, "y": 1.0, "theta": 0.0, "cov": [0.01, 0.01, 0.01]})
+    test = Node(name, context=context)
     sensors = test.create_publisher(String, "/robot_1/" + topics.SENSORS, qos.SENSOR_PUBLISH)
     position = test.create_publisher(PoseWithCovarianceStamped, "/robot_1/" + topics.POSITION, qos.SENSOR_PUBLISH)
-    answers = []
-    test.create_subscription(TwistStamped, "/robot_1/" + topics.CMD_VEL, answers.append, qos.COMMAND)
-    ex = SingleThreadedExecutor(context=context)
-    for n in (robot, test):
-        ex.add_node(n)
+    test.create_subscription(TwistStamped, "/robot_1/" + topics.CMD_VEL, r.answers.append, qos.COMMAND)
+    r.ex, r.probe_ex = SingleThreadedExecutor(context=context), SingleThreadedExecutor(context=context)
+    nodes = [robot, test]
+    if probe:
+        nodes.append(Node(name + "_probe", context=context))
+        nodes[-1].create_subscription(PoseWithCovarianceStamped, "/robot_1/" + topics.POSITION, r.seen.append,
+                                      qos.SENSOR)
+        r.probe_ex.add_node(nodes[-1])
+    for n in nodes[:2]:
+        r.ex.add_node(n)
+    r.send_bundle = lambda: sensors.publish(String(data=codec.encode("sensors", r.bundle)))
+    r.send_fix = lambda: position.publish(fix_to_pose(r.fix, tick.time))
     try:
-        spin_until(ex, "match of the test's publishers", lambda: sensors.get_subscription_count() >= 1
-                    and position.get_subscription_count() >= 1 and test.count_publishers("/robot_1/cmd_vel") >= 1)
-        bundle = dict(tick.sensors[1], deliveries={"position": 1, "radio": 0, "ir": 0, "reinforcement": 0})
-        sensors.publish(String(data=codec.encode("sensors", bundle)))
-        spin_until(ex, "held bundle", lambda: robot.hold.held is not None)
-        checks = robot.hold.checks
-        spin_until(ex, "two of the hold's timer checks", lambda: robot.hold.checks >= checks + 2)
-        assert not stepped and not answers, "the robot stepped and answered before its fix came"
-        assert robot.hold.held is not None and robot.hold.released == 0, "the hold let the bundle go without its fix"
-        fix = {"x": 1.0, "y": 1.0, "theta": 0.0, "cov": [0.01, 0.01, 0.01]}
-        position.publish(fix_to_pose(fix, tick.time))
-        spin_until(ex, "cmd_vel answer after the fix", lambda: answers)
-        assert len(stepped) == 1 and stepped[0] is not None and stepped[0]["x"] == pytest.approx(1.0), stepped
-        assert robot.hold.released == 0
+        spin_until(r.ex, "match of the test's publishers", lambda: sensors.get_subscription_count() >= 1
+                    and position.get_subscription_count() >= 1 + probe and test.count_publishers("/robot_1/cmd_vel") >= 1)
+        yield r
     finally:
-        ex.shutdown()
-        for n in (test, robot):
+        r.ex.shutdown()
+        r.probe_ex.shutdown()
+        for n in reversed(nodes):
             n.destroy_node()
+
+
+@pytest.mark.timeout(120)
+def test_a_robot_holds_a_bundle_until_the_fix_it_names_has_come_then_answers(context):
+    """DDS orders no messages across topics: a bundle can come before the fix published just before it. The
+    behaviour node then waits for the fix (and answers the tick with cmd_vel only once it has stepped)."""
+    with _fix_holder(context, "holder_test") as r:
+        r.send_bundle()
+        spin_until(r.ex, "held bundle", lambda: r.robot.hold.held is not None)
+        checks = r.robot.hold.checks
+        spin_until(r.ex, "two of the hold's timer checks", lambda: r.robot.hold.checks >= checks + 2)
+        assert not r.stepped and not r.answers, "the robot stepped and answered before its fix came"
+        assert r.robot.hold.held is not None and r.robot.hold.released == 0, "the hold let the bundle go without its fix"
+        r.send_fix()
+        spin_until(r.ex, "cmd_vel answer after the fix", lambda: r.answers)
+        assert len(r.stepped) == 1 and r.stepped[0] is not None and r.stepped[0]["x"] == pytest.approx(1.0), r.stepped
+        assert r.robot.hold.released == 0
+
+
+@pytest.mark.timeout(120)
+def test_a_robot_woken_past_the_hold_timeout_takes_the_fix_that_came_meanwhile(context):
+    """A robot held off the CPU past the hold's timeout wakes to its ready hold timer and the ready fix at once,
+    and rclpy serves the timer first: the hold must not step the bundle without the fix waiting behind it."""
+    with _fix_holder(context, "woken_test", probe=True) as r:
+        hold = r.robot.hold
+        timer = next(t for t in r.robot.timers if getattr(t.callback, "__self__", None) is hold)  # the hold's
+        r.send_bundle()
+        spin_until(r.ex, "held bundle", lambda: hold.held is not None)
+        r.send_fix()
+        spin_until(r.probe_ex, "the fix at the probe", lambda: r.seen)
+        hold.timeout_s = 0.0  # the robot was off the CPU past its timeout ...
+        deadline = time.monotonic() + 10.0
+        while timer.time_until_next_call() > 0:  # ... and wakes with its hold timer ready beside the fix
+            assert time.monotonic() < deadline, "the hold timer never came due"
+            time.sleep(0.01)
+        spin_until(r.ex, "cmd_vel answer", lambda: r.answers)
+        assert hold.released == 0, "the hold stepped the bundle without the fix that was waiting"
+        assert len(r.stepped) == 1 and r.stepped[0] is not None and r.stepped[0]["x"] == pytest.approx(1.0), r.stepped
+
+
+def test_the_hold_steps_a_bundle_without_what_it_misses_only_at_the_second_overdue_look():
+    """No ROS: the timer's first look past the timeout marks the bundle; a delivery before the next look is taken
+    (stepped, not released); a bundle still missing it at the next look is released. An arrival's poll never
+    releases."""
+    from robot_nodes.bundle_hold import BundleHold
+
+    class Log:
+        def warn(self, *a, **k):
+            pass
+
+    have, stepped = [], []
+    hold = BundleHold(lambda b: [] if have else ["position"], stepped.append, Log(), timeout_s=0.0)
+    hold.offer({"seq": 1})
+    hold.poll()
+    hold.expire()
+    assert hold.held is not None and not stepped, "the first overdue look stepped the bundle"
+    have.append(1)
+    hold.poll()
+    assert stepped == [{"seq": 1}] and hold.released == 0
+    have.clear()
+    hold.offer({"seq": 2})
+    hold.expire()
+    assert hold.held is not None and hold.released == 0
+    hold.expire()
+    assert hold.held is None and hold.released == 1 and stepped[-1] == {"seq": 2}, "the second look did not release"
 
 
 def test_after_a_simulator_restart_a_repeated_held_bundle_is_stepped_once(context):
@@ -325,10 +393,11 @@ def _bundle(k: int, ir: int) -> dict:
 
 
 def _time_out(hold) -> None:
-    """Make the held bundle's hold run out, and let the hold see it."""
+    """Make the held bundle's hold run out, and let the hold's timer see it twice (the first look marks it)."""
     from robot_nodes.bundle_hold import HOLD_TIMEOUT_S
     hold.held = (hold.held[0], hold.held[1] - HOLD_TIMEOUT_S - 0.01)
-    hold.poll()
+    hold.expire()
+    hold.expire()
 
 
 def test_a_stamp_a_header_cannot_hold_is_answered_with_the_last_stamp_counted_and_reported(context):

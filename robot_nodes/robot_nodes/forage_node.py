@@ -116,7 +116,7 @@ class ForageBehaviourNode(FinalCounters, Node):
         self.hold = BundleHold(lambda b: missing_deliveries(b, self.fix is not None, len(self.rx)), self._step,
                                self.get_logger())
         self.unacked = 0  # side commands not acknowledged in time (HOLD_TIMEOUT_S each)
-        self.create_timer(HOLD_TIMEOUT_S / 4, self.hold.poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(HOLD_TIMEOUT_S / 4, self.hold.expire, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.silence = SensorSilence(robot_id, self.get_logger())  # says so when no bundle comes (wall clock)
         self.create_timer(POLL_S, self.silence.poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._watch_epochs()

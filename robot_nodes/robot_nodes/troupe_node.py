@@ -85,7 +85,7 @@ class TroupeBehaviourNode(FinalCounters, Node):
         self.pending: int | None = None  # an action that came: it starts at the next bundle answered
         # a bundle waiting for its learner; hold.released: answered before the learner had handled its deliveries
         self.hold = BundleHold(self._missing, self._step, self.get_logger())
-        self.create_timer(HOLD_TIMEOUT_S / 4, self.hold.poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(HOLD_TIMEOUT_S / 4, self.hold.expire, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.silence = SensorSilence(robot_id, self.get_logger())  # says so when no bundle comes (wall clock)
         self.create_timer(POLL_S, self.silence.poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.EVENT)
