@@ -180,6 +180,40 @@ def part_differences(diff: dict, path: str) -> None:
     plt.close(fig)
 
 
+def premise_worlds(worlds: list[dict], conditions: list[str], path: str) -> None:
+    """Left: how many measured worlds allow the desired behaviour to earn the most in k conditions at once under
+    the best magnitudes (stacked by the folder each was first found in; Fig. 4 needs k = 6). Right: per condition, in how
+    many worlds no magnitudes let it earn the most there."""
+    plt = _plt()
+    groups = sorted({w["group"] for w in worlds}, key=lambda g: (g != "default", g))
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4.2), gridspec_kw={"width_ratios": [1.1, 1]})
+    bottom = [0] * 7
+    for g in groups:
+        h = [sum(w["group"] == g and w["most_at_once"] == k for w in worlds) for k in range(7)]
+        a1.bar(range(7), h, bottom=bottom, label=g)
+        bottom = [b + x for b, x in zip(bottom, h)]
+    a1.axvspan(5.5, 6.5, color="tab:green", alpha=0.12)
+    a1.text(6, max(bottom) * 0.5 + 0.5, "Fig. 4\nneeds 6", ha="center", fontsize=8)
+    a1.set_xticks(range(7))
+    a1.set_xlabel("conditions at once in which the desired behaviour can earn the most (A_dov)")
+    a1.set_ylabel("measured worlds")
+    a1.set_title(f"{len(worlds)} worlds, each under its best magnitudes and weights", fontsize=9)
+    a1.legend(fontsize=7, loc="upper left")
+    never = [sum(c in w["never_first"] for w in worlds) for c in conditions]
+    a2.barh(range(len(conditions)), never, color="tab:red", alpha=0.7)
+    a2.set_yticks(range(len(conditions)))
+    a2.set_yticklabels([c.replace("_", " ") for c in conditions], fontsize=8)
+    a2.invert_yaxis()
+    a2.set_xlim(0, len(worlds))
+    a2.set_xlabel("worlds in which no magnitudes let it earn the most")
+    a2.set_title("per condition", fontsize=9)
+    for ax in (a1, a2):
+        ax.grid(alpha=0.3, axis="y" if ax is a1 else "x")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def learning_premise(sg: dict, path: str) -> None:
     """The learning premise (``forage signals``), one panel per condition: what one choice of each behaviour adds
     to its cell, split into its direct, observational and vicarious parts (stacked, each part on its own side of

@@ -80,6 +80,7 @@ def build_report(out: str, command: str = "report") -> dict:
         L += _learning_section(learn, summary)
     L += _sweep_section(out, summary)
     L += _vicarious_section(out, figs, summary)
+    L += _premise_worlds_section(out, figs, summary)
     L += _variants_section(out)
     L += _performance_section(control, learn)
     if figs:
@@ -563,6 +564,60 @@ def _vicarious_section(out: str, figs: list[str], summary: dict) -> list[str]:
             f"{f('direct')}, observational {f('observational')}, vicarious {f('vicarious')}. Yield earns more on "
             f"direct and vicarious together in {d['a_ahead_on_direct_plus_vicarious']} of {d['n']}. Figure: "
             "`yield_vs_proceed.png`.", ""]
+
+
+def _premise_worlds(out: str, function: str = "A_dov") -> list[dict]:
+    """Every measured world's exact magnitude search under ``function``: ``signals.json``, the variants' and the
+    premise sweeps' rows, each world once. A world is its forage and arena settings and its trials (the learner's
+    values change no random-choice trial and no signal count: a row that changes only them is its base's world,
+    and the default rows repeated in each sweep are one). Rows without the search are left out."""
+    import json
+    from socbots_tools.forage_sweep import variant_overrides
+    found = []
+    for label, sg in _default_and_variants(out, "signals.json"):
+        ex = ((sg.get("magnitudes") or {}).get("functions") or {}).get(function, {}).get("exact")
+        if ex:
+            p = sg.get("params") or {}
+            found.append((label if label == "default" else "variants",
+                          (p.get("forage", {}), p.get("config", {}), sg["trials"], sg["minutes"], sg["seeds"][0]),
+                          {"most_at_once": len(ex["largest_joint"]["conditions"]), "never_first": ex["never_first"]}))
+    for name in sorted(os.listdir(out)):
+        sw = _load(os.path.join(out, name, "sweep.json")) if os.path.isdir(os.path.join(out, name)) else None
+        if sw and sw.get("measure") == "signals":
+            for r in sw["rows"]:
+                if (r.get("magnitudes") or {}).get(function):
+                    forage, _, cfg = variant_overrides({"name": r["variant"], "preset": r.get("preset", "default"),
+                                                        "set": r.get("set") or {}})
+                    found.append((name, (forage, cfg, sw["trials"], sw["minutes"], sw["seed"]),
+                                  r["magnitudes"][function]))
+    worlds, seen = [], set()
+    for group, world, m in found:
+        key = json.dumps(world, sort_keys=True)
+        if key not in seen:
+            seen.add(key)
+            worlds.append({"group": group, "most_at_once": m["most_at_once"], "never_first": m["never_first"]})
+    return worlds
+
+
+def _premise_worlds_section(out: str, figs: list[str], summary: dict) -> list[str]:
+    """How many conditions at once any magnitudes let the desired behaviour earn the most in, over every world."""
+    worlds = _premise_worlds(out)
+    if len(worlds) < 2:
+        return []
+    from socbots_tools.forage_plots import premise_worlds as plot
+    plot(worlds, list(CONDITIONS), os.path.join(out, "premise_worlds.png"))
+    figs.append("premise_worlds.png")
+    hist = [sum(w["most_at_once"] == k for w in worlds) for k in range(7)]
+    never = {c: sum(c in w["never_first"] for w in worlds) for c in CONDITIONS}
+    summary["premise_worlds"] = {"worlds": len(worlds), "most_at_once": hist, "never_first": never}
+    k = [f"{i} in {n}" for i, n in enumerate(hist) if n]
+    return ["## Every measured world under every magnitude at once", "",
+            f"Over the {len(worlds)} distinct worlds whose learning premise carries the exact magnitude search "
+            "(`signals.json`, the variants' and every premise sweep's rows; a world is its forage and arena settings "
+            "and its trials: rows that change only learner values are their base's world), the most conditions in "
+            "which some magnitudes and weights let the desired behaviour earn the most at once, under A_dov: "
+            f"{', '.join(k)} worlds. Fig. 4 needs all six. Worlds in which no magnitudes let it earn the most, per condition: "
+            + ", ".join(f"{c} {n}" for c, n in never.items()) + ". Figure: `premise_worlds.png`.", ""]
 
 
 def _refused(sw: dict) -> list[str]:
