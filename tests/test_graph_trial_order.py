@@ -8,7 +8,8 @@ from pathlib import Path
 from test_monitor_rejects import good_state
 
 from socbots_tools.forage_graph import _trial
-from socbots_tools.forage_run import group_learning, robot_order
+from msgs_json.topics import robot_order
+from socbots_tools.forage_run import group_learning
 
 COMMITTED = Path(__file__).resolve().parents[1] / "results" / "forage"
 
@@ -42,3 +43,17 @@ def test_a_graph_trial_is_the_same_json_whatever_order_its_learner_states_came_i
 def test_robots_are_ordered_by_their_number_whatever_the_id_looks_like():
     assert sorted(["robot_10", "robot_2", "robot_1"], key=robot_order) == ["robot_1", "robot_2", "robot_10"]
     assert sorted(["10", "2", "1"], key=robot_order) == ["1", "2", "10"] and sorted([3, 1, 2], key=robot_order) == [1, 2, 3]
+
+
+def test_the_monitor_gives_its_learner_states_in_robot_order_whatever_order_they_came_in():
+    from std_msgs.msg import String
+    from msgs_json import codec
+    from socbots_tools.monitor import Monitor
+    mon = Monitor(3)
+    try:
+        for rid in (3, 1, 2):  # as the robots' latched states may come in
+            mon._on_learner(rid, String(data=codec.encode("learner_state", good_state(rid))))
+        assert list(mon.learner_states()) == ["robot_1", "robot_2", "robot_3"], list(mon.learner_states())
+        assert list(mon.learner_summary()) == ["robot_1", "robot_2", "robot_3"]
+    finally:
+        mon.close()

@@ -46,5 +46,12 @@ def robot_ns(robot_id: int) -> str:
     return f"/robot_{robot_id}"
 
 
+def robot_order(key) -> tuple:
+    """A sort key putting robots in id order, whether a key is 3, '3' or 'robot_3' ('robot_10' after 'robot_2'):
+    results gathered in the order robots reported come out the same for the same run."""
+    tail = str(key).rsplit("_", 1)[-1]
+    return (int(tail), str(key)) if tail.isdigit() else (float("inf"), str(key))
+
+
 def robot_topic(robot_id: int, name: str) -> str:
     return f"{robot_ns(robot_id)}/{name}"

@@ -123,7 +123,7 @@ def unusable_states(states: dict, n_robots: int) -> str | None:
 
 def _trial(fn: str, seed: int, args, summ: dict, group_learning) -> dict:
     """One trial's measures from its summary (raises on states that lack what they need)."""
-    from socbots_tools.forage_run import robot_order
+    from msgs_json.topics import robot_order
     # in robot order, not the order their results came in: the same run gives the same sums and the same JSON
     states = {rid: summ["learner_states"][rid] for rid in sorted(summ["learner_states"], key=robot_order)}
     learned = {rid: st["learned"] for rid, st in states.items()}

@@ -301,12 +301,6 @@ def decision(ev: dict) -> dict:
             "peer": (ev.get("detail") or {}).get("peer")}
 
 
-def robot_order(rid) -> tuple:
-    """Robots in id order, whether an id is 3, '3' or 'robot_3' ('robot_10' after 'robot_2')."""
-    tail = str(rid).rsplit("_", 1)[-1]
-    return (int(tail), str(rid)) if tail.isdigit() else (float("inf"), str(rid))
-
-
 def group_learning(learned: dict, fractions: dict) -> dict:
     """A team's learning from each robot's learned times (condition -> s or None) and policy fraction.
 
@@ -314,6 +308,7 @@ def group_learning(learned: dict, fractions: dict) -> dict:
     trial converged when every robot holds the whole desired policy. Used by the headless runner
     and by ``forage learn --ros`` alike.
     """
+    from msgs_json.topics import robot_order
     rids = sorted(learned, key=robot_order)  # one order of summing, however the robots' results came in
     rule = {}
     for c in CONDITIONS:

@@ -12,6 +12,7 @@ import math
 import time
 
 from msgs_json import codec
+from msgs_json.topics import robot_order
 from msgs_json.codec import PayloadError
 
 POLICY_KINDS = ("greedy", "social")  # hand-written policies: their state is the mapping (detail.policy), no matrix
@@ -141,7 +142,11 @@ class Monitor:
 
     def learner_summary(self) -> dict:
         return {rid: {"algorithm": s.get("algorithm"), "learned": s.get("learned", {})}
-                for rid, s in self.learners.items()}
+                for rid, s in self.learner_states().items()}
+
+    def learner_states(self) -> dict:
+        """The last usable state of each robot's learner, in robot order (not the order they came in)."""
+        return {rid: self.learners[rid] for rid in sorted(self.learners, key=robot_order)}
 
     def close(self):
         self.session.close()

@@ -104,7 +104,7 @@ def graph_trial(cfg: TrialConfig, quiet: bool = False) -> tuple[dict, object]:
         "sim_seconds": sim_summary.get("sim_seconds", mon.sim_time), "wall_seconds": round(wall, 2),
         "real_time_factor": sim_summary.get("real_time_factor"),
         "pucks_at_home": sim_summary.get("pucks_at_home", mon.pucks_home()), "pucks": mon.n_pucks(),
-        "learners": mon.learner_summary(), "learner_states": mon.learners,
+        "learners": mon.learner_summary(), "learner_states": mon.learner_states(),
         "rejected_learner_states": dict(mon.rejected_learner_states), "exit_codes": codes, "output": str(out),
     }
     picture = None
