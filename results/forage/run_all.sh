@@ -29,6 +29,12 @@ nice -n 10 socbots forage branches --conditions too_near_moving --set forage.vic
 mkdir -p $R/variant_vicarious_per_signal
 nice -n 10 socbots forage signals --set forage.vicarious_per='"signal"' --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-signals --out $R/variant_vicarious_per_signal --json > $R/variant_vicarious_per_signal/signals_stdout.json
 nice -n 10 socbots forage branches --conditions too_near_moving --set forage.vicarious_per='"signal"' --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-branches --out $R/variant_vicarious_per_signal --json > $R/variant_vicarious_per_signal/branches_stdout.json
+# direct credit to the most recently active social behaviour until the next one is chosen, with no time limit (the
+# paper's words; forage.credit_window_s 1e6 s; the episode's report then goes out by radio later, so trajectories
+# change too): the learning premise, and the branches too near a moving agent
+mkdir -p $R/variant_credit_until_next
+nice -n 10 socbots forage signals --set forage.credit_window_s=1e6 --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-signals --out $R/variant_credit_until_next --json > $R/variant_credit_until_next/signals_stdout.json
+nice -n 10 socbots forage branches --conditions too_near_moving --set forage.credit_window_s=1e6 --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-branches --out $R/variant_credit_until_next --json > $R/variant_credit_until_next/branches_stdout.json
 # a yielder that is bumped backs off (yield_bump_reflex; off by default): the rule it bears on, too near a moving agent
 mkdir -p $R/variant_yield_bump_reflex
 nice -n 10 socbots forage ablate --conditions too_near_moving --set forage.yield_bump_reflex=true --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-ablate --out $R/variant_yield_bump_reflex --json > $R/variant_yield_bump_reflex/ablate_stdout.json
