@@ -25,7 +25,7 @@ def _tree(tmp_path: Path, rows: list[dict]) -> str:
     return str(tmp_path)
 
 
-def test_a_world_counts_once_whatever_learner_values_its_rows_change(tmp_path):
+def test_a_world_counts_once_whatever_learner_values_its_rows_change_and_unreadable_rows_are_left_out(tmp_path):
     sg = json.loads((COMMITTED / "signals.json").read_text())
     default = len(sg["magnitudes"]["functions"]["A_dov"]["exact"]["largest_joint"]["conditions"])
     out = _tree(tmp_path, [
@@ -35,6 +35,7 @@ def test_a_world_counts_once_whatever_learner_values_its_rows_change(tmp_path):
         _row("pucks 48 + v 20", {"config.pucks.count": 48, "learner.v": 20}, 5, ["finding_food"]),  # the same
         _row("yield_min_s 1", {"forage.yield_min_s": 1.0}, 4, ["finding_food", "too_near_moving"]),
         {"variant": "no search", "set": {"forage.vicarious_target": "peer"}, "preset": "default"},  # left out
+        _row("an older grid's", {"forage.no_such_parameter": 1}, 6, []),    # not read by this code: left out
     ])
     worlds = _premise_worlds(out)
     assert [w["group"] for w in worlds] == ["default", "sweep_premise_x", "sweep_premise_x"], worlds

@@ -579,17 +579,22 @@ def _premise_worlds(out: str, function: str = "A_dov") -> list[dict]:
         if ex:
             p = sg.get("params") or {}
             found.append((label if label == "default" else "variants",
-                          (p.get("forage", {}), p.get("config", {}), sg["trials"], sg["minutes"], sg["seeds"][0]),
+                          (p.get("forage", {}), p.get("config", {}), sg.get("trials"), sg.get("minutes"),
+                           (sg.get("seeds") or [None])[0]),
                           {"most_at_once": len(ex["largest_joint"]["conditions"]), "never_first": ex["never_first"]}))
     for name in sorted(os.listdir(out)):
         sw = _load(os.path.join(out, name, "sweep.json")) if os.path.isdir(os.path.join(out, name)) else None
         if sw and sw.get("measure") == "signals":
             for r in sw["rows"]:
-                if (r.get("magnitudes") or {}).get(function):
+                if not (r.get("magnitudes") or {}).get(function):
+                    continue
+                try:
                     forage, _, cfg = variant_overrides({"name": r["variant"], "preset": r.get("preset", "default"),
                                                         "set": r.get("set") or {}})
-                    found.append((name, (forage, cfg, sw["trials"], sw["minutes"], sw["seed"]),
-                                  r["magnitudes"][function]))
+                except (KeyError, ValueError):  # a row of an older grid that this code no longer reads: not counted
+                    continue
+                found.append((name, (forage, cfg, sw.get("trials"), sw.get("minutes"), sw.get("seed")),
+                              r["magnitudes"][function]))
     worlds, seen = [], set()
     for group, world, m in found:
         key = json.dumps(world, sort_keys=True)
