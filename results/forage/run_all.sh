@@ -35,6 +35,14 @@ nice -n 10 socbots forage branches --conditions too_near_moving --set forage.vic
 mkdir -p $R/variant_credit_until_next
 nice -n 10 socbots forage signals --set forage.credit_window_s=1e6 --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-signals --out $R/variant_credit_until_next --json > $R/variant_credit_until_next/signals_stdout.json
 nice -n 10 socbots forage branches --conditions too_near_moving --set forage.credit_window_s=1e6 --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-branches --out $R/variant_credit_until_next --json > $R/variant_credit_until_next/branches_stdout.json
+# the same with store's two credit channels off (store then moves and is paid as proceed is)
+mkdir -p $R/variant_credit_until_next_store_no_credit
+nice -n 10 socbots forage signals --set forage.credit_window_s=1e6 --set forage.info_credit=false --set forage.imitation_credit=false --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-signals --out $R/variant_credit_until_next_store_no_credit --json > $R/variant_credit_until_next_store_no_credit/signals_stdout.json
+nice -n 10 socbots forage branches --conditions too_near_moving --set forage.credit_window_s=1e6 --set forage.info_credit=false --set forage.imitation_credit=false --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-branches --out $R/variant_credit_until_next_store_no_credit --json > $R/variant_credit_until_next_store_no_credit/branches_stdout.json
+# its learning premise once more on 12 other trials (seed 200), and its learning
+mkdir -p $R/variant_credit_until_next_store_no_credit_seed200
+nice -n 10 socbots forage signals --set forage.credit_window_s=1e6 --set forage.info_credit=false --set forage.imitation_credit=false --trials 12 --minutes 20 --seed 200 --workers 2 --cache runs/cache/forage-signals --out $R/variant_credit_until_next_store_no_credit_seed200 --json > $R/variant_credit_until_next_store_no_credit_seed200/signals_stdout.json
+nice -n 10 socbots forage learn --set forage.credit_window_s=1e6 --set forage.info_credit=false --set forage.imitation_credit=false --reinforcement A_dov --trials 10 --minutes 30 --seed 0 --workers 2 --out $R/variant_credit_until_next_store_no_credit --json > $R/variant_credit_until_next_store_no_credit/learn_stdout.json
 # a yielder that is bumped backs off (yield_bump_reflex; off by default): the rule it bears on, too near a moving agent
 mkdir -p $R/variant_yield_bump_reflex
 nice -n 10 socbots forage ablate --conditions too_near_moving --set forage.yield_bump_reflex=true --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-ablate --out $R/variant_yield_bump_reflex --json > $R/variant_yield_bump_reflex/ablate_stdout.json
