@@ -24,10 +24,38 @@ DEFAULT_POLL_S = 0.1  # wall seconds between graph polls for new topics
 COMPAT_EVERY = 10  # polls between QoS compatibility checks of the topics already subscribed
 DEFAULT_DEPTH = 1000  # reader history depth while recording, so bursts are not lost
 DRAIN_S = 2.0  # wall seconds at most spent taking queued messages after a stop
+#: wall seconds the ROS shutdown may take once the bag is closed. Under load it once hung for more than 6 s (the
+#: recorder of a four-robot `socbots run --record`, with everything else stopping at once), and the launcher's
+#: SIGKILL then failed the run although the bag was complete
+TEARDOWN_S = 5.0
 
 
 def _warn(msg: str) -> None:
     print(f"socbots record: warning: {msg}", file=sys.stderr, flush=True)
+
+
+def _close_within(session: RosSession, seconds: float, writer, exit_code: int) -> None:
+    """``session.close()``, the bag being closed already: if the ROS shutdown has not returned within ``seconds``,
+    say so with every thread's stack (on stderr, the recorder's log) and end the process with ``exit_code``, as
+    its bag is complete. A process stuck there would otherwise be killed, and its run counted as failed."""
+    import faulthandler
+    import os
+    import threading
+
+    def stuck():
+        print(f"socbots record: the bag {writer.path} is complete ({sum(writer.counts.values())} messages), but the "
+              f"ROS shutdown has not returned after {seconds:g} s: exiting without it; where it hangs:",
+              file=sys.stderr, flush=True)
+        faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
+        sys.stderr.flush()
+        os._exit(exit_code)
+    watchdog = threading.Timer(seconds, stuck)
+    watchdog.daemon = True
+    watchdog.start()
+    try:
+        session.close()
+    finally:
+        watchdog.cancel()
 
 
 def _ns(d) -> int | None:
@@ -277,7 +305,8 @@ def record(output: str, topics: list[str] | None, all_topics: bool, exclude: str
             writer.close()
         finally:
             if session is not None:
-                session.close()
+                missing = sorted(set(topics or []) - set(writer.counts)) if not all_topics else []
+                _close_within(session, TEARDOWN_S, writer, exit_code=1 if missing else 0)
     missing = sorted(set(topics or []) - set(writer.counts)) if not all_topics else []
     return {"output": str(writer.path), "time_source": timer.source, "time_source_reason": timer.reason,
             "messages": sum(writer.counts.values()), "topics": dict(sorted(writer.counts.items())),
