@@ -1,7 +1,6 @@
 """The simulator node and a fake robot on one executor, in this process: the lockstep loop without processes."""
 import contextlib
 import math
-import time
 
 import pytest
 from geometry_msgs.msg import TwistStamped
@@ -307,10 +306,8 @@ def test_a_robot_woken_past_the_hold_timeout_takes_the_fix_that_came_meanwhile(c
         r.send_fix()
         spin_until(r.probe_ex, "the fix at the probe", lambda: r.seen)
         hold.timeout_s = 0.0  # the robot was off the CPU past its timeout ...
-        deadline = time.monotonic() + 10.0
-        while timer.time_until_next_call() > 0:  # ... and wakes with its hold timer ready beside the fix
-            assert time.monotonic() < deadline, "the hold timer never came due"
-            time.sleep(0.01)
+        # ... and wakes with its hold timer ready beside the fix (only the probe spins meanwhile)
+        spin_until(r.probe_ex, "the robot's hold timer coming due", lambda: timer.time_until_next_call() <= 0, 10.0)
         spin_until(r.ex, "cmd_vel answer", lambda: r.answers)
         assert hold.released == 0, "the hold stepped the bundle without the fix that was waiting"
         assert len(r.stepped) == 1 and r.stepped[0] is not None and r.stepped[0]["x"] == pytest.approx(1.0), r.stepped
