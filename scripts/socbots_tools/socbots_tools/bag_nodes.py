@@ -304,10 +304,9 @@ def record(output: str, topics: list[str] | None, all_topics: bool, exclude: str
             writer.set_custom(B.KEY_TIME_SOURCE, timer.source or "wall")
             writer.close()
         finally:
+            missing = sorted(set(topics or []) - set(writer.counts)) if not all_topics else []
             if session is not None:
-                missing = sorted(set(topics or []) - set(writer.counts)) if not all_topics else []
                 _close_within(session, TEARDOWN_S, writer, exit_code=1 if missing else 0)
-    missing = sorted(set(topics or []) - set(writer.counts)) if not all_topics else []
     return {"output": str(writer.path), "time_source": timer.source, "time_source_reason": timer.reason,
             "messages": sum(writer.counts.values()), "topics": dict(sorted(writer.counts.items())),
             "types": dict(sorted(writer.types.items())), "missing_topics": missing,

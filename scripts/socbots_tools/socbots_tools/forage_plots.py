@@ -180,10 +180,10 @@ def part_differences(diff: dict, path: str) -> None:
     plt.close(fig)
 
 
-def premise_worlds(worlds: list[dict], conditions: list[str], path: str) -> None:
+def premise_worlds(worlds: list[dict], never_first: dict[str, int], path: str) -> None:
     """Left: how many measured worlds allow the desired behaviour to earn the most in k conditions at once under
     the best magnitudes (stacked by the folder each was first found in; Fig. 4 needs k = 6). Right: per condition, in how
-    many worlds no magnitudes let it earn the most there."""
+    many worlds no magnitudes let it earn the most there (``never_first``, ``forage_sweep.magnitude_counts``)."""
     plt = _plt()
     groups = sorted({w["group"] for w in worlds}, key=lambda g: (g != "default", g))
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4.2), gridspec_kw={"width_ratios": [1.1, 1]})
@@ -199,8 +199,8 @@ def premise_worlds(worlds: list[dict], conditions: list[str], path: str) -> None
     a1.set_ylabel("measured worlds")
     a1.set_title(f"{len(worlds)} worlds, each under its best magnitudes and weights", fontsize=9)
     a1.legend(fontsize=7, loc="upper left")
-    never = [sum(c in w["never_first"] for w in worlds) for c in conditions]
-    a2.barh(range(len(conditions)), never, color="tab:red", alpha=0.7)
+    conditions = list(never_first)
+    a2.barh(range(len(conditions)), list(never_first.values()), color="tab:red", alpha=0.7)
     a2.set_yticks(range(len(conditions)))
     a2.set_yticklabels([c.replace("_", " ") for c in conditions], fontsize=8)
     a2.invert_yaxis()

@@ -501,12 +501,17 @@ def _crossings_section(out: str, figs: list, summary: dict) -> list[str]:
     return L
 
 
-def _sweep_section(out: str, summary: dict) -> list[str]:
-    L = []
+def _sweeps(out: str, measure: str | None = None):
+    """(folder name, sweep.json) of every sweep folder in ``out``, in sorted order; only ``measure``'s if given."""
     for name in sorted(os.listdir(out)):
         sw = _load(os.path.join(out, name, "sweep.json")) if os.path.isdir(os.path.join(out, name)) else None
-        if sw is None:
-            continue
+        if sw is not None and (measure is None or sw.get("measure") == measure):
+            yield name, sw
+
+
+def _sweep_section(out: str, summary: dict) -> list[str]:
+    L = []
+    for name, sw in _sweeps(out):
         from socbots_tools.forage_sweep import format_table
         reg = sw.get("region") or {}
         summary.setdefault("sweeps", {})[name] = reg
@@ -539,10 +544,8 @@ def _premise_rows(out: str) -> list[tuple[str, dict]]:
     for label, sg in _default_and_variants(out, "signals.json"):
         if sg:
             rows.append((label if label == "default" else f"variants/{label}", sg["conditions"]))
-    for name in sorted(os.listdir(out)):
-        sw = _load(os.path.join(out, name, "sweep.json")) if os.path.isdir(os.path.join(out, name)) else None
-        if sw and sw.get("measure") == "signals":
-            rows += [(f"{name}/{r['variant']}", r["conditions"]) for r in sw["rows"]]
+    for name, sw in _sweeps(out, "signals"):
+        rows += [(f"{name}/{r['variant']}", r["conditions"]) for r in sw["rows"]]
     return rows
 
 
@@ -571,7 +574,6 @@ def _premise_worlds(out: str, function: str = "A_dov") -> list[dict]:
     premise sweeps' rows, each world once. A world is its forage and arena settings and its trials (the learner's
     values change no random-choice trial and no signal count: a row that changes only them is its base's world,
     and the default rows repeated in each sweep are one). Rows without the search are left out."""
-    import json
     from socbots_tools.forage_sweep import variant_overrides
     found = []
     for label, sg in _default_and_variants(out, "signals.json"):
@@ -582,19 +584,17 @@ def _premise_worlds(out: str, function: str = "A_dov") -> list[dict]:
                           (p.get("forage", {}), p.get("config", {}), sg.get("trials"), sg.get("minutes"),
                            (sg.get("seeds") or [None])[0]),
                           {"most_at_once": len(ex["largest_joint"]["conditions"]), "never_first": ex["never_first"]}))
-    for name in sorted(os.listdir(out)):
-        sw = _load(os.path.join(out, name, "sweep.json")) if os.path.isdir(os.path.join(out, name)) else None
-        if sw and sw.get("measure") == "signals":
-            for r in sw["rows"]:
-                if not (r.get("magnitudes") or {}).get(function):
-                    continue
-                try:
-                    forage, _, cfg = variant_overrides({"name": r["variant"], "preset": r.get("preset", "default"),
-                                                        "set": r.get("set") or {}})
-                except (KeyError, ValueError):  # a row of an older grid that this code no longer reads: not counted
-                    continue
-                found.append((name, (forage, cfg, sw.get("trials"), sw.get("minutes"), sw.get("seed")),
-                              r["magnitudes"][function]))
+    for name, sw in _sweeps(out, "signals"):
+        for r in sw["rows"]:
+            if not (r.get("magnitudes") or {}).get(function):
+                continue
+            try:
+                forage, _, cfg = variant_overrides({"name": r["variant"], "preset": r.get("preset", "default"),
+                                                    "set": r.get("set") or {}})
+            except (KeyError, ValueError):  # a row of an older grid that this code no longer reads: not counted
+                continue
+            found.append((name, (forage, cfg, sw.get("trials"), sw.get("minutes"), sw.get("seed")),
+                          r["magnitudes"][function]))
     worlds, seen = [], set()
     for group, world, m in found:
         key = json.dumps(world, sort_keys=True)
@@ -610,11 +610,12 @@ def _premise_worlds_section(out: str, figs: list[str], summary: dict) -> list[st
     if len(worlds) < 2:
         return []
     from socbots_tools.forage_plots import premise_worlds as plot
-    plot(worlds, list(CONDITIONS), os.path.join(out, "premise_worlds.png"))
+    from socbots_tools.forage_sweep import magnitude_counts
+    counts = magnitude_counts(worlds)
+    hist, never = counts["most_at_once"], counts["never_first"]
+    plot(worlds, never, os.path.join(out, "premise_worlds.png"))
     figs.append("premise_worlds.png")
-    hist = [sum(w["most_at_once"] == k for w in worlds) for k in range(7)]
-    never = {c: sum(c in w["never_first"] for w in worlds) for c in CONDITIONS}
-    summary["premise_worlds"] = {"worlds": len(worlds), "most_at_once": hist, "never_first": never}
+    summary["premise_worlds"] = {"worlds": len(worlds), **counts}
     k = [f"{i} in {n}" for i, n in enumerate(hist) if n]
     return ["## Every measured world under every magnitude at once", "",
             f"Over the {len(worlds)} distinct worlds whose learning premise carries the exact magnitude search "

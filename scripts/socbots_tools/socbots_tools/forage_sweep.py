@@ -443,9 +443,15 @@ def magnitude_summary(rows: list[dict], function: str = "A_dov") -> dict | None:
     got = [r["magnitudes"][function] for r in rows if (r.get("magnitudes") or {}).get(function)]
     if not got:
         return None
-    return {"rows": len(got), "of": len(rows),
-            "most_at_once": [sum(g["most_at_once"] == k for g in got) for k in range(7)],
-            "never_first": {c: sum(c in g["never_first"] for g in got) for c in CONDITIONS}}
+    return {"rows": len(got), "of": len(rows), **magnitude_counts(got)}
+
+
+def magnitude_counts(searches: list[dict]) -> dict:
+    """Over exact magnitude searches in short (``most_at_once``, ``never_first``; one per row or world): how many
+    allow the desired behaviour to earn the most in k conditions at once (k = 0..6), and per condition in how many
+    no magnitudes let it."""
+    return {"most_at_once": [sum(g["most_at_once"] == k for g in searches) for k in range(7)],
+            "never_first": {c: sum(c in g["never_first"] for g in searches) for c in CONDITIONS}}
 
 
 def region(out: dict, function: str = "A_dov", threshold: float = 0.8) -> dict:
