@@ -61,14 +61,15 @@ def _grid_values() -> list[tuple[str, str, str, object]]:
     """(where, scope, name, value) of every forage./learner. value the project's presets and grids set."""
     from socbots_tools import forage_signals
     from socbots_tools.forage_run import PRESETS
-    from socbots_tools.forage_sweep import (collision_grid, combination_grid, hardware_grid, mechanism_grid,
-                                            near_miss_grid, region_grid, variant_overrides)
+    from socbots_tools.forage_sweep import (collision_grid, combination_grid, hardware_grid, jam_grid,
+                                            mechanism_grid, near_miss_grid, region_grid, variant_overrides)
     out = []
     for pname, pre in PRESETS.items():
         for scope in CLASSES:
             out += [(f"preset {pname}", scope, k, v) for k, v in pre[scope].items()]
     grids = {"region": region_grid(), "mechanisms": mechanism_grid(), "combinations": combination_grid(),
-             "hardware": hardware_grid(), "collisions": collision_grid(), "near_misses": near_miss_grid()}
+             "hardware": hardware_grid(), "collisions": collision_grid(), "near_misses": near_miss_grid(),
+             "jams": jam_grid()}
     for path in sorted(REPO.glob("results/*/*/sweep.json")):  # what the stored sweeps ran
         data = json.loads(path.read_text())
         grids[str(path.relative_to(REPO))] = {"variants": [{"name": r["variant"], "set": r.get("set") or {},
@@ -127,7 +128,7 @@ def test_every_value_the_project_uses_lies_in_its_range_or_choices():
         assert key in seen, key
     sources = {where.split(":")[0] for where, *_ in values}
     for want in ("preset stop7", "preset interference", "grid region", "grid mechanisms", "grid combinations",
-                 "grid hardware", "grid collisions", "grid near_misses", "grid results/forage/sweep/sweep.json",
+                 "grid hardware", "grid collisions", "grid near_misses", "grid jams", "grid results/forage/sweep/sweep.json",
                  "forager.yaml", "troupe.yaml",
                  "results/forage/run_all.sh", "README.md", "arena_default.json", "defaults A_d"):
         assert want in sources, f"no values collected from {want}"

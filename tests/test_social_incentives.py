@@ -48,6 +48,63 @@ def test_two_robots_meeting_at_cruise_speed_knock_the_carried_puck_loose():
     assert w.stats[1]["knocked_loose"] == 1
 
 
+def _drive_at(w, cmds, ticks):
+    """Command each robot's (v, w) every tick for ``ticks`` ticks; each robot's positions, one per tick."""
+    track = {rid: [] for rid in cmds}
+    for _ in range(ticks):
+        for rid, (v, om) in cmds.items():
+            w.set_cmd_vel(rid, v, om)
+        w.step()
+        for rid in cmds:
+            g = w.ground_truth(rid)
+            track[rid].append((g["x"], g["y"]))
+    return track
+
+
+def _pair(jam_s, speed2):
+    """Robots 1 and 2 face each other 0.35 m apart; robot 1 drives at cruise speed, robot 2 at ``speed2``."""
+    w = quiet_world(n_robots=2, robot={"jam_s": jam_s})
+    clear_pucks(w)
+    w.place_robot(1, 2.0, 1.8, 0.0)
+    w.place_robot(2, 2.0 + 2 * R + 0.35, 1.8, math.pi)
+    _drive_at(w, {1: (0.22, 0.0), 2: (speed2, 0.0)}, 25)  # they meet within 2.5 s
+    return w
+
+
+def test_two_bases_driven_into_each_other_lock_for_jam_s_whatever_they_are_commanded():
+    w = quiet_world(n_robots=2, robot={"jam_s": 3.0})
+    clear_pucks(w)
+    w.place_robot(1, 2.0, 1.8, 0.0)
+    w.place_robot(2, 2.0 + 2 * R + 0.35, 1.8, math.pi)
+    for _ in range(25):
+        _drive_at(w, {1: (0.22, 0.0), 2: (0.22, 0.0)}, 1)
+        if w.stats[1]["robot_jams"]:
+            break
+    assert w.stats[1]["robot_jams"] == 1 and w.stats[2]["robot_jams"] == 1, "the head-on meeting did not jam"
+    # both now try to back off and turn away: the lock holds them until 3 s after the jam began, then lets go
+    track = _drive_at(w, {1: (-0.1, 1.0), 2: (-0.1, 1.0)}, 45)
+    for rid in (1, 2):
+        moved = [math.dist(track[rid][k], track[rid][k + 1]) for k in range(44)]
+        held_s = 0.1 * (1 + next(k for k, d in enumerate(moved) if d > 1e-3))
+        assert held_s == pytest.approx(3.0, abs=0.25), f"robot {rid} moved again {held_s:.1f} s after a 3 s jam"
+    assert w.stats[1]["robot_jams"] == 1, "one meeting counted as more than one jam"
+
+
+def test_a_stopped_robot_that_is_run_into_does_not_lock_nor_the_robot_that_hits_it():
+    w = _pair(3.0, 0.0)
+    assert w.stats[1]["robot_collisions"] >= 1, "the pair never touched"
+    assert w.stats[1]["robot_jams"] == 0 and w.stats[2]["robot_jams"] == 0
+    track = _drive_at(w, {1: (-0.1, 0.0)}, 15)
+    assert math.dist(track[1][0], track[1][-1]) > 0.02, "the robot that hit a stopped one cannot back off"
+
+
+def test_without_jam_s_a_head_on_meeting_never_locks():
+    w = _pair(0.0, 0.22)
+    assert w.stats[1]["robot_collisions"] >= 1 and w.stats[1]["robot_jams"] == 0
+    track = _drive_at(w, {1: (-0.1, 0.0), 2: (-0.1, 0.0)}, 15)
+    assert math.dist(track[1][0], track[1][-1]) > 0.02, "without a jam the pair cannot back off"
+
+
 class _Acting:
     """A controller seen only through what it is doing now (``acting_episode``)."""
 
@@ -444,7 +501,7 @@ def test_sweep_signals_measure_runs_every_variant_with_uniform_choices(tmp_path)
         run_sweep(grid, trials=1, functions=["A_dov"], measure="nonsense")
 
 
-@pytest.mark.parametrize("name", ["mechanisms", "combinations", "hardware", "collisions", "near_misses"])
+@pytest.mark.parametrize("name", ["mechanisms", "combinations", "hardware", "collisions", "near_misses", "jams"])
 def test_built_in_grids_list_only_variants_the_parameters_and_the_arena_schema_accept(name):
     from learner_nodes.social import SocialLearnerParams
     from robot_nodes.foraging import ForagingParams

@@ -103,7 +103,7 @@ STAT_KEYS = (
     "rejected_cmd", "clamped_cmd", "rejected_gripper",
     "radio_sent", "radio_dropped_size", "radio_dropped_rate", "radio_dropped_sender", "radio_lost", "radio_rx",
     "ir_rx", "ir_rate_limited", "reinforcement_rx",
-    "grasps", "grasp_lost", "releases", "fix_skipped", "robot_collisions", "knocked_loose",
+    "grasps", "grasp_lost", "releases", "fix_skipped", "robot_collisions", "knocked_loose", "robot_jams",
 )
 GLOBAL_STAT_KEYS = (
     "unknown_robot", "instructor_rejected", "instructor_rate_limited", "instructor_unreachable",
@@ -145,7 +145,7 @@ class _Robot:
         "grip_cmd", "lift_cmd", "grip_pos", "lift_h", "fingers_up", "bar_on",
         "held", "grasp_joint", "grasp_anchor", "gripper_moving",
         "bump", "contacts", "used_ah", "last_tx", "radio_tat", "radio_tx", "next_fix", "rng", "stats",
-        "motor_current", "battery_current", "knocked",
+        "motor_current", "battery_current", "knocked", "jam_until",
     )
 
 
@@ -208,6 +208,8 @@ class World:
         self.global_stats = {k: 0 for k in GLOBAL_STAT_KEYS}
         self._ever_home: set[int] = set()
         self._bump_pucks = bool(cfg["robot"]["bump_senses_pucks"])
+        # a what-if jam (robot.jam_s): two bases driven into each other lock for this many control ticks
+        self._jam_ticks = int(round(cfg["robot"]["jam_s"] / ph["control_dt"]))
 
         space = pymunk.Space()
         space.gravity = (0.0, 0.0)
@@ -319,6 +321,7 @@ class World:
             r.bump = 0
             r.contacts = 0
             r.knocked = False
+            r.jam_until = 0
             r.used_ah = 0.0
             r.last_tx = None
             r.radio_tat = None
@@ -773,6 +776,25 @@ class World:
             dv = ri.body.velocity - rj.body.velocity
             if abs(dv.x * n.x + dv.y * n.y) >= self.config["gripper"]["knock_loose_speed"]:
                 ri.knocked = rj.knocked = True
+            if self._jam_ticks and self._pushing(ri, rj) and self._pushing(rj, ri):
+                until = self._tick + 1 + self._jam_ticks
+                for r in (ri, rj):
+                    if r.jam_until <= self._tick:  # a new jam (several shapes may touch in one tick)
+                        r.stats["robot_jams"] += 1
+                    r.jam_until = max(r.jam_until, until)
+
+    def _pushing(self, r: _Robot, other: _Robot) -> bool:
+        """Whether ``r``'s drive pushes it toward ``other`` faster than ``robot.jam_speed`` (its forward drive
+        reference along the line between their centres): a robot that is stopped, turns in place or backs off
+        does not."""
+        p, q = r.body.position, other.body.position
+        dx, dy = q.x - p.x, q.y - p.y
+        d = math.hypot(dx, dy)
+        if d == 0.0:
+            return False
+        a = r.body.angle
+        v = float(self._drive[r.idx][_wk.D_VR])
+        return v * (math.cos(a) * dx + math.sin(a) * dy) / d > self.config["robot"]["jam_speed"]
 
     def _on_base_separate(self, arb: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
         a, b = arb.shapes
@@ -806,6 +828,11 @@ class World:
         dv, dw = rb["max_accel"] * dt, rb["max_angular_accel"] * dt
         robots = self._robots
         sp = self.space
+        if self._jam_ticks:
+            for r in robots:
+                if r.jam_until > self._tick:  # locked: the drive holds still whatever it is commanded
+                    d = self._drive[r.idx]
+                    d[_wk.D_VT] = d[_wk.D_WT] = d[_wk.D_VR] = d[_wk.D_WR] = 0.0
         if self._use_kernel and not sp._bodies_to_check and not sp.threaded:
             # all physics steps of the tick in one compiled call (the same updates as the loop below)
             sp._locked = True

@@ -170,8 +170,9 @@ def register(subparsers) -> None:
     sw.add_argument("--grid", required=True, help="grid JSON file, 'region' (each open magnitude at half and "
                     "double its default), 'mechanisms' (the other open choices, one at a time), 'combinations' (40 random "
                     "combinations of 2-4 of those), 'hardware' (the R2's sensing, radio and drive imperfections, "
-                    "one at a time), 'collisions' (costlier collisions: longer bump back-off, gripping bases) or "
-                    "'near_misses' (every pair of the settings whose premise came nearest)")
+                    "one at a time), 'collisions' (costlier collisions: longer bump back-off, gripping bases), "
+                    "'near_misses' (every pair of the settings whose premise came nearest) or 'jams' (bases that "
+                    "push into each other lock for 10-90 s, a what-if)")
     sw.add_argument("--trials", type=COUNT, default=10, help="trials per variant and function; with --measure "
                     "crossings, seeds per crossing (default 10)")
     sw.add_argument("--minutes", type=POSITIVE, default=None, help="simulated minutes per trial (default: the grid's, "

@@ -20,7 +20,8 @@ mechanisms of the basis behaviours, more pucks and a smaller workspace (:data:`M
 position-fix noise, wheel slip, slippery bodies, the crowded home at dusk, and the sensing, radio and wheel noise together
 (:data:`HARDWARE_VARIANTS`). ``--grid collisions`` makes a collision cost more: a longer bump back-off and bases
 that grip, with and without the IR latency (:data:`COLLISION_VARIANTS`). ``--grid near_misses`` pairs the world
-settings of the premise-sweep rows that came nearest (:func:`near_miss_grid`).
+settings of the premise-sweep rows that came nearest (:func:`near_miss_grid`). ``--grid jams`` locks two bases that
+meet while both push toward each other, for 10 to 90 s, a what-if bound (:data:`JAM_VARIANTS`).
 
 Every trial is kept as one JSON file under ``--cache``; a rerun of the same command computes only the
 missing trials. The table has one row per (variant, function): trials converged, the mean fraction of the
@@ -160,6 +161,27 @@ COLLISION_VARIANTS: tuple[dict, ...] = (
 )
 
 
+#: a jam that the R2's avoidance cannot resolve, the last open direction of analysis.md's "What it would take": two
+#: bases that meet while both drives push toward each other lock for ``robot.jam_s`` (10, 30, 90 s), while a robot
+#: that is stopped (yielding, picking up, parked) never locks. A what-if, not an R2 fact: the paper describes no such
+#: jam. Each in the default world and with the preset "interference" (whose IR latency makes robots that both go on
+#: meet before they turn), and with direct credit until the next choice (``credit_window_s`` 1e6), since the 10 s
+#: window caps what any jam can cost a proceed's cell.
+JAM_VARIANTS: tuple[dict, ...] = (
+    {"name": "default"},
+    {"name": "jam_s 10", "set": {"config.robot.jam_s": 10.0}},
+    {"name": "jam_s 30", "set": {"config.robot.jam_s": 30.0}},
+    {"name": "jam_s 90", "set": {"config.robot.jam_s": 90.0}},
+    {"name": "preset interference + jam_s 10", "preset": "interference", "set": {"config.robot.jam_s": 10.0}},
+    {"name": "preset interference + jam_s 30", "preset": "interference", "set": {"config.robot.jam_s": 30.0}},
+    {"name": "preset interference + jam_s 90", "preset": "interference", "set": {"config.robot.jam_s": 90.0}},
+    {"name": "jam_s 30 + credit_window_s 1e6", "set": {"config.robot.jam_s": 30.0, "forage.credit_window_s": 1e6}},
+    {"name": "jam_s 90 + credit_window_s 1e6", "set": {"config.robot.jam_s": 90.0, "forage.credit_window_s": 1e6}},
+    {"name": "preset interference + jam_s 90 + credit_window_s 1e6", "preset": "interference",
+     "set": {"config.robot.jam_s": 90.0, "forage.credit_window_s": 1e6}},
+)
+
+
 #: the world settings of the premise-sweep rows (region, mechanisms, combinations, hardware; 6 trials x 20 min,
 #: seed 100) in which some magnitudes let the desired behaviour earn the most in 5 of 6 conditions at once, the
 #: most any row allowed, each condition left out by at least one of them (learner-only choices dropped: the exact
@@ -182,6 +204,10 @@ NEAR_MISSES: tuple[dict, ...] = (
 
 def collision_grid(functions=("A_dov",), minutes: float = 30.0) -> dict:
     return _listed_grid(COLLISION_VARIANTS, functions, minutes)
+
+
+def jam_grid(functions=("A_dov",), minutes: float = 30.0) -> dict:
+    return _listed_grid(JAM_VARIANTS, functions, minutes)
 
 
 def near_miss_grid(functions=("A_dov",), minutes: float = 30.0) -> dict:
@@ -314,6 +340,8 @@ def load_grid(path: str) -> dict:
         return collision_grid()
     if path == "near_misses":
         return near_miss_grid()
+    if path == "jams":
+        return jam_grid()
     with open(path) as f:
         grid = json.load(f)
     if not isinstance(grid, dict) or not isinstance(grid.get("variants"), list) or not grid["variants"]:
