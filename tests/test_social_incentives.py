@@ -341,6 +341,16 @@ def test_ablation_variants_swap_one_rule_at_a_time():
         assert all(pol[k] == DESIRED_POLICY[k] for k in CONDITIONS if k != c)
 
 
+def test_ablation_counts_each_jam_once_though_both_robots_count_it():
+    from socbots_tools.forage_ablate import trial_metrics
+    tr = {"robots": {"1": {"stats": {"direct_plus": 0, "direct_minus": 0}}}, "drops": 3, "sim_s": 60.0,
+          "pucks_delivered": 3, "interference_s": {"avoid": 1.0, "disperse": 0.0, "backoff": 0.0, "contact": 0.0},
+          "world_stats": {"robot_collisions": 8, "robot_jams": 6, "knocked_loose": 1}, "knocks": []}
+    m = trial_metrics(tr)
+    assert m["jams"] == 3.0 and m["collisions"] == 4.0
+    assert trial_metrics({**tr, "world_stats": {}})["jams"] == 0.0, "a trial without the count has no jams"
+
+
 def test_ablation_summary_is_desired_minus_alternative_paired_by_seed():
     rng = np.random.default_rng(1)
     zero = {m: 0.0 for m in METRICS if m != "deliveries_per_min"}

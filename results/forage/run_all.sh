@@ -112,6 +112,20 @@ nice -n 10 socbots forage sweep --grid collisions --measure crossings --trials 3
 # every pair of the world settings whose premise came nearest (5 of 6 conditions under some magnitudes)
 mkdir -p $R/sweep_premise_near_misses
 nice -n 10 socbots forage sweep --grid near_misses --measure signals --functions A_dov --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-signals --out $R/sweep_premise_near_misses --json > $R/sweep_premise_near_misses/sweep_stdout.json
+# a jam the R2's avoidance cannot resolve (a what-if: two bases that push into each other lock for 10-90 s): the
+# learning premise, the physical premise in the two-robot crossings, and each rule's payoff to the group with 30 s jams
+mkdir -p $R/sweep_premise_jams $R/sweep_crossings_jams $R/variant_jam_30
+nice -n 10 socbots forage sweep --grid jams --measure signals --functions A_dov --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-signals --out $R/sweep_premise_jams --json > $R/sweep_premise_jams/sweep_stdout.json
+nice -n 10 socbots forage sweep --grid jams --measure crossings --trials 3 --seed 0 --workers 2 --cache runs/cache/forage-crossings --out $R/sweep_crossings_jams --json > $R/sweep_crossings_jams/sweep_stdout.json
+nice -n 10 socbots forage ablate --set config.robot.jam_s=30 --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-ablate --out $R/variant_jam_30 --json > $R/variant_jam_30/ablate_stdout.json
+# ... and the yield rule alone with 90 s jams
+mkdir -p $R/variant_jam_90
+nice -n 10 socbots forage ablate --conditions too_near_moving --set config.robot.jam_s=90 --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-ablate --out $R/variant_jam_90 --json > $R/variant_jam_90/ablate_stdout.json
+# ... and what a choice too near a moving agent does to the two robots that meet, with 30 s jams, without and with the
+# interference preset
+mkdir -p $R/variant_interference_jam_30
+nice -n 10 socbots forage encounters --set config.robot.jam_s=30 --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-encounters --out $R/variant_jam_30 --json > $R/variant_jam_30/encounters_stdout.json
+nice -n 10 socbots forage encounters --preset interference --set config.robot.jam_s=30 --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-encounters --out $R/variant_interference_jam_30 --json > $R/variant_interference_jam_30/encounters_stdout.json
 # the variant the three premise sweeps ranked highest (the most conditions where the desired behaviour earns the most)
 # before position fixes rounded their heading (fix_yaw), run through the learning
 nice -n 10 socbots forage learn --reinforcement A_dov --trials 10 --minutes 30 --seed 0 --workers 2 --set learner.w=-20 --set forage.yield_max_s=2.5 --set forage.imitation_credit=false --set config.arena.width=3.0 --set config.arena.height=2.4 --set 'config.pucks.cluster_center=[2.33,1.73]' --set config.pucks.cluster_radius=0.3 --set 'config.positioning.stations=[[0.0,-0.3],[3.0,-0.3]]' --out $R/variant_best_premise --json > $R/variant_best_premise/learn_stdout.json

@@ -33,7 +33,7 @@ from socbots_tools.forage_run import run_many
 
 METRICS = ("deliveries_per_min", "interference_s", "yield_s", "collisions", "knocked_loose", "knocked_loose_at_onset",
            "knocked_loose_unwarned", "knocked_loose_yielding", "direct_plus", "direct_minus", "peer_plus",
-           "peer_minus", "pucks_delivered")
+           "peer_minus", "pucks_delivered", "jams")
 #: a knock within this of the pair's too-near onset came with the condition: one period of the 1 Hz radio that
 #: the condition is detected from, s
 KNOCK_AT_ONSET_S = 1.0
@@ -66,6 +66,7 @@ def trial_metrics(tr: dict) -> dict:
         "interference_by_kind_s": tr["interference_s"],
         "collisions": ws.get("robot_collisions", 0) / 2.0,  # both robots count a collision
         "knocked_loose": ws.get("knocked_loose", 0),
+        "jams": ws.get("robot_jams", 0) / 2.0,  # robot.jam_s's locks; both robots count one
         **knock_context(tr.get("knocks", [])),
         "direct_plus": sum(r["stats"]["direct_plus"] for r in robots),
         "direct_minus": sum(r["stats"]["direct_minus"] for r in robots),
