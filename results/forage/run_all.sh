@@ -121,6 +121,11 @@ nice -n 10 socbots forage ablate --set config.robot.jam_s=30 --seeds 10 --minute
 # ... and the yield rule alone with 90 s jams
 mkdir -p $R/variant_jam_90
 nice -n 10 socbots forage ablate --conditions too_near_moving --set config.robot.jam_s=90 --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-ablate --out $R/variant_jam_90 --json > $R/variant_jam_90/ablate_stdout.json
+# ... the same decision taken four ways from one state with 90 s jams (does the learner's cell carry the group's gain?),
+# with the 10 s credit window and with credit until the next choice
+mkdir -p $R/variant_jam_90_credit_until_next
+nice -n 10 socbots forage branches --conditions too_near_moving --set config.robot.jam_s=90 --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-branches --out $R/variant_jam_90 --json > $R/variant_jam_90/branches_stdout.json
+nice -n 10 socbots forage branches --conditions too_near_moving --set config.robot.jam_s=90 --set forage.credit_window_s=1e6 --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-branches --out $R/variant_jam_90_credit_until_next --json > $R/variant_jam_90_credit_until_next/branches_stdout.json
 # ... and what a choice too near a moving agent does to the two robots that meet, with 30 s jams, without and with the
 # interference preset
 mkdir -p $R/variant_interference_jam_30
