@@ -279,6 +279,18 @@ def test_observe_range_conditions_and_refractory():
     assert len([x for x in pol.calls if x[0] == "choose"]) == 2
 
 
+@pytest.mark.parametrize("ranges, fired", [("exclusive", ["too_near_moving", "near_moving", "near_stopped"]),
+                                            ("nested", ["too_near_moving", "near_stopped"])])
+def test_a_peer_leaving_the_interference_range_fires_near_only_with_exclusive_ranges(ranges, fired):
+    pol = Recorder({"too_near_moving": "yield"})
+    c = mk(pol, sigma_observe=1.2, sigma_interfere=0.6, condition_refractory_s=0.0, condition_ranges=ranges)
+    t, _ = run(c, 0.0, 1, sensors(), fix(1.0, 1.0))
+    t, _ = run(c, t, 1, sensors(), rx=[beacon(3, 1.4, 1.0, moving=True)])  # appears too near, moving
+    t, _ = run(c, t, 1, sensors(), rx=[beacon(3, 1.9, 1.0, moving=True)])  # leaves sigma_interfere, still moving
+    t, _ = run(c, t, 1, sensors(), rx=[beacon(3, 1.9, 1.0, moving=False)])  # stops there: near a stopped agent
+    assert [x[1] for x in pol.calls if x[0] == "choose"] == fired
+
+
 def test_direct_reinforcement_goes_to_last_social_behaviour_and_social_packet_reports_it():
     pol = Recorder({"too_near_moving": "yield"})
     c = mk(pol, credit_window_s=10.0)

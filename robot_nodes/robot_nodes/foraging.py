@@ -90,6 +90,7 @@ STORE_LOCATIONS = ("puck", "any")
 VICARIOUS_TARGET = ("interaction", "peer", "own")
 VICARIOUS_PER = ("beacon", "signal")
 INTERFERENCE_PROGRESS = ("off", "signed", "strict")
+CONDITION_RANGES = ("exclusive", "nested")
 #: "> 0" for a quantity that zero or less makes meaningless (a speed, a turn rate, a gain, a length the controller
 #: divides by, the day): parameter ranges are closed, so its range starts here, 1e-3 of the unit (1 mm, 1 mm/s, ...)
 MIN_POSITIVE = 1e-3
@@ -172,6 +173,14 @@ class ForagingParams:
     #                                           said, up to a radio period old, as in every committed result)
     peer_extrapolate_max_s: float = nonneg(1.5)  # ... carried on for at most this long after the packet, s
     condition_refractory_s: float = nonneg(8.0)  # same condition with the same peer not re-fired within, s
+    condition_ranges: str = one_of(  # a peer leaving sigma_interfere: "exclusive" fires near, "nested" does not
+        "exclusive", CONDITION_RANGES)
+    #                                           "exclusive": near = between sigma_interfere and sigma_observe, so a
+    #                                           peer that leaves sigma_interfere makes "near" true, an onset that
+    #                                           ends the episode (every committed result); "nested": within
+    #                                           sigma_interfere is within sigma_observe too (the paper's "within
+    #                                           observation range"), so leaving sigma_interfere with the same
+    #                                           moving flag makes no condition true and fires nothing
     social_at_night: bool = False             # social conditions while going home / asleep at night
     # social behaviours and credit
     yield_max_s: float = nonneg(5.0)          # longest yield, s
@@ -606,9 +615,10 @@ class ForagingController:
                 cls = "near_" + ("moving" if self._peer_moving(peer) else "stopped")
             else:
                 cls = None
-            if cls != self.peer_class.get(pid):
+            prev = self.peer_class.get(pid)
+            if cls != prev:
                 self.peer_class[pid] = cls
-                if cls is not None:
+                if cls is not None and not (p.condition_ranges == "nested" and prev == "too_" + cls):
                     self._fire(t, cls, pid)
 
     def _fire(self, t: float, condition: str, peer: int | None) -> None:
