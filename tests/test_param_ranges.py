@@ -34,7 +34,7 @@ def _strings(cls) -> list[str]:
 
 
 def test_every_number_has_a_range_and_every_string_option_its_choices():
-    assert len(_numeric(ForagingParams)) == 54 and len(_strings(ForagingParams)) == 7
+    assert len(_numeric(ForagingParams)) == 54 and len(_strings(ForagingParams)) == 8
     for scope, cls in CLASSES.items():
         for name in _numeric(cls):
             spec = SPECS[scope][name]
