@@ -126,6 +126,12 @@ nice -n 10 socbots forage ablate --conditions too_near_moving --set config.robot
 mkdir -p $R/variant_jam_90_credit_until_next
 nice -n 10 socbots forage branches --conditions too_near_moving --set config.robot.jam_s=90 --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-branches --out $R/variant_jam_90 --json > $R/variant_jam_90/branches_stdout.json
 nice -n 10 socbots forage branches --conditions too_near_moving --set config.robot.jam_s=90 --set forage.credit_window_s=1e6 --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-branches --out $R/variant_jam_90_credit_until_next --json > $R/variant_jam_90_credit_until_next/branches_stdout.json
+# nested condition ranges (forage.condition_ranges "nested": within sigma_interfere is within sigma_observe too, so a
+# peer that leaves sigma_interfere fires nothing and a yield's episode runs on past the stop): the learning premise,
+# and the yield decision four ways from one state
+mkdir -p $R/variant_condition_ranges_nested
+nice -n 10 socbots forage signals --set forage.condition_ranges='"nested"' --trials 6 --minutes 20 --seed 100 --workers 2 --cache runs/cache/forage-signals --out $R/variant_condition_ranges_nested --json > $R/variant_condition_ranges_nested/signals_stdout.json
+nice -n 10 socbots forage branches --conditions too_near_moving --set forage.condition_ranges='"nested"' --seeds 10 --minutes 10 --seed 0 --workers 2 --cache runs/cache/forage-branches --out $R/variant_condition_ranges_nested --json > $R/variant_condition_ranges_nested/branches_stdout.json
 # ... and what a choice too near a moving agent does to the two robots that meet, with 30 s jams, without and with the
 # interference preset
 mkdir -p $R/variant_interference_jam_30
