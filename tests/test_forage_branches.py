@@ -100,6 +100,7 @@ def test_the_policy_counts_what_an_A_dov_learner_cell_would_receive_from_the_cho
     pol.reinforce("too_near_moving", "yield", "direct", 1, 6.0)   # another cell: not counted
     pol.reinforce("too_near_moving", "proceed", "vicarious", -1, 7.0)
     assert pol.ledger == {"observational": 3, "direct": 5, "vicarious": -2}
+    assert pol.direct_all == 10, "every direct D from the choice on counts, the other cell's too (none before it)"
     assert pol.choose("too_near_moving", 8.0) == "yield", "later choices follow the main line"
     assert pol.cell_choices == 1 and pol.o_at_choice == 3
     assert pol.ledger_window == pol.ledger
@@ -111,6 +112,7 @@ def test_the_policy_counts_what_an_A_dov_learner_cell_would_receive_from_the_cho
     desired.reinforce("too_near_moving", "yield", "direct", 1, 10.0)
     assert desired.ledger["direct"] == 5 and desired.ledger_window["direct"] == 10, \
         "after the cell is chosen again its credit counts for the window only"
+    assert desired.direct_all == 10
     again = fb.BranchPolicy(DESIRED_POLICY, params)
     again.override = ("too_near_moving", 5.0, 0, "proceed")
     again.performed[("too_near_moving", "proceed")] = 1.0   # chosen there within self_recent_s: no O

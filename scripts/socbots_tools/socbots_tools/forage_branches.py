@@ -41,7 +41,9 @@ Measured per branch over the window (counters after minus before; the onset tick
   from the new choice's and is left out. ``reinforcement_window`` is everything the cell receives in the window,
   the later choices' too (it favours the desired behaviour: ``cell_choices`` counts the cell's choices in the
   window, this one included). ``reinforcement_episode`` is O at the choice plus the D credited to the choice's own
-  episode (the episode's sum, which the robot reports to its peers).
+  episode (the episode's sum, which the robot reports to its peers). ``reinforcement_direct_all`` is every direct
+  D the deciding robot's learner receives from the choice to the window's end, in any cell: minus
+  ``reinforcement_direct``, what its later choices' cells took of the robot's progress.
 
 The main line's policy returns what an A_dov learner would add for each signal (a fixed policy returns 0), so the
 episode reports the robots exchange, and the credit that depends on them, are a learner's; no choice and no
@@ -69,13 +71,13 @@ from learner_nodes.social import (BEHAVIOURS, CONDITIONS, DESIRED_POLICY, observ
 from socbots_tools.trial import TrialConfig
 
 #: a trial result's layout; the key of a cached trial includes it
-FORMAT = 1
+FORMAT = 2
 #: the conditions whose onset is about a peer (the other two have no peer measures)
 PEER_CONDITIONS = tuple(c for c in CONDITIONS if c.startswith(("near_", "too_near_")))
 #: what each branch measures, in the order of the tables
 MEASURES = ("group_progress", "me_progress", "peer_progress", "deliveries", "collisions", "interference_s", "yield_s",
             "reinforcement", "reinforcement_direct", "reinforcement_observational", "reinforcement_vicarious",
-            "reinforcement_episode", "reinforcement_window", "cell_choices")
+            "reinforcement_episode", "reinforcement_window", "reinforcement_direct_all", "cell_choices")
 #: the measures a verdict is taken on
 VERDICTS = {"group_progress": "ahead_on_group_progress", "reinforcement": "ahead_on_reinforcement"}
 #: the standard error's key of a paired difference (as the brief's JSON names the two headline ones)
@@ -120,6 +122,7 @@ class BranchPolicy:
         self.cell: tuple[str, str] | None = None
         self.ledger = {s: 0 for s in SOURCES}
         self.ledger_window = {s: 0 for s in SOURCES}
+        self.direct_all = 0                 # every direct D the learner receives from the choice on, in any cell
         self.o_at_choice = 0
         self.cell_choices = 0
         self.observed: dict[str, tuple[str, float]] = {}
@@ -161,6 +164,8 @@ class BranchPolicy:
         self.observed[condition] = (behaviour, float(t))
 
     def _credit(self, c: str, b: str, source: str, delta: int) -> None:
+        if self.hit and source == "direct":
+            self.direct_all += int(delta)
         if self.cell == (c, b):
             self.ledger_window[source] += int(delta)
             if self.cell_choices == 1:
@@ -280,6 +285,7 @@ def run_branch(ckpt: tuple, onset: dict, behaviour: str, window_s: float, trace:
         **{f"reinforcement_{s}": pol.ledger[s] for s in SOURCES},
         "reinforcement_episode": int(pol.o_at_choice + ep_r),
         "reinforcement_window": sum(pol.ledger_window.values()),
+        "reinforcement_direct_all": pol.direct_all,
         "cell_choices": pol.cell_choices,
     }
     if trace:
