@@ -210,3 +210,9 @@ def test_the_report_carries_the_branches_table_of_the_default_and_of_a_variant(c
     assert "Variant `variant_x/`" in text, "the variant's table is missing"
     assert text.count("| too_near_moving | yield | proceed |") == 2, "one paired row per table expected"
     assert set(summary["branches"]) == {"default", "variant_x"}, summary.get("branches")
+    assert text.count("direct D to all the robot's cells |") == 2, "the column of all the robot's direct credit"
+    old = json.loads((out / "branches.json").read_text())
+    for r in old["conditions"].values():  # a result written before the column existed still renders
+        for x in r["behaviours"].values():
+            x.pop("reinforcement_direct_all", None)
+    assert all(row.endswith("| - |") for row in fb.format_table(old).splitlines()[4:6])

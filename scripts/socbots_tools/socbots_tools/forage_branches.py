@@ -457,8 +457,9 @@ def format_table(out: dict) -> str:
     paired differences, desired minus alternative, with their seed-clustered SEs and the verdicts."""
     lines = [f"means per onset over a {out.get('window_s', 0):g} s window (± SE clustered by seed)", "",
              "| condition | behaviour | onsets | group progress | me | peer | deliveries | collisions | "
-             "interference s | reinforcement of the choice | the cell's in the window (its choices) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "interference s | reinforcement of the choice | the cell's in the window (its choices) | "
+             "direct D to all the robot's cells |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for c, r in out["conditions"].items():
         for b in BEHAVIOURS:
             x = r["behaviours"][b]
@@ -467,7 +468,8 @@ def format_table(out: dict) -> str:
                          f"{_f(x['me_progress'])} | {_f(x['peer_progress'])} | {_f(x['deliveries'], '.2f')} | "
                          f"{_f(x['collisions'], '.2f')} | {_f(x['interference_s'], '.1f')} | "
                          f"{_pm(x['reinforcement'], x['reinforcement_se'], '+.1f')} | "
-                         f"{_f(x['reinforcement_window'], '+.1f')} ({_f(x['cell_choices'], '.2f')}) |")
+                         f"{_f(x['reinforcement_window'], '+.1f')} ({_f(x['cell_choices'], '.2f')}) | "
+                         f"{_f(x.get('reinforcement_direct_all'), '+.1f')} |")  # absent from format-1 results
     lines += ["", "desired minus alternative, paired within an onset (SE clustered by seed; ahead: > 0 by >= 2 SE)",
               "", "| condition | desired | alternative | onsets (skipped) | group progress | deliveries | "
               "interference s | reinforcement | ahead on progress / reinforcement |",
