@@ -85,7 +85,9 @@ def test_two_bases_driven_into_each_other_lock_for_jam_s_whatever_they_are_comma
     track = _drive_at(w, {1: (-0.1, 1.0), 2: (-0.1, 1.0)}, 45)
     for rid in (1, 2):
         moved = [math.dist(track[rid][k], track[rid][k + 1]) for k in range(44)]
-        held_s = 0.1 * (1 + next(k for k, d in enumerate(moved) if d > 1e-3))
+        free = next((k for k, d in enumerate(moved) if d > 1e-3), None)
+        assert free is not None, f"robot {rid} never moved again in 4.5 s after a 3 s jam"
+        held_s = 0.1 * (1 + free)
         assert held_s == pytest.approx(3.0, abs=0.25), f"robot {rid} moved again {held_s:.1f} s after a 3 s jam"
     assert w.stats[1]["robot_jams"] == 1, "one meeting counted as more than one jam"
 
