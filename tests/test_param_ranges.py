@@ -61,15 +61,12 @@ def _grid_values() -> list[tuple[str, str, str, object]]:
     """(where, scope, name, value) of every forage./learner. value the project's presets and grids set."""
     from socbots_tools import forage_signals
     from socbots_tools.forage_run import PRESETS
-    from socbots_tools.forage_sweep import (collision_grid, combination_grid, hardware_grid, jam_grid,
-                                            mechanism_grid, near_miss_grid, region_grid, variant_overrides)
+    from socbots_tools.forage_sweep import BUILT_IN_GRIDS, variant_overrides
     out = []
     for pname, pre in PRESETS.items():
         for scope in CLASSES:
             out += [(f"preset {pname}", scope, k, v) for k, v in pre[scope].items()]
-    grids = {"region": region_grid(), "mechanisms": mechanism_grid(), "combinations": combination_grid(),
-             "hardware": hardware_grid(), "collisions": collision_grid(), "near_misses": near_miss_grid(),
-             "jams": jam_grid()}
+    grids = {name: build() for name, build in BUILT_IN_GRIDS.items()}
     for path in sorted(REPO.glob("results/*/*/sweep.json")):  # what the stored sweeps ran
         data = json.loads(path.read_text())
         grids[str(path.relative_to(REPO))] = {"variants": [{"name": r["variant"], "set": r.get("set") or {},

@@ -327,21 +327,15 @@ def variant_overrides(v: dict) -> tuple[dict, dict, dict]:
     return forage, learner, cfg
 
 
+#: the grids ``--grid NAME`` builds (any other value is a grid file)
+BUILT_IN_GRIDS = {"region": region_grid, "mechanisms": mechanism_grid, "combinations": combination_grid,
+                  "hardware": hardware_grid, "collisions": collision_grid, "near_misses": near_miss_grid,
+                  "jams": jam_grid}
+
+
 def load_grid(path: str) -> dict:
-    if path == "region":
-        return region_grid()
-    if path == "mechanisms":
-        return mechanism_grid()
-    if path == "combinations":
-        return combination_grid()
-    if path == "hardware":
-        return hardware_grid()
-    if path == "collisions":
-        return collision_grid()
-    if path == "near_misses":
-        return near_miss_grid()
-    if path == "jams":
-        return jam_grid()
+    if path in BUILT_IN_GRIDS:
+        return BUILT_IN_GRIDS[path]()
     with open(path) as f:
         grid = json.load(f)
     if not isinstance(grid, dict) or not isinstance(grid.get("variants"), list) or not grid["variants"]:
